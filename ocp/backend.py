@@ -1,0 +1,157 @@
+"""The NLP backend of an Opti problem and its options for repeated solves.
+
+Every OCP in :mod:`ocp` is solved many times in a receding-horizon loop, so the
+options here are chosen for that use: silent, bounded in iterations and time,
+never raising on failure (``error_on_fail`` false), and warm-startable.
+
+Backends (SPEC section 1, ``ocp/``):
+
+- ``"ipopt"`` (default): interior point, robust, the reference.
+- ``"fatrop"``: structure-exploiting interior point for OCPs. It detects the
+  stage structure (``structure_detection='auto'``) and needs the ``equality``
+  hint for every constraint row; it only works when the variables are declared
+  stage by stage (``x0, u0, x1, u1, ...``) and each stage's constraints follow
+  its dynamics.
+- ``"sqpmethod"``: CasADi's SQP with exact Hessian and a QP solver ``qpsol``
+  (``"qrqp"`` active set, ``"hpipm"`` interior point, ``"osqp"`` ADMM). With a
+  shifted primal-dual warm start it usually needs one iteration per step.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+import casadi as ca
+
+from models._validate import positive
+
+BACKENDS = ("ipopt", "fatrop", "sqpmethod")
+QP_SOLVERS = ("qrqp", "hpipm", "osqp")
+
+
+@dataclass(frozen=True)
+class Backend:
+    """An NLP solver plugin and its limits for one solve.
+
+    Attributes
+    ----------
+    name : str
+        ``"ipopt"``, ``"fatrop"`` or ``"sqpmethod"``.
+    qpsol : str
+        QP solver of ``sqpmethod``: ``"qrqp"``, ``"hpipm"`` or ``"osqp"``.
+    max_iter : int
+        Iteration cap per solve (>= 1).
+    max_cpu_time : float
+        CPU-time cap per solve in seconds (IPOPT only; the other plugins have no
+        time limit and are bounded by ``max_iter``).
+    tol : float
+        Convergence tolerance (IPOPT/fatrop ``tol``, SQP ``tol_pr`` and ``tol_du``).
+    options : Mapping
+        Extra plugin options in CasADi's flat form (e.g. ``{"ipopt.mu_init": 1e-3}``),
+        merged last so they override everything here.
+    """
+
+    name: str = "ipopt"
+    qpsol: str = "qrqp"
+    max_iter: int = 200
+    max_cpu_time: float = 1.0  # s
+    tol: float = 1e-8
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.name not in BACKENDS:
+            raise ValueError(f"backend.name: must be one of {', '.join(BACKENDS)}, got {self.name!r}")
+        if self.qpsol not in QP_SOLVERS:
+            raise ValueError(f"backend.qpsol: must be one of {', '.join(QP_SOLVERS)}, got {self.qpsol!r}")
+        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
+            raise ValueError(f"backend.max_iter: must be an integer >= 1, got {self.max_iter!r}")
+        positive("backend.max_cpu_time", self.max_cpu_time)
+        positive("backend.tol", self.tol)
+        if not isinstance(self.options, Mapping):
+            raise ValueError(f"backend.options: must be a mapping, got {type(self.options).__name__}")
+        object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
+
+
+def as_backend(backend: Backend | str) -> Backend:
+    """Accept a :class:`Backend` or a plugin name (``"sqpmethod:hpipm"`` selects the QP solver)."""
+    if isinstance(backend, Backend):
+        return backend
+    if isinstance(backend, str):
+        name, _, qpsol = backend.partition(":")
+        return Backend(name=name, qpsol=qpsol or "qrqp")
+    raise ValueError(f"backend: must be a Backend or a plugin name, got {backend!r}")
+
+
+def _qp_options(backend: Backend) -> dict[str, Any]:
+    """Quiet options for the QP solver inside ``sqpmethod``."""
+    quiet: dict[str, dict[str, Any]] = {
+        "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
+        "hpipm": {"hpipm": {"warm_start": 0}},
+        "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True,
+                          "max_iter": 10000},
+                 "warm_start_primal": True, "warm_start_dual": True},
+    }
+    return {**quiet[backend.qpsol], "error_on_fail": False, "print_time": False}
+
+
+def solver_options(backend: Backend | str, equality: Sequence[bool] | None = None,
+                   *, warm_start: bool = False) -> tuple[str, dict[str, Any]]:
+    """The nlpsol plugin name and its options for repeated solves.
+
+    Parameters
+    ----------
+    backend : Backend or str
+        The backend choice.
+    equality : sequence of bool, optional
+        One flag per constraint row, true for equalities; required by fatrop's
+        structure detection and ignored by the other plugins.
+    warm_start : bool
+        Build for a primal-dual initial guess (IPOPT's warm-start point with
+        small bound pushes, so the guess is not pushed back into the interior).
+
+    Returns
+    -------
+    tuple of (str, dict)
+        Arguments for ``casadi.nlpsol(name, plugin, nlp, options)``.
+    """
+    b = as_backend(backend)
+    common: dict[str, Any] = {"print_time": False, "error_on_fail": False, "expand": True}
+    if b.name == "ipopt":
+        opts = {**common, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": b.max_iter,
+                "ipopt.max_cpu_time": b.max_cpu_time, "ipopt.tol": b.tol}
+        if warm_start:
+            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
+                         "ipopt.warm_start_slack_bound_push": 1e-9,
+                         "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-4})
+    elif b.name == "fatrop":
+        if equality is None:
+            raise ValueError("equality: fatrop needs one equality flag per constraint row")
+        opts = {**common, "structure_detection": "auto", "equality": [bool(e) for e in equality],
+                "fatrop.print_level": 0, "fatrop.max_iter": b.max_iter, "fatrop.tol": b.tol}
+    else:
+        opts = {**common, "qpsol": b.qpsol, "qpsol_options": _qp_options(b),
+                "hessian_approximation": "exact", "max_iter": b.max_iter, "tol_pr": b.tol,
+                "tol_du": b.tol, "print_header": False, "print_iteration": False,
+                "print_status": False}
+    opts.update(b.options)
+    return b.name, opts
+
+
+def equality_rows(opti: ca.Opti) -> list[bool]:
+    """Which constraint rows of ``opti`` are equalities (same lower and upper bound expression)."""
+    lbg, ubg = opti.lbg, opti.ubg
+    return [bool(ca.is_equal(lbg[i], ubg[i], 2)) for i in range(opti.ng)]
+
+
+def configure(opti: ca.Opti, backend: Backend | str, *, warm_start: bool = False) -> None:
+    """Set ``opti.solver(...)`` for repeated solves with ``backend``.
+
+    Call it after all constraints are added: fatrop's equality hint is read
+    from the constraints present at this point.
+    """
+    b = as_backend(backend)
+    equality = equality_rows(opti) if b.name == "fatrop" else None
+    name, opts = solver_options(b, equality, warm_start=warm_start)
+    opti.solver(name, opts)
