@@ -1,0 +1,172 @@
+"""Cascaded PD control of the rigid-body quadrotor, thesis section 5.3.
+
+An outer position loop turns position and velocity errors into a desired
+acceleration (5.13), (5.18); the near-hover inversion (5.14)-(5.16) turns that
+acceleration into a thrust and a desired roll and pitch; an inner attitude PD
+loop (5.11) gives the body moments; the mixer of :mod:`models.quadrotor`
+gives the rotor forces. Plain numpy, one state at a time: this is the evader's
+autopilot in simulation, not part of any optimisation.
+
+Every evader behaviour outputs a desired acceleration (SPEC 2.4), so
+:meth:`QuadrotorController.from_acceleration` is the entry point for them, and
+:meth:`QuadrotorController.__call__` the one for hover and trajectory tracking.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._validate import positive, vector
+from .quadrotor import Quadrotor
+
+PATH_ERRORS = ("full", "cross_track")
+
+
+@dataclass(frozen=True)
+class CascadeGains:
+    """Gains of the position and attitude PD loops.
+
+    Both loops are written per unit of inertia (accelerations), so each axis is
+    the second-order system ``e'' + kd e' + kp e = 0`` with natural frequency
+    ``sqrt(kp)`` and damping ratio ``kd / (2 sqrt(kp))``. The defaults: position
+    ``omega_n = 2.5 rad/s``, ``zeta = 1`` (no overshoot); roll and pitch
+    ``omega_n = 20 rad/s``, ``zeta = 0.9``, eight times faster than the position
+    loop so the cascade separates, and slow enough for a 100 Hz controller;
+    yaw ``omega_n = 10 rad/s``, ``zeta = 0.9``, as the rotor drag moment gives
+    little yaw authority (``delta = 0.01 m``).
+    """
+
+    kp_pos: tuple[float, float, float] = (6.25, 6.25, 6.25)  # 1/s^2
+    kd_pos: tuple[float, float, float] = (5.0, 5.0, 5.0)  # 1/s
+    kp_att: tuple[float, float, float] = (400.0, 400.0, 100.0)  # roll, pitch, yaw; 1/s^2
+    kd_att: tuple[float, float, float] = (36.0, 36.0, 18.0)  # roll, pitch, yaw; 1/s
+    tilt_max: float = 0.6  # rad: desired roll and pitch are clipped to +-tilt_max
+    path_error: str = "full"  # "full" (5.13) or "cross_track" (5.18a)
+    compensate_tilt: bool = False  # divide the thrust by cos(roll) cos(pitch); thesis: no
+
+    def __post_init__(self) -> None:
+        for name in ("kp_pos", "kd_pos", "kp_att", "kd_att"):
+            gains = vector(name, getattr(self, name), 3)
+            for i, value in enumerate(gains):
+                positive(f"{name}[{i}]", value)
+            object.__setattr__(self, name, tuple(float(v) for v in gains))
+        tilt = positive("tilt_max", self.tilt_max)
+        if tilt >= 0.5 * np.pi:
+            raise ValueError(f"tilt_max: must be in (0, pi/2) rad, got {self.tilt_max!r}")
+        object.__setattr__(self, "tilt_max", tilt)
+        if not isinstance(self.compensate_tilt, bool):
+            raise ValueError(f"compensate_tilt: must be True or False, got {self.compensate_tilt!r}")
+        if self.path_error not in PATH_ERRORS:
+            raise ValueError(f"path_error: must be one of {PATH_ERRORS}, got {self.path_error!r}")
+
+
+def desired_attitude(acc_des: ArrayLike, yaw_des: float, mass: float, g: float,
+                     tilt_max: float = 0.5 * np.pi) -> tuple[float, float, float]:
+    """Thrust and desired roll and pitch that produce ``acc_des`` near hover.
+
+    ``u1 = m (g + a_z)`` (5.14c, read as SPEC 2.3 says: the printed
+    ``(u1 - g)/m`` is a typo), and (5.16)::
+
+        roll_des  = (a_x sin(yaw) - a_y cos(yaw)) / g
+        pitch_des = (a_x cos(yaw) + a_y sin(yaw)) / g
+
+    which inverts the linearised (5.9) with the sign of (5.3) (the printed
+    (5.9b), (5.14b) have ``+ roll cos(yaw)`` where (5.3) gives ``-``).
+
+    Parameters
+    ----------
+    acc_des : array_like, shape (3,)
+        Desired world-frame acceleration, m/s^2.
+    yaw_des : float
+        Desired yaw, rad.
+    mass, g : float
+        kg and m/s^2.
+    tilt_max : float
+        Desired roll and pitch are clipped to ``+-tilt_max`` (rad).
+
+    Returns
+    -------
+    roll_des, pitch_des, u1 : float
+        rad, rad, N.
+    """
+    ax, ay, az = np.asarray(acc_des, dtype=float)
+    s, c = np.sin(yaw_des), np.cos(yaw_des)
+    roll = np.clip((ax * s - ay * c) / g, -tilt_max, tilt_max)
+    pitch = np.clip((ax * c + ay * s) / g, -tilt_max, tilt_max)
+    return float(roll), float(pitch), float(mass * (g + az))
+
+
+def _wrap(angle: float) -> float:
+    """Angle in ``[-pi, pi)`` so the yaw loop turns the short way."""
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+class QuadrotorController:
+    """Hover, trajectory and acceleration-command PD autopilot, (5.11)-(5.18).
+
+    Parameters
+    ----------
+    model : Quadrotor
+        The vehicle; its mass, inertia and mixer are used.
+    gains : CascadeGains, optional
+        Loop gains; :class:`CascadeGains` defaults.
+    """
+
+    def __init__(self, model: Quadrotor, gains: CascadeGains | None = None) -> None:
+        self.model = model
+        self.gains = gains or CascadeGains()
+        self._inertia = np.asarray(model.params.inertia)
+        self._kp_pos, self._kd_pos = np.asarray(self.gains.kp_pos), np.asarray(self.gains.kd_pos)
+        self._kp_att, self._kd_att = np.asarray(self.gains.kp_att), np.asarray(self.gains.kd_att)
+
+    def __call__(self, x: ArrayLike, pos_des: ArrayLike, vel_des: ArrayLike = (0.0, 0.0, 0.0),
+                 acc_des: ArrayLike = (0.0, 0.0, 0.0),
+                 yaw_des: float = 0.0, yaw_rate_des: float = 0.0) -> np.ndarray:
+        """Rotor forces (N, shape (4,)) that track a position reference.
+
+        Desired acceleration (5.13) with feed-forward:
+        ``a_des = a_tr + K_d (v_tr - v) + K_p e_p``, where ``e_p = x_tr - x``
+        (``"full"``), or its part normal to the path, ``e_p - (e_p . t) t``
+        with ``t = v_tr / |v_tr|`` (``"cross_track"``, (5.18a); the normal and
+        binormal of (5.18a) span exactly the plane normal to ``t``). Hover
+        (5.15) is the case ``vel_des = acc_des = 0``.
+        """
+        x = np.asarray(x, dtype=float)
+        e_p = np.asarray(pos_des, dtype=float) - x[0:3]
+        vel_des = np.asarray(vel_des, dtype=float)
+        if self.gains.path_error == "cross_track":
+            speed = np.linalg.norm(vel_des)
+            if speed > 1e-6:
+                tangent = vel_des / speed
+                e_p = e_p - (e_p @ tangent) * tangent
+        acc = np.asarray(acc_des, dtype=float) + self._kd_pos * (vel_des - x[3:6]) + self._kp_pos * e_p
+        return self.from_acceleration(x, acc, yaw_des, yaw_rate_des)
+
+    def from_acceleration(self, x: ArrayLike, acc_des: ArrayLike, yaw_des: float = 0.0,
+                          yaw_rate_des: float = 0.0) -> np.ndarray:
+        """Rotor forces (N, shape (4,)) that realise a desired acceleration (m/s^2).
+
+        Thrust and desired attitude by :func:`desired_attitude`, then the
+        attitude PD (5.11) with ``p_des = q_des = 0``, ``r_des = yaw_rate_des``
+        (5.17), scaled by the inertia and with the gyroscopic term cancelled so
+        that the gains are those of :class:`CascadeGains`:
+        ``u2 = I (K_p e_angle + K_d e_rate) + w x (I w)``.
+        With ``compensate_tilt`` the thrust is ``u1 / (cos(roll) cos(pitch))``,
+        so its vertical part is the commanded one when tilted; the thesis'
+        ``u1 = m (g + a_z)`` sags by ``m g (1 - cos(tilt))``, which the position
+        loop then has to correct.
+        """
+        x = np.asarray(x, dtype=float)
+        params = self.model.params
+        roll_des, pitch_des, u1 = desired_attitude(acc_des, yaw_des, params.mass, params.g, self.gains.tilt_max)
+        if self.gains.compensate_tilt:
+            # Floored at the tilt limit so a tumbling vehicle is not sent full thrust.
+            u1 = u1 / max(np.cos(x[6]) * np.cos(x[7]), np.cos(self.gains.tilt_max) ** 2)
+        e_angle = np.array([roll_des - x[6], pitch_des - x[7], _wrap(yaw_des - x[8])])
+        omega = x[9:12]
+        e_rate = np.array([0.0, 0.0, yaw_rate_des]) - omega
+        u2 = self._inertia * (self._kp_att * e_angle + self._kd_att * e_rate)
+        u2 = u2 + np.cross(omega, self._inertia * omega)
+        return np.asarray(self.model.mix(u1, u2), dtype=float).ravel()
