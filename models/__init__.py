@@ -8,22 +8,52 @@ from .constraint import Constraint
 from .discretise import double_integrator, euler, euler_matrices, rk4, zoh, zoh_matrices
 from .fixed_wing import FixedWing, FixedWingParams
 from .ground_target import GroundTarget, GroundTargetParams
+from .min_snap import Trajectory, allocate_durations, circle, diamond, helix, line, min_snap, rectangle
+from .projectile import EngagementResult, ProjectileParams, launch, pn_guidance, projectile_step, simulate_engagement
+from .quadrotor import Quadrotor, QuadrotorParams, allocation_matrix, euler_rates, rotation_matrix
+from .quadrotor_control import CascadeGains, QuadrotorController, desired_attitude
 from .terrain import Hill, Terrain, smooth_hills
+from .wind import GustParams, coloured_noise, gust_velocity
 
 __all__ = [
     "AgileTarget",
     "AgileTargetParams",
+    "CascadeGains",
     "Constraint",
+    "EngagementResult",
     "FixedWing",
     "FixedWingParams",
     "GroundTarget",
     "GroundTargetParams",
+    "GustParams",
     "Hill",
+    "ProjectileParams",
+    "Quadrotor",
+    "QuadrotorController",
+    "QuadrotorParams",
     "Terrain",
+    "Trajectory",
+    "allocate_durations",
+    "allocation_matrix",
+    "circle",
+    "coloured_noise",
+    "desired_attitude",
+    "diamond",
     "double_integrator",
     "euler",
     "euler_matrices",
+    "euler_rates",
+    "gust_velocity",
+    "helix",
+    "launch",
+    "line",
+    "min_snap",
+    "pn_guidance",
+    "projectile_step",
+    "rectangle",
     "rk4",
+    "rotation_matrix",
+    "simulate_engagement",
     "smooth_hills",
     "zoh",
     "zoh_matrices",
