@@ -88,7 +88,10 @@ def _qp_options(backend: Backend) -> dict[str, Any]:
     """Quiet options for the QP solver inside ``sqpmethod``."""
     quiet: dict[str, dict[str, Any]] = {
         "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
-        "hpipm": {"hpipm": {"warm_start": 0}},
+        # hpipm's default residuals leave the SQP step too inexact: on the canonical
+        # NMPC problem the line search then fails; 1e-9 converges.
+        "hpipm": {"hpipm": {"mode": "balance", "iter_max": 20, "res_g_max": 1e-9, "res_b_max": 1e-9,
+                            "res_d_max": 1e-9, "res_m_max": 1e-9}},
         "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True,
                           "max_iter": 10000},
                  "warm_start_primal": True, "warm_start_dual": True},
@@ -109,7 +112,8 @@ def solver_options(backend: Backend | str, equality: Sequence[bool] | None = Non
         structure detection and ignored by the other plugins.
     warm_start : bool
         Build for a primal-dual initial guess (IPOPT's warm-start point with
-        small bound pushes, so the guess is not pushed back into the interior).
+        small bound pushes, so the guess is not pushed back into the interior,
+        and the adaptive barrier update).
 
     Returns
     -------
@@ -122,9 +126,11 @@ def solver_options(backend: Backend | str, equality: Sequence[bool] | None = Non
         opts = {**common, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": b.max_iter,
                 "ipopt.max_cpu_time": b.max_cpu_time, "ipopt.tol": b.tol}
         if warm_start:
+            # Measured on the canonical NMPC closed loop: the adaptive barrier update
+            # needs a third of the iterations of the monotone one from a shifted guess.
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
                          "ipopt.warm_start_slack_bound_push": 1e-9,
-                         "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-4})
+                         "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_strategy": "adaptive"})
     elif b.name == "fatrop":
         if equality is None:
             raise ValueError("equality: fatrop needs one equality flag per constraint row")

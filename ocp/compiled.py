@@ -183,7 +183,10 @@ class CompiledOpti:
             res = solver(x0=x0, p=p, lbg=lbg, ubg=ubg, lam_g0=lam0)
             stats = solver.stats()
             x, lam_g, cost = res["x"].full().ravel(), res["lam_g"].full().ravel(), float(res["f"])
-            success, status = bool(stats.get("success", False)), str(stats.get("return_status", "unknown"))
+            status = stats.get("return_status", "unknown")
+            if not isinstance(status, str):  # fatrop reports an integer flag
+                status = str(stats.get("unified_return_status", status))
+            success = bool(stats.get("success", False))
             iterations = int(stats.get("iter_count", 0))
         except RuntimeError as err:
             log.warning("%s solve raised: %s", self.backend.name, err.args[0].splitlines()[0])
