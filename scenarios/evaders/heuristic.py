@@ -71,7 +71,7 @@ class HeuristicEvasion:
     ``-a_flee e_uav`` for ``escape_time``; and by a side-step ``a_sidestep r``
     from ``t_sidestep`` for ``sidestep_time``, ``r`` a random unit vector
     (``randn`` normalised). The speed clip (5.20b) is applied by the governor
-    :func:`~scenarios.behaviours.base.limit_speed`.
+    :func:`~scenarios.evaders.base.limit_speed`.
     """
 
     def __init__(self, params: HeuristicEvasionParams | None = None) -> None:

@@ -1,6 +1,6 @@
 """Evader behaviours: rules that output a desired acceleration (SPEC 2.4, 3.4; thesis 3.5, 5.4, 5.8).
 
-Every behaviour keeps the :class:`~scenarios.behaviours.base.Behaviour`
+Every behaviour keeps the :class:`~scenarios.evaders.base.Behaviour`
 contract, ``reset(rng)`` then ``behaviour(t, own_pos, own_vel, pursuers_pos,
 pursuers_vel) -> (3,)``, and can be built by name from a scenario's options
 with :func:`build_behaviour`.
