@@ -18,10 +18,10 @@ predicted target trajectory, the weights (adapted online, 7.8's ``Q_p, R_u,
 Q_f``), the input box, the speed limit and the objective scale, and compiled to
 one nlpsol (:class:`ocp.compiled.CompiledOpti`). For fatrop's structure
 detection the variables are declared stage by stage (``x0, u0, x1, u1, ...``),
-each stage's constraints start with its dynamics, and the objective is divided
-by the cost of the initial guess so that it is near 1 (fatrop's absolute
-tolerances otherwise stall it or stop it early). Each solve is warm started
-from the previous solution shifted by one stage, primal and dual.
+each stage's constraints start with its dynamics, and (for fatrop) the
+objective is divided by the cost of the initial guess so that it is near 1
+(see ``NMPCParams.scale_objective``). Each solve is warm started from the
+previous solution shifted by one stage, primal and dual.
 """
 from __future__ import annotations
 
@@ -58,11 +58,19 @@ class NMPCParams(TrackingProblem):
         Penalty on ``sum(s)`` of the soft terminal constraint (> 0).
     backend : Backend or str
         NLP backend, see :mod:`ocp.backend` (``"sqpmethod:hpipm"`` picks the QP solver).
+    scale_objective : bool or None
+        Divide the objective by the cost of the initial guess (floored at 1).
+        ``None`` (default) scales for fatrop only: its tolerances need an
+        objective near 1, while IPOPT scales the problem itself and the SQP
+        tolerances are absolute, so shrinking the objective loosens them
+        (measured on the canonical loop: cold IPOPT then off by 2e-3 in ``u``,
+        qrqp stopping 1.3 % above the optimum).
     """
 
     soft_terminal: bool = False
     terminal_penalty: float = 1e3
     backend: Backend | str = "ipopt"
+    scale_objective: bool | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -70,6 +78,8 @@ class NMPCParams(TrackingProblem):
             raise ValueError(f"soft_terminal: must be true or false, got {self.soft_terminal!r}")
         object.__setattr__(self, "terminal_penalty", positive("terminal_penalty", self.terminal_penalty))
         object.__setattr__(self, "backend", as_backend(self.backend))
+        if self.scale_objective is not None and not isinstance(self.scale_objective, bool):
+            raise ValueError(f"scale_objective: must be true, false or None, got {self.scale_objective!r}")
 
 
 def _weights(weights: TrackingWeights | ArrayLike | None, default: TrackingWeights) -> np.ndarray:
@@ -142,6 +152,7 @@ class NMPC:
         outputs = [Umat, Xmat, J] + ([S] if S is not None else [])
         self._compiled = CompiledOpti(opti, parameters, decision, outputs, p.backend)
         self._shift_g = self._dual_shift(rows)
+        self._scaled = p.backend.name == "fatrop" if p.scale_objective is None else p.scale_objective
         self._previous: tuple[Raw, float] | None = None
 
     def _dual_shift(self, rows: dict[tuple[str, int], np.ndarray]) -> np.ndarray:
@@ -224,7 +235,7 @@ class NMPC:
         vmax = positive("v_max", p.v_max if v_max is None else v_max)
         x_guess, lam_unscaled = self._guess(x0, lo, hi)
         Xg, Ug, _ = self._split(x_guess)
-        scale = 1.0 / max(float(self._cost(Xg[:, :3].T, Ug.T, R.T, w)), 1.0)
+        scale = 1.0 / max(float(self._cost(Xg[:, :3].T, Ug.T, R.T, w)), 1.0) if self._scaled else 1.0
         lam = None if lam_unscaled is None else lam_unscaled * scale
         raw = self._compiled.solve([x0, R.T, w, lo, hi, vmax, scale], x_guess, lam)
         usable = raw.success and np.all(np.isfinite(raw.x)) and np.all(np.isfinite(raw.lam_g))
