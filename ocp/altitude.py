@@ -101,9 +101,9 @@ class AltitudeParams:
     sigma_max: float = 0.06  # rad
     lambda_a: float = 1e4  # m^2
     lambda_v: float = 1.0  # s^2
-    w_band: float = 1e4  # 1/m, 1/m^2 (cost units m^2)
+    w_band: float = 1e3  # 1/m, 1/m^2 (cost units m^2)
     middle_term: str = "fpa"
-    backend: Backend | str = "ipopt"
+    backend: Backend | str = Backend(tol=1e-10)
 
     def __post_init__(self) -> None:
         if isinstance(self.N, bool) or not isinstance(self.N, (int, np.integer)) or self.N < 1:
@@ -215,18 +215,17 @@ class AltitudeOCP:
         """Forget the previous solution: the next solve starts cold."""
         self._previous = None
 
-    def _guess(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """Primal (and dual) guess: the previous solution shifted, or coasting."""
+    def _guess(self, x0: np.ndarray, z_d: float, h: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """Primal (and dual) guess: the previous solution shifted, or coasting with feasible slacks."""
         N, stride, lo, hi = self.params.N, 3, *self.params.uz
         prev = self._previous
         if prev is None:
-            values: list[np.ndarray] = []
-            x = x0
-            for _ in range(N):
-                values += [x, np.zeros(1)]
-                x = self._F @ x
-            values += [x, np.zeros(N)]
-            return self._compiled.pack(values), None
+            states, values = [x0], []
+            for k in range(N):
+                states.append(self._F @ states[k])
+                values += [states[k], np.zeros(1)]
+            slack = [max(abs(x[0] - z_d) - h, 0.0) for x in states[1:]]
+            return self._compiled.pack(values + [states[N], np.array(slack)]), None
         x = prev.x[self._shift_x]
         x_N, u_last = prev.x[N * stride:N * stride + 2], prev.x[(N - 1) * stride + 2]
         x[N * stride:N * stride + 2] = self._F @ x_N + self._G[:, 0] * u_last
@@ -273,7 +272,7 @@ class AltitudeOCP:
                   val.nonnegative("v_xy", v_xy), val.nonnegative("d", d)]
         if not warm_start:
             self.reset()
-        x_guess, lam = self._guess(x0)
+        x_guess, lam = self._guess(x0, values[2], values[3])
         raw = self._compiled.solve(values, x_guess, lam)
         usable = raw.success and np.all(np.isfinite(raw.x)) and np.all(np.isfinite(raw.lam_g))
         self._previous = raw if usable else None
