@@ -8,34 +8,45 @@ never integrates anything itself.
 """
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from abc import ABC, abstractmethod
 
 import numpy as np
+
+from solvers.observation import Observation
 
 SPEED_EPS = 1e-9  # m/s: below this a velocity has no direction
 
 
-@runtime_checkable
-class Behaviour(Protocol):
+class BehaviourBase(ABC):
     """An evader's decision rule.
 
     ``reset(rng)`` draws everything random for one run (seeded, SPEC: no global
-    ``np.random``) and must be called before the first decision; the call is
-    then a pure function of its arguments, so runs replay exactly.
+    ``np.random``) and must be called before the first decision; the call
+    ``behaviour(t, own_pos, own_vel, pursuers_pos, pursuers_vel)`` is then a
+    pure function of its arguments, so runs replay exactly. ``command(obs)``
+    is the same decision on the engine's :class:`~solvers.observation.Observation`
+    (the protocol of :mod:`scenarios.behaviours`): the pursuers are the
+    observation's active opponents.
     """
 
     def reset(self, rng: np.random.Generator) -> None:
-        ...
+        """Draw this run's random choices; the default has none."""
 
+    @abstractmethod
     def __call__(self, t: float, own_pos: np.ndarray, own_vel: np.ndarray,
                  pursuers_pos: np.ndarray, pursuers_vel: np.ndarray) -> np.ndarray:
-        ...
+        """Desired world-frame acceleration, m/s^2, shape (3,)."""
+
+    def command(self, obs: Observation) -> np.ndarray:
+        """:meth:`__call__` on an observation."""
+        active = obs.opponent_active
+        return self(obs.t, obs.position, obs.velocity, obs.opponent_pos[active], obs.opponent_vel[active])
 
 
 def as_pursuers(pursuers_pos: np.ndarray, pursuers_vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pursuer positions and velocities as ``(n, 3)`` float arrays (a single ``(3,)`` allowed)."""
-    pos = np.atleast_2d(np.asarray(pursuers_pos, dtype=float))
-    vel = np.atleast_2d(np.asarray(pursuers_vel, dtype=float))
+    """Pursuer positions and velocities as ``(n, 3)`` float arrays (one ``(3,)`` or none allowed)."""
+    pos, vel = (np.asarray(a, dtype=float) for a in (pursuers_pos, pursuers_vel))
+    pos, vel = (a.reshape(0, 3) if a.size == 0 else np.atleast_2d(a) for a in (pos, vel))
     if pos.shape[1:] != (3,) or vel.shape != pos.shape:
         raise ValueError(f"pursuers_pos, pursuers_vel: must both have shape (n, 3), got {pos.shape}, {vel.shape}")
     return pos, vel
@@ -46,8 +57,8 @@ def nearest(own_pos: np.ndarray, pursuers_pos: np.ndarray) -> tuple[np.ndarray, 
 
     Returns a zero displacement and ``inf`` when there is no pursuer.
     """
-    pos = np.atleast_2d(np.asarray(pursuers_pos, dtype=float))
-    if pos.size == 0:
+    pos = np.asarray(pursuers_pos, dtype=float).reshape(-1, 3)
+    if pos.shape[0] == 0:
         return np.zeros(3), float("inf")
     disp = pos - np.asarray(own_pos, dtype=float)
     dist = np.linalg.norm(disp, axis=1)
@@ -71,9 +82,11 @@ def limit_speed(vel: np.ndarray, acc: np.ndarray, v_max: float, k_speed: float) 
     acceleration, so the clip becomes a governor on its tangential part,
     ``a . e_v <= k_speed (v_max - |v|)``: it brakes above ``v_max`` and lets
     the speed approach ``v_max`` exponentially (rate ``k_speed``, 1/s) from
-    below. With explicit steps of ``dt <= 1 / k_speed`` the speed never
-    overshoots. It is dt-free, so it serves the rigid-body quadrotor, whose
-    plant has no speed limit of its own.
+    below. With explicit steps of ``dt <= 1 / k_speed`` only the normal part
+    ``a_n`` can push the speed past ``v_max``, by at most
+    ``a_n^2 dt / (2 k_speed v_max)`` (a few mm/s at the thesis' numbers). It is
+    dt-free, so it serves the rigid-body quadrotor, whose plant has no speed
+    limit of its own; the point-mass model's ``saturate`` clips exactly.
     """
     vel = np.asarray(vel, dtype=float)
     acc = np.asarray(acc, dtype=float)

@@ -7,7 +7,7 @@ import numpy as np
 
 from models import _validate as val
 
-from .base import as_pursuers, limit_speed, nearest, unit
+from .base import BehaviourBase, as_pursuers, limit_speed, nearest, unit
 
 PHASES = ("coast", "approach", "flee", "sidestep", "dive", "stall", "escape")
 
@@ -54,7 +54,7 @@ class HeuristicEvasionParams:
         object.__setattr__(self, "stall_time", (lo, hi))
 
 
-class HeuristicEvasion:
+class HeuristicEvasion(BehaviourBase):
     """The evasive quadrotor of thesis 5.4.
 
     With ``d_uav = x_a - x_q`` to the nearest pursuer (5.19a) and
@@ -104,9 +104,10 @@ class HeuristicEvasion:
     def phase(self, t: float, distance: float) -> str:
         """Which rule of the class docstring acts at time ``t`` (s) and range ``distance`` (m)."""
         p = self.params
+        stall_time = self._require_reset()
         tau = t - p.t_episode
         if tau >= 0.0:
-            ends = np.cumsum([p.dive_time, self.stall_time, p.escape_time])
+            ends = np.cumsum([p.dive_time, stall_time, p.escape_time])
             for name, end in zip(("dive", "stall", "escape"), ends):
                 if tau < end:
                     return name

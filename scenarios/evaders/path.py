@@ -12,6 +12,8 @@ import numpy as np
 from models import _validate as val
 from models.min_snap import Trajectory, circle, diamond, helix, line, rectangle
 
+from .base import BehaviourBase
+
 SHAPES: Mapping[str, Callable[..., Trajectory]] = MappingProxyType({
     "helix": helix, "diamond": diamond, "circle": circle, "rectangle": rectangle, "line": line,
 })
@@ -49,7 +51,7 @@ def validate_gains(kp: float, kd: float, t_start: float) -> None:
     val.finite("t_start", t_start)
 
 
-class PathFollowing:
+class PathFollowing(BehaviourBase):
     """Follow a reference: ``a = p_r'' + kd (p_r' - v) + kp (p_r - p)``, thesis (5.4c), (5.13).
 
     Evaluated at the reference time ``t - t_start``; the output is the desired
@@ -62,9 +64,6 @@ class PathFollowing:
     def __init__(self, reference: Reference, gains: PathGains | None = None) -> None:
         self.reference = reference
         self.gains = gains or PathGains()
-
-    def reset(self, rng: np.random.Generator) -> None:
-        """Nothing random."""
 
     def __call__(self, t: float, own_pos: np.ndarray, own_vel: np.ndarray,
                  pursuers_pos: np.ndarray, pursuers_vel: np.ndarray) -> np.ndarray:

@@ -8,6 +8,8 @@ import numpy as np
 
 from models import _validate as val
 
+from .base import BehaviourBase
+
 
 @dataclass(frozen=True)
 class ConstantVelocityParams:
@@ -48,7 +50,7 @@ class ClimbParams:
                 self.speed * math.sin(self.climb_angle))
 
 
-class VelocityHold:
+class VelocityHold(BehaviourBase):
     """Hold a velocity: ``a = k_v (v_ref - v)`` (m/s^2); from rest it ramps up.
 
     The first-order hold lets the vehicle's acceleration limits shape the
@@ -58,9 +60,6 @@ class VelocityHold:
     def __init__(self, params: ConstantVelocityParams | ClimbParams | None = None) -> None:
         self.params = params or ConstantVelocityParams()
         self._v_ref = np.asarray(self.params.velocity, dtype=float)
-
-    def reset(self, rng: np.random.Generator) -> None:
-        """Nothing random."""
 
     def __call__(self, t: float, own_pos: np.ndarray, own_vel: np.ndarray,
                  pursuers_pos: np.ndarray, pursuers_vel: np.ndarray) -> np.ndarray:

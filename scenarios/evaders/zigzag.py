@@ -8,7 +8,7 @@ import numpy as np
 
 from models import _validate as val
 
-from .base import unit
+from .base import BehaviourBase, unit
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,7 @@ class ZigZagParams:
         val.finite("t_start", self.t_start)
 
 
-class ZigZag:
+class ZigZag(BehaviourBase):
     """``a = k_v (speed - |v_xy|) t + s(t) a_lat n``, horizontal, thesis 3.5.3.
 
     ``t`` is the planar unit velocity, ``n`` its left normal, and
@@ -50,9 +50,6 @@ class ZigZag:
     def __init__(self, params: ZigZagParams | None = None) -> None:
         self.params = params or ZigZagParams()
         self._initial = np.array([math.cos(self.params.heading), math.sin(self.params.heading)])
-
-    def reset(self, rng: np.random.Generator) -> None:
-        """Nothing random."""
 
     def side(self, t: float) -> float:
         """``s(t)``, +1 (left) or -1 (right)."""
