@@ -22,9 +22,10 @@ problem is a convex QP in the decisions.
 
 Band. The band is soft, an exact L1 (plus L2) penalty on the slack ``s_k``:
 a UAV outside the band (at start-up, or after the target jumps) still gets a
-solution that steers it in as fast as the limits allow, and inside the band the
-constraint holds exactly whenever it can, since ``w_band`` exceeds its
-multiplier for any sensible ``h``.
+solution that steers it in as fast as the limits allow. The L1 part makes the
+band hold exactly whenever it can be held and ``w_band`` exceeds the band's
+multiplier, at most about ``2 (1 + lambda_a / d^2) h N`` (m) for a UAV at the
+band's edge: 400-600 with the defaults and ``h = 20 m``, below ``w_band = 1e3``.
 
 FPA limit. ``c_k = max(v_xy tan(sigma_max), |v_z| - a k dt)`` with ``v_xy`` the
 current planar speed, held over the horizon, and ``a`` the deceleration the
@@ -34,7 +35,9 @@ constraint is always feasible.
 
 Built once with parameters for ``z_a, v_z, z_d, h, v_xy, d``, compiled with
 :class:`ocp.compiled.CompiledOpti`, warm started from the previous solution
-shifted by one stage (primal and dual).
+shifted by one stage (primal and dual). :func:`altitude_stage_problem` gives the
+same problem as a :class:`~ocp.stage_problem.StageProblem` for the sampling
+reference.
 """
 from __future__ import annotations
 
@@ -42,6 +45,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -51,11 +55,15 @@ from models.discretise import zoh, zoh_matrices
 
 from .backend import Backend, as_backend
 from .compiled import CompiledOpti, Raw
+from .layout import Layout
 from .solution import Solution
+from .stage_problem import StageProblem
 
 log = logging.getLogger(__name__)
 
 MIDDLE_TERMS = ("fpa", "printed")
+# The parameter vector of the altitude StageProblem, in the order of AltitudeOCP.solve.
+ALTITUDE_LAYOUT = Layout([("z_a", 1), ("v_z", 1), ("z_d", 1), ("h", 1), ("v_xy", 1), ("d", 1)])
 # Floor of the UAV-target distance in the middle term, m: keeps 1/d^2 finite
 # when the UAV passes over the target at its own altitude (a collision anyway).
 D_FLOOR = 1.0
@@ -89,8 +97,11 @@ class AltitudeParams:
     middle_term : str
         ``"fpa"`` (default) or ``"printed"``, see the module docstring.
     backend : Backend or str
-        ``"ipopt"`` (default) or ``"sqpmethod"`` with ``qrqp`` or ``osqp``; see
-        :mod:`ocp.backend`. The slacks are declared after the stages, which the
+        ``"ipopt"`` or ``"sqpmethod"`` with ``qrqp`` or ``osqp``; see
+        :mod:`ocp.backend`. The default is IPOPT with ``tol = 1e-10``: without a
+        control penalty (6.16) is nearly flat along the timing of the braking
+        manoeuvre, and at ``1e-8`` IPOPT stops up to ``1e-3`` m/s^2 away from
+        the optimum there. The slacks are declared after the stages, which the
         structure-exploiting fatrop and hpipm cannot take (30-odd variables do
         not need them).
     """
@@ -126,6 +137,21 @@ class AltitudeParams:
             raise ValueError("backend: must be ipopt or sqpmethod with qrqp or osqp (the band slacks "
                              f"break the stage structure fatrop and hpipm need), got {chosen}")
         object.__setattr__(self, "backend", backend)
+
+
+def _stage_cost(z: Any, v: Any, z_d: Any, d: Any, params: AltitudeParams) -> Any:
+    """One stage of (6.16): ``(z_d - z)^2 + lambda_a m + lambda_v v^2`` (m^2), see the module docstring."""
+    e2 = (z_d - z) ** 2
+    dist2 = ca.fmax(d, D_FLOOR) ** 2
+    middle = e2 / dist2 if params.middle_term == "fpa" else (dist2 - e2) / dist2
+    return e2 + params.lambda_a * middle + params.lambda_v * v**2
+
+
+def _speed_limit(v_z: Any, v_xy: Any, k: int, params: AltitudeParams) -> Any:
+    """``c_k``, the bound on ``|v_z|`` at stage ``k >= 1`` (m/s): the FPA limit, or the fastest recovery to it."""
+    lo, hi = params.uz
+    decel = ca.if_else(v_z > 0, -lo, hi)
+    return ca.fmax(v_xy * math.tan(params.sigma_max), ca.fabs(v_z) - decel * k * params.dt)
 
 
 class AltitudeOCP:
@@ -166,7 +192,6 @@ class AltitudeOCP:
             opti.subject_to(expr)
             self._rows[group, k] = np.arange(start, opti.ng)
 
-        decel = ca.if_else(v_z > 0, -lo, hi)
         stage_costs = []
         for k in range(N):
             constrain("dynamics", k, X[k + 1] == step(X[k], U[k], p.dt))
@@ -177,12 +202,9 @@ class AltitudeOCP:
             constrain("band_hi", k, z - z_d - S[k] <= h)
             constrain("band_lo", k, z - z_d + S[k] >= -h)
             constrain("slack", k, S[k] >= 0)
-            limit = ca.fmax(v_xy * math.tan(p.sigma_max), ca.fabs(v_z) - decel * (k + 1) * p.dt)
+            limit = _speed_limit(v_z, v_xy, k + 1, p)
             constrain("speed", k, opti.bounded(-limit, v, limit))
-            e2 = (z_d - z) ** 2
-            dist2 = ca.fmax(d, D_FLOOR) ** 2
-            middle = e2 / dist2 if p.middle_term == "fpa" else (dist2 - e2) / dist2
-            stage_costs.append(e2 + p.lambda_a * middle + p.lambda_v * v**2)
+            stage_costs.append(_stage_cost(z, v, z_d, d, p))
         J = ca.sum1(ca.vertcat(*stage_costs))
         opti.minimize(J + p.w_band * ca.sum1(S + S**2))
         Umat, Xmat = ca.horzcat(*U), ca.horzcat(*X)
@@ -294,3 +316,33 @@ def solve_altitude(z_a: float, v_z: float, *, z_d: float, h: float, v_xy: float,
     :class:`AltitudeParams` ``()``.
     """
     return AltitudeOCP(params).solve(z_a, v_z, z_d=z_d, h=h, v_xy=v_xy, d=d)
+
+
+def altitude_stage_problem(params: AltitudeParams | None = None) -> StageProblem:
+    """The altitude problem as a :class:`~ocp.stage_problem.StageProblem` over the whole plan.
+
+    The control is the plan ``u = [u_0 .. u_{N-1}]`` (m/s^2), the states are
+    eliminated (single shooting of the same ZOH), the parameters are
+    :data:`ALTITUDE_LAYOUT` and there is no adversary. The band slack is
+    minimised out in closed form, ``s_k = max(0, |z_k - z_d| - h)``, so the cost
+    at any plan equals :class:`AltitudeOCP`'s objective at its best slacks;
+    ``g <= 0`` holds the FPA speed limits and the ``u_z`` box, the same rows as
+    the Opti form.
+    """
+    p_ = params or AltitudeParams()
+    N, (lo, hi) = p_.N, p_.uz
+    u, w, p = ca.SX.sym("u", N), ca.SX.sym("w", 0), ca.SX.sym("p", ALTITUDE_LAYOUT.size)
+    f = ALTITUDE_LAYOUT.split(p)
+    step = zoh(1)
+    x, J, rows = ca.vertcat(f["z_a"], f["v_z"]), 0, []
+    for k in range(N):
+        x = step(x, u[k], p_.dt)
+        s = ca.fmax(0, ca.fabs(x[0] - f["z_d"]) - f["h"])
+        J += _stage_cost(x[0], x[1], f["z_d"], f["d"], p_) + p_.w_band * (s + s**2)
+        c = _speed_limit(f["v_z"], f["v_xy"], k + 1, p_)
+        rows += [x[1] - c, -x[1] - c]
+    cost = ca.Function("altitude_cost", [u, w, p], [J], ["u", "w", "p"], ["J"])
+    g = ca.Function("altitude_constraints", [u, p], [ca.vertcat(*rows, lo - u, u - hi)], ["u", "p"], ["g"])
+    box = ca.Function("altitude_box", [p], [ca.DM.ones(N) * lo, ca.DM.ones(N) * hi], ["p"], ["u_lb", "u_ub"])
+    return StageProblem(name="altitude", nu=N, nw=0, layout=ALTITUDE_LAYOUT, cost=cost, outer="min",
+                        inner=None, constraints=g, box=box)

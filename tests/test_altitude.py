@@ -9,7 +9,7 @@ import pytest
 
 from models.discretise import zoh_matrices
 from models.fixed_wing import FixedWingParams
-from ocp.altitude import AltitudeOCP, AltitudeParams, solve_altitude
+from ocp.altitude import ALTITUDE_LAYOUT, AltitudeOCP, AltitudeParams, altitude_stage_problem, solve_altitude
 from ocp.altitude_laws import (
     FPAParams,
     ImageSizeParams,
@@ -347,3 +347,42 @@ def test_factory_builds_each_law_with_its_parameters():
     assert isinstance(altitude_law("option3", z_d=300.0), Option3)
     assert isinstance(altitude_law("image_size", x_sw=5.0), ImageSizePD)
     assert isinstance(altitude_law("option1"), Option1)
+
+
+def test_stage_problem_agrees_with_ocp(rng):
+    """The single-shooting StageProblem has the OCP's optimum: same cost, feasible, not beaten nearby."""
+    params = AltitudeParams(N=6, dt=1.0)
+    values = dict(z_a=270.0, v_z=0.3, z_d=300.0, h=20.0, v_xy=30.0, d=700.0)
+    sol = AltitudeOCP(params).solve(values["z_a"], values["v_z"], z_d=values["z_d"], h=values["h"],
+                                    v_xy=values["v_xy"], d=values["d"])
+    problem = altitude_stage_problem(params)
+    p = ALTITUDE_LAYOUT.pack(values)
+    u_star = sol.U[:, 0]
+    phi_star = float(problem.phi_batch(u_star, np.zeros((1, 0)), p)[0, 0])
+    assert phi_star == pytest.approx(sol.cost, rel=1e-7)
+    assert problem.violation(u_star, p)[0] < 1e-6
+    lb, ub = problem.bounding_box(p)
+    candidates = np.clip(u_star + 0.05 * rng.standard_normal((400, params.N)), lb, ub)
+    feasible = candidates[problem.violation(candidates, p) <= 0.0]
+    assert len(feasible) > 20
+    assert problem.phi_batch(feasible, np.zeros((1, 0)), p).min() >= phi_star - 1e-6
+
+
+def test_ocp_closed_loop_enters_band_and_stays():
+    """ch4-fpa-options with the OCP as the altitude law: in the band, never steeper than sigma_max."""
+    params = AltitudeParams(N=10, dt=1.0)
+    ocp = AltitudeOCP(params)
+    F, G = zoh_matrices(1, params.dt)
+    speed, steps = 40.0, 160
+    x = np.zeros((steps + 1, 2))
+    x[0] = [50.0, 0.0]
+    for k in range(steps):
+        sol = ocp.solve(*x[k], z_d=300.0, h=20.0, v_xy=speed, d=math.hypot(500.0, x[k, 0]))
+        assert sol.success
+        x[k + 1] = F @ x[k] + G[:, 0] * sol.u[0]
+    assert np.all(np.abs(np.arctan2(x[:, 1], speed)) <= SIGMA_MAX + 1e-8)
+    inside = np.abs(x[:, 0] - 300.0) <= 20.0
+    k_in = int(np.argmax(inside))
+    assert inside[k_in] and np.all(inside[k_in:])
+    assert k_in <= math.ceil(230.0 / (speed * math.tan(SIGMA_MAX))) + 1  # climbs at the FPA limit
+    assert abs(x[-1, 0] - 300.0) < 1e-3
