@@ -1,0 +1,63 @@
+"""From a validated :class:`~scenarios.config.Scenario` to a runnable :class:`~scenarios.engine.ClosedLoop`.
+
+Randomness: the scenario seed spawns three independent streams (sensing,
+UAVs, targets), each spawning one per agent, so adding a target does not
+change the UAVs' streams and every component gets its own generator.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from solvers.receding_horizon import RecedingHorizonDriver, SafeHold
+
+from . import registry
+from .agents import DoubleIntegratorAgent
+from .config import Scenario, TargetSpec, UavSpec
+from .engine import ClosedLoop, ClosedLoopResult, Evader, Pursuer
+from .events import EventMonitor
+from .sensing import TargetSensor
+
+
+def _pursuer(spec: UavSpec, index: int, dt_ctrl: float, seq: np.random.SeedSequence) -> Pursuer:
+    entry = registry.UAV_MODELS[spec.model]
+    model = entry.build(spec.params)
+    agent = DoubleIntegratorAgent(spec.name, model, spec.pos, spec.vel, entry.project(model))
+    own, ref_seq = seq.spawn(2)
+    ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(own))
+    controller = registry.CONTROLLERS[spec.controller.type].build(spec.controller.params, ctx)
+    reference = None
+    if spec.driver.reference != "none":
+        ref_entry = registry.CONTROLLERS[spec.driver.reference]
+        ref_ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(ref_seq))
+        reference = ref_entry.build(ref_entry.params(), ref_ctx).solve
+    uy = spec.params.uy
+    hold = SafeHold(lateral_accel=max(-uy[0], uy[1]), vertical_gain=spec.driver.hold_vertical_gain)
+    driver = RecedingHorizonDriver(controller, hold, reference=reference, cpu_time_cap=spec.driver.cpu_time_cap)
+    return Pursuer(agent, driver)
+
+
+def _evader(spec: TargetSpec, index: int, dt_ctrl: float, seq: np.random.SeedSequence) -> Evader:
+    entry = registry.TARGET_MODELS[spec.model]
+    model = entry.build(spec.params)
+    agent = DoubleIntegratorAgent(spec.name, model, spec.pos, spec.vel, entry.project(model))
+    ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(seq))
+    return Evader(agent, registry.BEHAVIOURS[spec.behaviour.type].build(spec.behaviour.params, ctx))
+
+
+def build_loop(scenario: Scenario) -> ClosedLoop:
+    """The closed loop of ``scenario``, every component freshly built and seeded."""
+    sensing, uav_seqs, target_seqs = np.random.SeedSequence(scenario.seed).spawn(3)
+    pursuers = [_pursuer(s, i, scenario.dt_ctrl, q)
+                for i, (s, q) in enumerate(zip(scenario.uav, uav_seqs.spawn(len(scenario.uav))))]
+    evaders = [_evader(s, j, scenario.dt_ctrl, q)
+               for j, (s, q) in enumerate(zip(scenario.target, target_seqs.spawn(len(scenario.target))))]
+    sensor = TargetSensor(scenario.sensing, len(evaders), np.random.default_rng(sensing))
+    monitor = EventMonitor(scenario.events, scenario.arena, [s.name for s in scenario.uav],
+                           [s.name for s in scenario.target])
+    return ClosedLoop(pursuers, evaders, duration=scenario.duration, dt_ctrl=scenario.dt_ctrl,
+                      dt_sim=scenario.dt_sim, sensor=sensor, monitor=monitor)
+
+
+def run_scenario(scenario: Scenario) -> ClosedLoopResult:
+    """Build and run ``scenario``."""
+    return build_loop(scenario).run()

@@ -1,0 +1,77 @@
+"""Names a scenario file may use: models, controllers and behaviours.
+
+A scenario names a component by ``type`` (or ``model``); its other keys are the
+fields of the entry's parameter dataclass, validated by that dataclass. A
+chapter adds its controller or behaviour with one line in the tables below (or
+at run time, ``CONTROLLERS["mine"] = Entry(MyParams, build)``).
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from models import AgileTarget, AgileTargetParams, FixedWing, FixedWingParams, GroundTarget, GroundTargetParams
+
+from .behaviours import ConstantVelocity, ConstantVelocityParams
+from .pursuit import ProportionalNavigation, ProportionalNavigationParams, PurePursuit, PurePursuitParams
+
+
+@dataclass(frozen=True)
+class BuildContext:
+    """What a factory may use besides its parameters.
+
+    Attributes
+    ----------
+    index : int
+        The agent's index in its team.
+    model : object
+        The agent's built model (e.g. :class:`models.FixedWing`).
+    dt_ctrl : float
+        Control update interval, s.
+    rng : numpy.random.Generator
+        The component's own seeded stream.
+    """
+
+    index: int
+    model: Any
+    dt_ctrl: float
+    rng: np.random.Generator
+
+
+@dataclass(frozen=True)
+class Entry:
+    """A controller or behaviour: its parameter dataclass and ``build(params, ctx)``."""
+
+    params: type
+    build: Callable[[Any, BuildContext], Any]
+
+
+@dataclass(frozen=True)
+class ModelEntry:
+    """A vehicle model: its parameter dataclass, its class and the plant's state projection."""
+
+    params: type
+    build: Callable[[Any], Any]
+    project: Callable[[Any], Callable[[np.ndarray], np.ndarray] | None] = lambda model: None
+
+
+UAV_MODELS: dict[str, ModelEntry] = {
+    "fixed_wing": ModelEntry(FixedWingParams, FixedWing),
+}
+
+TARGET_MODELS: dict[str, ModelEntry] = {
+    "ground": ModelEntry(GroundTargetParams, GroundTarget, lambda model: model.follow_terrain),
+    "agile": ModelEntry(AgileTargetParams, AgileTarget),
+}
+
+CONTROLLERS: dict[str, Entry] = {
+    "pure_pursuit": Entry(PurePursuitParams, lambda p, ctx: PurePursuit(p, ctx.model, ctx.dt_ctrl)),
+    "pn": Entry(ProportionalNavigationParams, lambda p, ctx: ProportionalNavigation(p, ctx.model, ctx.dt_ctrl)),
+}
+
+BEHAVIOURS: dict[str, Entry] = {
+    "constant_velocity": Entry(ConstantVelocityParams, lambda p, ctx: ConstantVelocity(p)),
+}

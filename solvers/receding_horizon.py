@@ -1,0 +1,243 @@
+"""The receding-horizon driver: one controller, its fallback chain and its counters (SPEC 3).
+
+Every control update the driver asks its controller for a plan. Warm starting
+is the controller's own business; the driver owns what happens when a solve
+is unusable, i.e. reports ``success=False``, raises, returns a non-finite or
+misshaped control, or takes longer than the CPU-time cap. Then it falls back,
+in order, to
+
+1. the previous usable plan, shifted to the current time (while it lasts),
+2. a reference solution (a pluggable callable, e.g. the sampling reference),
+3. a safe hold: keep speed, level turn away from the nearest target.
+
+Each failure and each fallback is counted; :class:`DriverStats` is the tally.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ocp.solution import Solution
+
+from .observation import Observation
+
+log = logging.getLogger(__name__)
+
+SOURCES = ("controller", "previous_plan", "reference", "safe_hold")
+"""Where a command came from; the index is the code logged per step."""
+
+Reference = Callable[[Observation], Solution]
+
+
+class Controller(Protocol):
+    """What the driver needs of a pursuer's controller.
+
+    Attributes
+    ----------
+    plan_dt : float
+        Stage length of the returned plan ``U`` in s (the controller's own
+        prediction interval); a solution without ``U`` is a one-stage plan ``[u]``.
+    """
+
+    plan_dt: float
+
+    def solve(self, obs: Observation, time_limit: float | None = None) -> Solution:
+        """Plan from ``obs``; ``time_limit`` is the CPU-time budget in s (``None``: none).
+
+        Returns a :class:`~ocp.solution.Solution` whose ``u`` is the desired
+        world-frame acceleration (m/s^2, shape ``(3,)``); must not raise on
+        solver failure (the driver survives it anyway).
+        """
+        ...
+
+
+@dataclass(frozen=True)
+class SafeHold:
+    """Last-resort command: keep speed, level turn away from the nearest target.
+
+    ``u = s * a_lat * n_left + (-k_z v_z) e_z`` with ``n_left`` the horizontal
+    normal to the velocity and ``s = -1`` when the target lies to the left.
+    The plant's saturation then applies the airframe's limits.
+
+    Attributes
+    ----------
+    lateral_accel : float
+        Commanded normal acceleration, m/s^2 (the model's normal limit).
+    vertical_gain : float
+        ``k_z`` in 1/s; levels the flight path.
+    """
+
+    lateral_accel: float
+    vertical_gain: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("lateral_accel", "vertical_gain"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: must be > 0, got {value!r}")
+
+    def __call__(self, obs: Observation) -> np.ndarray:
+        v = obs.velocity
+        speed = math.hypot(v[0], v[1])
+        left = np.array([-v[1], v[0]]) / speed if speed > 1e-9 else np.array([0.0, 1.0])
+        j = obs.nearest_opponent()
+        side = 1.0
+        if j is not None and float(np.dot(obs.opponent_pos[j, :2] - obs.position[:2], left)) > 0:
+            side = -1.0
+        return np.array([*(side * self.lateral_accel * left), -self.vertical_gain * v[2]])
+
+
+@dataclass(frozen=True)
+class DriverStats:
+    """Counters of one driver over a run.
+
+    ``failures`` is the number of unusable solves, split by reason into
+    ``unsuccessful`` (``success=False``), ``exceptions``, ``nonfinite`` and
+    ``timeouts``; the fallbacks count which rung of the chain acted.
+    """
+
+    solves: int = 0
+    failures: int = 0
+    unsuccessful: int = 0
+    exceptions: int = 0
+    nonfinite: int = 0
+    timeouts: int = 0
+    previous_plan: int = 0
+    reference: int = 0
+    safe_hold: int = 0
+
+    @property
+    def fallbacks(self) -> int:
+        """Total number of fallback commands."""
+        return self.previous_plan + self.reference + self.safe_hold
+
+    def as_dict(self) -> dict[str, int]:
+        """The counters by name, ``fallbacks`` included."""
+        return {**asdict(self), "fallbacks": self.fallbacks}
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The outcome of one driver step.
+
+    Attributes
+    ----------
+    u : numpy.ndarray
+        Desired world-frame acceleration to hand to the plant, m/s^2, ``(3,)``.
+    source : str
+        One of :data:`SOURCES`.
+    solution : Solution
+        The solution ``u`` comes from: the controller's own, or one whose
+        ``status`` is ``"fallback:<source>"``.
+    cpu_time : float
+        CPU time of the controller's solve, s.
+    success : bool
+        Whether the controller's solve was usable.
+    """
+
+    u: np.ndarray
+    source: str
+    solution: Solution
+    cpu_time: float
+    success: bool
+
+
+def _unusable(sol: Solution) -> str | None:
+    """Why a solution cannot be applied, or ``None``."""
+    u = np.asarray(sol.u, dtype=float)
+    if u.shape != (3,) or not np.all(np.isfinite(u)):
+        return "nonfinite"
+    if not sol.success:
+        return "unsuccessful"
+    return None
+
+
+class RecedingHorizonDriver:
+    """Run one controller in a receding-horizon loop with the fallback chain.
+
+    Parameters
+    ----------
+    controller : Controller
+        The pursuer's planner.
+    hold : SafeHold
+        The last rung of the chain.
+    reference : callable, optional
+        ``reference(obs) -> Solution``, the second rung (skipped when ``None``).
+    cpu_time_cap : float, optional
+        Per-solve CPU-time budget in s, passed to the controller; a solve that
+        exceeds it counts as a failure (its plan is not used).
+    """
+
+    def __init__(self, controller: Controller, hold: SafeHold, *, reference: Reference | None = None,
+                 cpu_time_cap: float | None = None) -> None:
+        if cpu_time_cap is not None and not (math.isfinite(cpu_time_cap) and cpu_time_cap > 0):
+            raise ValueError(f"cpu_time_cap: must be > 0, got {cpu_time_cap!r}")
+        self.controller = controller
+        self.hold = hold
+        self.reference = reference
+        self.cpu_time_cap = cpu_time_cap
+        self._counts = dict.fromkeys(DriverStats.__dataclass_fields__, 0)
+        self._plan: tuple[float, Solution] | None = None
+
+    @property
+    def stats(self) -> DriverStats:
+        """A snapshot of the counters."""
+        return DriverStats(**self._counts)
+
+    def step(self, obs: Observation) -> Decision:
+        """One control update: solve, or fall back down the chain."""
+        self._counts["solves"] += 1
+        start = time.process_time()
+        try:
+            sol = self.controller.solve(obs, self.cpu_time_cap)
+            reason = _unusable(sol)
+        except Exception as exc:  # a controller bug must not end the run; it is counted
+            log.warning("controller raised at t = %.3f s: %s", obs.t, exc)
+            sol, reason = None, "exceptions"
+        cpu = time.process_time() - start
+        if reason is None and self.cpu_time_cap is not None and cpu > self.cpu_time_cap:
+            reason = "timeouts"
+        if reason is None:
+            self._plan = (obs.t, sol)
+            return Decision(np.asarray(sol.u, dtype=float), "controller", sol, cpu, True)
+        self._counts["failures"] += 1
+        self._counts[reason] += 1
+        log.debug("solve unusable at t = %.3f s (%s)", obs.t, reason)
+        source, fallback = self._fallback(obs)
+        self._counts[source] += 1
+        return Decision(np.asarray(fallback.u, dtype=float), source, fallback, cpu, False)
+
+    def _fallback(self, obs: Observation) -> tuple[str, Solution]:
+        shifted = self._shifted_plan(obs.t)
+        if shifted is not None:
+            return "previous_plan", shifted
+        if self.reference is not None:
+            try:
+                ref = self.reference(obs)
+                if _unusable(ref) is None:
+                    return "reference", ref.replace(status="fallback:reference")
+            except Exception as exc:  # the reference is a fallback: its failure falls further
+                log.warning("reference raised at t = %.3f s: %s", obs.t, exc)
+        u = self.hold(obs)
+        return "safe_hold", Solution(u=u, cost=math.nan, success=False, status="fallback:safe_hold",
+                                     iterations=0, solve_time=0.0)
+
+    def _shifted_plan(self, t: float) -> Solution | None:
+        """The last usable plan advanced to ``t``, or ``None`` once it has run out."""
+        if self._plan is None:
+            return None
+        t0, sol = self._plan
+        U = np.atleast_2d(sol.u) if sol.U is None else np.asarray(sol.U, dtype=float)
+        # The small slack keeps a stage boundary that float rounding puts just
+        # short of t from selecting the stage that has already ended.
+        k = int(math.floor((t - t0) / self.controller.plan_dt + 1e-9))
+        if k >= len(U) or not np.all(np.isfinite(U[k])):
+            return None
+        X = None if sol.X is None else np.asarray(sol.X)[k:]
+        return sol.replace(u=U[k].copy(), U=U[k:], X=X, success=False, status="fallback:previous_plan")
