@@ -31,15 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from models import _validate as val
-from solvers.observation import Observation
+
+from .evaders.base import BehaviourBase, as_pursuers, unit
 
 LAWS = ("away", "printed")
-_DIRECTION_EPS = 1e-9  # m or m/s: below this a vector has no direction
-
-
-def _unit(a: np.ndarray) -> np.ndarray:
-    n = float(np.linalg.norm(a))
-    return a / n if n > _DIRECTION_EPS else np.zeros(3)
 
 
 @dataclass(frozen=True)
@@ -72,8 +67,8 @@ class IntruderParams:
             raise ValueError(f"law: must be one of {', '.join(LAWS)}, got {self.law!r}")
 
 
-class Intruder:
-    """Facility-seeking, UAV-evading intruder of chapter 7.
+class Intruder(BehaviourBase):
+    """Facility-seeking, UAV-evading intruder of chapter 7 (a :class:`~scenarios.evaders.base.BehaviourBase`).
 
     Parameters
     ----------
@@ -83,9 +78,6 @@ class Intruder:
     def __init__(self, params: IntruderParams) -> None:
         self.params = params
         self._facility = np.asarray(params.facility, dtype=float)
-
-    def reset(self, rng: np.random.Generator) -> None:
-        """Nothing random to draw: the intruder is deterministic (kept for the behaviour protocol)."""
 
     def __call__(self, t: float, own_pos: np.ndarray, own_vel: np.ndarray,
                  pursuers_pos: np.ndarray, pursuers_vel: np.ndarray) -> np.ndarray:
@@ -100,10 +92,9 @@ class Intruder:
         """
         p = self.params
         x_q, v_q = np.asarray(own_pos, dtype=float), np.asarray(own_vel, dtype=float)
-        a = (p.cruise_speed * _unit(self._facility - x_q) - v_q) / p.tau
-        x_a = np.atleast_2d(np.asarray(pursuers_pos, dtype=float))
-        v_a = np.atleast_2d(np.asarray(pursuers_vel, dtype=float))
-        if x_a.size == 0:
+        a = (p.cruise_speed * unit(self._facility - x_q) - v_q) / p.tau
+        x_a, v_a = as_pursuers(pursuers_pos, pursuers_vel)
+        if x_a.shape[0] == 0:
             return a
         ranges = np.linalg.norm(x_q - x_a, axis=1)
         j = int(np.argmin(ranges))
@@ -112,13 +103,7 @@ class Intruder:
             return a
         if p.law == "printed":
             return a + p.k_p * (x_a[j] - x_q) + p.k_d * (v_a[j] - v_q)
-        e = _unit(x_q - x_a[j])
-        if not e.any():
-            # Coincident with the UAV: flee along the own velocity, else straight up.
-            e = _unit(v_q - v_a[j]) if np.linalg.norm(v_q - v_a[j]) > _DIRECTION_EPS else np.array([0.0, 0.0, 1.0])
+        # Coincident with the UAV: flee along the relative velocity, else straight up.
+        e = unit(x_q - x_a[j], unit(v_q - v_a[j], np.array([0.0, 0.0, 1.0])))
         d_dot = float(e @ (v_q - v_a[j]))
         return a + max(0.0, p.k_p * (p.threat_radius - d) - p.k_d * d_dot) * e
-
-    def command(self, obs: Observation) -> np.ndarray:
-        """The same law on an :class:`~solvers.observation.Observation` (the engine's call)."""
-        return self(obs.t, obs.position, obs.velocity, obs.opponent_pos, obs.opponent_vel)

@@ -65,6 +65,16 @@ def test_the_nearest_uav_is_the_one_evaded():
     np.testing.assert_allclose(a - a_goal, [-0.2 * 20.0, 0.0, 0.0], atol=1e-12)
 
 
+def test_coincident_with_the_uav_it_flees_along_the_relative_velocity_or_up():
+    x, v = np.array([0.0, 0.0, 10.0]), np.array([0.0, 1.0, 0.0])
+    a_goal = (2.0 * np.array([0.0, 1.0, 0.0]) - v) / 2.0
+    same_v = Intruder(PARAMS)(0.0, x, v, x[None], v[None])
+    np.testing.assert_allclose(same_v - a_goal, [0.0, 0.0, 0.2 * 30.0], atol=1e-12)
+    slower_uav = Intruder(PARAMS)(0.0, x, v, x[None], np.zeros((1, 3)))
+    # e along v_rel = +y, d_dot = 1 m/s: 0.2 * 30 - 0.6 * 1 = 5.4 m/s^2.
+    np.testing.assert_allclose(slower_uav - a_goal, [0.0, 5.4, 0.0], atol=1e-12)
+
+
 def test_without_a_pursuer_it_reaches_the_facility():
     x_q = np.array([0.0, 0.0, 10.0, 0.0, 0.0, 0.0])
     path = _fly(Intruder(PARAMS), x_q, np.array([1e4, 0.0, 0.0, 0.0, 0.0, 0.0]), 60.0)
