@@ -39,7 +39,7 @@ from models.discretise import zoh, zoh_matrices
 from .backend import Backend, as_backend
 from .compiled import CompiledOpti, Raw
 from .solution import Solution
-from .tracking import TrackingProblem, TrackingWeights, target_trajectory, tracking_cost
+from .tracking import TrackingProblem, TrackingWeights, target_trajectory, tracking_cost, weights_array
 
 log = logging.getLogger(__name__)
 
@@ -80,14 +80,6 @@ class NMPCParams(TrackingProblem):
         object.__setattr__(self, "backend", as_backend(self.backend))
         if self.scale_objective is not None and not isinstance(self.scale_objective, bool):
             raise ValueError(f"scale_objective: must be true, false or None, got {self.scale_objective!r}")
-
-
-def _weights(weights: TrackingWeights | ArrayLike | None, default: TrackingWeights) -> np.ndarray:
-    if weights is None:
-        return default.as_array()
-    if isinstance(weights, TrackingWeights):
-        return weights.as_array()
-    return TrackingWeights(*vector("weights", weights, 3)).as_array()
 
 
 class NMPC:
@@ -227,7 +219,7 @@ class NMPC:
         p = self.params
         x0 = vector("x0", x0, _NX)
         R = target_trajectory(target, p.N, p.dt)
-        w = _weights(weights, p.weights)
+        w = weights_array(weights, p.weights)
         lo = vector("u_min", p.u_min if u_min is None else u_min, 3)
         hi = vector("u_max", p.u_max if u_max is None else u_max, 3)
         if np.any(lo > hi):

@@ -143,3 +143,12 @@ def target_trajectory(target: ArrayLike | tuple[ArrayLike, ArrayLike], N: int, d
         raise ValueError(f"target: must be a finite ({N + 1}, 3) trajectory or a (pos, vel) tuple, "
                          f"got shape {traj.shape}")
     return traj
+
+
+def weights_array(weights: TrackingWeights | ArrayLike | None, default: TrackingWeights) -> np.ndarray:
+    """``[w_pos, w_u, w_final]`` from a :class:`TrackingWeights`, a 3-vector, or the default (validated)."""
+    if weights is None:
+        return default.as_array()
+    if isinstance(weights, TrackingWeights):
+        return weights.as_array()
+    return TrackingWeights(*vector("weights", weights, 3)).as_array()

@@ -11,13 +11,7 @@ from ocp.backend import Backend
 from ocp.nmpc import NMPC, NMPCParams, solve_nmpc
 from ocp.tracking import TrackingWeights, constant_velocity
 
-X0 = np.array([100.0, -50.0, 0.0, 0.0, 10.0, 0.0])
-
-
-def circle_target(t: float) -> tuple[np.ndarray, np.ndarray]:
-    """The canonical target: on ``[60 cos(0.1 t), 60 sin(0.1 t), 30]``."""
-    return (np.array([60 * np.cos(0.1 * t), 60 * np.sin(0.1 * t), 30.0]),
-            np.array([-6 * np.sin(0.1 * t), 6 * np.cos(0.1 * t), 0.0]))
+from canonical_problem import X0, circle_target
 
 
 def kkt_solution(x0: np.ndarray, R: np.ndarray, p: NMPCParams) -> tuple[np.ndarray, np.ndarray]:
