@@ -1,0 +1,265 @@
+"""The Opti/IPOPT form of a :class:`~ocp.stage_problem.StageProblem`, built once.
+
+With ``phi = sign * cost`` (so the outer player always minimises):
+
+- a closed-form inner optimum (``problem.closed_form``): ``min_u phi*(u)``
+  directly, ``phi*`` smooth by construction;
+- otherwise the epigraph (SPEC 3.1) ``min_{u, t} t`` subject to
+  ``phi(u, w_j) <= t`` on a fixed grid of directions ``w_j`` and on
+  ``n_slots`` exchange slots ``mask_k (phi(u, W_k) - t) <= 1 - mask_k``. The
+  slots are parameters, so adding a direction is setting a value, never a
+  rebuild. The exchange loop solves, finds the adversary's true best reply to
+  the current ``u`` (:class:`~ocp.adversary.AdversarySearch`), puts it in the
+  next slot and re-solves warm, until ``max_w phi(u, w) - t <= tol max(1, |t|)``.
+
+Every solve runs from a list of starts (the previous solution, primal and
+dual, and/or given guesses) and keeps the best candidate: feasible ones by
+worst-case ``phi``, otherwise the least violating. The starts themselves are
+candidates too, so a failed solve never returns something worse than its
+guess. Nothing raises on solver failure.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .adversary import AdversarySearch, directions
+from .backend import Backend
+from .compiled import CompiledOpti
+from .stage_problem import StageProblem
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class NLPResult:
+    """Outcome of :meth:`MinMaxNLP.solve`.
+
+    Attributes
+    ----------
+    u : numpy.ndarray
+        Chosen control, ``(nu,)``.
+    phi : float
+        Worst case ``max_w phi(u, w)`` (``phi = sign * cost``) at ``u``.
+    w : numpy.ndarray or None
+        The adversary's best reply at ``u`` (unit direction).
+    success : bool
+        Solver converged (and, for the epigraph, the exchange loop did).
+    status : str
+        Solver status of the chosen candidate, or ``"exchange_not_converged"``/``"start"``.
+    iterations : int
+        Solver iterations summed over every start and exchange round.
+    solve_time : float
+        Wall time of the whole solve, s.
+    violation : float
+        ``max(0, max g(u))`` at ``u``, in the constraints' own units.
+    rounds : int
+        Exchange rounds of the chosen candidate (1 for the closed form).
+    """
+
+    u: np.ndarray
+    phi: float
+    w: np.ndarray | None
+    success: bool
+    status: str
+    iterations: int
+    solve_time: float
+    violation: float
+    rounds: int
+
+
+@dataclass
+class _Candidate:
+    u: np.ndarray
+    phi: float
+    w: np.ndarray | None
+    violation: float
+    success: bool
+    status: str
+    rounds: int
+    x: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
+
+
+class MinMaxNLP:
+    """One stage problem as an Opti NLP compiled once; ``solve`` is called many times.
+
+    Parameters
+    ----------
+    problem : StageProblem
+    backend : Backend or str
+    n_grid : int
+        Fixed epigraph directions (ignored with a closed form).
+    n_slots : int
+        Exchange slots, the most directions the loop may add per solve.
+    n_dense : int
+        Grid size of the adversary's global search.
+    exchange_tol : float
+        Relative tolerance of the exchange loop.
+    feas_tol : float
+        Violation below which a candidate counts as feasible.
+    """
+
+    def __init__(self, problem: StageProblem, backend: Backend | str = "ipopt", *, n_grid: int = 16,
+                 n_slots: int = 10, n_dense: int = 720, exchange_tol: float = 1e-6,
+                 feas_tol: float = 1e-6) -> None:
+        self.problem = problem
+        self.exchange_tol, self.feas_tol = exchange_tol, feas_tol
+        self.epigraph = problem.nw > 0 and problem.closed_form is None
+        self.search = AdversarySearch(problem, n_dense) if problem.nw > 0 else None
+        opti = ca.Opti()
+        u = opti.variable(problem.nu)
+        p = opti.parameter(problem.layout.size)
+        g = problem.constraints(u, p)
+        self._ng_model = g.numel()
+        opti.subject_to(g <= 0)
+        sign = problem.sign
+        if self.epigraph:
+            self.n_slots = n_slots
+            t = opti.variable()
+            grid = directions(problem.nw, n_grid).T
+            opti.subject_to(sign * problem.cost(ca.repmat(u, 1, n_grid), grid, p).T <= t)
+            slots, mask = opti.parameter(problem.nw, n_slots), opti.parameter(n_slots)
+            phi_slots = sign * problem.cost(ca.repmat(u, 1, n_slots), slots, p).T
+            opti.subject_to(mask * (phi_slots - t) <= 1 - mask)
+            opti.minimize(t)
+            self._slot_rows = slice(opti.ng - n_slots, opti.ng)
+            self.compiled = CompiledOpti(opti, [p, slots, mask], [u, t], [u, t], backend)
+        else:
+            if problem.closed_form is not None:
+                phi = sign * problem.closed_form(u, p)[0]
+            else:
+                phi = sign * problem.cost(u, ca.DM.zeros(0, 1), p)
+            opti.minimize(phi)
+            self.n_slots = 0
+            self.compiled = CompiledOpti(opti, [p], [u], [u], backend)
+        self._previous: _Candidate | None = None
+
+    def reset(self) -> None:
+        """Forget the previous solution (the next solve is cold)."""
+        self._previous = None
+
+    # ------------------------------------------------------------------ evaluation
+    def worst_case(self, u: np.ndarray, p: np.ndarray, *, polish: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+        """``max_w phi(u, w)`` for rows of ``u`` and the adversary's replies (``None`` without adversary).
+
+        ``polish=False`` skips the Newton polish of the adversary search (screening only).
+        """
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        pr = self.problem
+        if pr.nw == 0:
+            return pr.sign * np.asarray(pr.cost(u.T, ca.DM.zeros(0, u.shape[0]), p)).ravel(), None
+        if pr.closed_form is not None:
+            value, w = pr.closed_form(u.T, p)
+            return pr.sign * np.asarray(value).ravel(), np.asarray(w).T
+        return self.search.worst(u, p, polish=polish)
+
+    def screen(self, p: np.ndarray, u: np.ndarray, k: int, min_separation: float) -> list[np.ndarray]:
+        """The ``k`` best feasible controls among rows of ``u`` by worst case, pairwise at least ``min_separation`` apart.
+
+        Used to pick multi-start points from boundary samples of a non-convex problem.
+        """
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        u = u[self.problem.violation(u, p) <= self.feas_tol]
+        if not u.shape[0]:
+            return []
+        phi, _ = self.worst_case(u, p, polish=False)
+        chosen: list[np.ndarray] = []
+        for i in np.argsort(phi):
+            if all(np.linalg.norm(u[i] - c) >= min_separation for c in chosen):
+                chosen.append(u[i])
+                if len(chosen) == k:
+                    break
+        return chosen
+
+    def _evaluate(self, u: np.ndarray, p: np.ndarray, success: bool, status: str, rounds: int,
+                  x: np.ndarray | None = None, lam_g: np.ndarray | None = None) -> _Candidate:
+        phi, w = self.worst_case(u, p)
+        viol = float(self.problem.violation(u, p)[0])
+        return _Candidate(u, float(phi[0]), None if w is None else w[0], viol, success, status, rounds, x, lam_g)
+
+    # ------------------------------------------------------------------ solving
+    def solve(self, p: np.ndarray, starts: Sequence[np.ndarray] = (), *, warm: bool = True) -> NLPResult:
+        """Solve from the previous solution (if ``warm``) and from each start; keep the best.
+
+        Parameters
+        ----------
+        p : numpy.ndarray
+            Parameter vector in ``problem.layout``.
+        starts : sequence of numpy.ndarray
+            Extra primal guesses for ``u`` (cold starts).
+        warm : bool
+            Use the previous solution, primal and dual, as a start.
+        """
+        clock = time.perf_counter()
+        p = np.asarray(p, dtype=float)
+        guesses: list[tuple[np.ndarray, _Candidate | None]] = []
+        if warm and self._previous is not None:
+            guesses.append((self._previous.u, self._previous))
+        guesses += [(np.asarray(s, dtype=float).ravel(), None) for s in starts]
+        if not guesses:
+            guesses.append((np.zeros(self.problem.nu), None))
+        candidates, iterations = [], 0
+        for u0, prev in guesses:
+            start = self._evaluate(u0, p, False, "start", 0)
+            candidates.append(start)
+            found, its = self._run(p, start, prev)
+            candidates.append(found)
+            iterations += its
+        best = self._pick(candidates)
+        if best.x is not None:
+            self._previous = best
+        return NLPResult(best.u, best.phi, best.w, best.success, best.status, iterations,
+                         time.perf_counter() - clock, best.violation, best.rounds)
+
+    def _pick(self, candidates: list[_Candidate]) -> _Candidate:
+        """The best feasible candidate, a solved one unless a start is better beyond round-off; else the least violating."""
+        feasible = [c for c in candidates if c.violation <= self.feas_tol and np.isfinite(c.phi)]
+        if not feasible:
+            return min(candidates, key=lambda c: (c.violation, not c.success))
+        best = min(feasible, key=lambda c: c.phi)
+        solved = [c for c in feasible if c.x is not None]
+        if solved:
+            best_solved = min(solved, key=lambda c: (c.phi, not c.success))
+            if best_solved.phi <= best.phi + 1e-9 * max(1.0, abs(best.phi)):
+                return best_solved
+        return best
+
+    def _run(self, p: np.ndarray, start: _Candidate, prev: _Candidate | None) -> tuple[_Candidate, int]:
+        """One start: a single solve (closed form) or the exchange loop (epigraph)."""
+        lam = None if prev is None else prev.lam_g
+        if not self.epigraph:
+            x0 = self.compiled.pack([start.u]) if prev is None else prev.x
+            raw = self.compiled.solve([p], x0, lam)
+            u = raw.outputs[0].ravel()
+            return self._evaluate(u, p, raw.success, raw.status, 1, raw.x, raw.lam_g), raw.iterations
+        slots = np.zeros((self.problem.nw, self.n_slots))
+        mask = np.zeros(self.n_slots)
+        k = 0
+        if prev is not None and prev.w is not None:
+            slots[:, 0], mask[0], k = prev.w, 1.0, 1
+        if lam is not None:
+            lam = lam.copy()
+            lam[self._slot_rows] = 0.0
+        x0 = self.compiled.pack([start.u, start.phi]) if prev is None else prev.x
+        iterations = 0
+        while True:
+            raw = self.compiled.solve([p, slots, mask], x0, lam)
+            iterations += raw.iterations
+            u, t = raw.outputs[0].ravel(), raw.outputs[1].item()
+            found = self._evaluate(u, p, raw.success, raw.status, k + 1, raw.x, raw.lam_g)
+            gap = found.phi - t
+            if not raw.success or gap <= self.exchange_tol * max(1.0, abs(t)):
+                return found, iterations
+            if k == self.n_slots:
+                log.debug("%s: exchange stopped with gap %.3g after %d rounds", self.problem.name, gap, k + 1)
+                found.success, found.status = False, "exchange_not_converged"
+                return found, iterations
+            slots[:, k], mask[k] = found.w, 1.0
+            k += 1
+            x0, lam = raw.x, raw.lam_g
