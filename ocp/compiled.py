@@ -76,7 +76,7 @@ def _permutation(symbols: Sequence[ca.MX], stacked: ca.MX, what: str) -> np.ndar
     offsets = np.cumsum([0] + [s.numel() for s in symbols])
     ids = [np.arange(offsets[i], offsets[i + 1], dtype=float).reshape(s.shape, order="F")
            for i, s in enumerate(symbols)]
-    perm = np.asarray(pack(*ids), dtype=float).ravel().astype(int) if stacked.numel() else np.zeros(0, int)
+    perm = pack.call([ca.DM(i) for i in ids])[0].full().ravel().astype(int)
     if stacked.numel() != offsets[-1]:
         raise ValueError(f"{what}: must list each Opti {what} symbol exactly once")
     return perm

@@ -93,6 +93,22 @@ def test_infeasible_parameters_return_failure():
     assert "Infeasible" in raw.status
 
 
+@pytest.mark.parametrize("backend", ["ipopt", "sqpmethod"])
+def test_nan_parameters_return_failure(backend):
+    opti, (target, radius), (x, y) = _rosenbrock_chain()
+    raw = CompiledOpti(opti, [target, radius], [x, y], [x], backend).solve([np.full(6, np.nan), 1.0])
+    assert not raw.success and raw.x.shape == (10,)
+
+
+def test_problem_without_parameters():
+    opti = ca.Opti()
+    z = opti.variable(2)
+    opti.minimize(ca.sumsqr(z - ca.DM([1.0, -2.0])))
+    raw = CompiledOpti(opti, [], [z], [z]).solve([])
+    assert raw.success
+    np.testing.assert_allclose(raw.outputs[0].ravel(), [1.0, -2.0], atol=1e-8)
+
+
 def test_rejects_incomplete_symbol_lists():
     opti, (target, radius), (x, y) = _rosenbrock_chain()
     with pytest.raises(ValueError, match="parameters"):
