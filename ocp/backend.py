@@ -92,8 +92,10 @@ def _qp_options(backend: Backend) -> dict[str, Any]:
         # NMPC problem the line search then fails; 1e-9 converges.
         "hpipm": {"hpipm": {"mode": "balance", "iter_max": 20, "res_g_max": 1e-9, "res_b_max": 1e-9,
                             "res_d_max": 1e-9, "res_m_max": 1e-9}},
-        "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True,
-                          "max_iter": 10000},
+        # polishing recovers the active-set solution; tighter ADMM tolerances only
+        # cost time (measured: 1e-9 gave a 1.3 s worst step on the canonical loop)
+        "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6, "polish": True,
+                          "max_iter": 4000},
                  "warm_start_primal": True, "warm_start_dual": True},
     }
     return {**quiet[backend.qpsol], "error_on_fail": False, "print_time": False}
