@@ -1,0 +1,233 @@
+"""Sampling reference for the chapter 7 horizon problem: random shooting refined by cross-entropy.
+
+The same problem as :class:`ocp.nmpc.NMPC` and :class:`solvers.gradient_oc.GradientOC`
+(thesis eq. (7.10); :mod:`ocp.tracking`): over control plans ``U`` (N x 3) in
+the input box ``u_min <= u_k <= u_max`` (7.8e),
+
+``J(U) = sum_{k<N} (w_pos |p_k - r_k|^2 + w_u |u_k|^2) dt + w_final |p_N - r_N|^2``
+
+with ``x_{k+1} = F x_k + G u_k`` the exact zero-order hold of the point mass
+(``models.discretise.zoh_matrices``), and the speed limit ``|v_k| <= v_max``
+(``k = 1..N``) as the exact L1 penalty ``mu sum_k max(0, |v_k| - v_max)``: with
+``mu`` above the constraint's multiplier every feasible plan ranks before every
+infeasible one of similar cost, so it acts as rejection without emptying the
+population.
+
+The states are linear in ``U``: stacked, ``X = Phi x0 + Gamma vec(U)``, with
+``Phi`` and ``Gamma`` built once, so a whole population of ``M`` candidates is
+rolled out by one ``(M, 3N) x (3N, 6(N+1))`` matrix product. Each iteration
+draws ``M`` Gaussian plans around the current mean (clipped to the box), keeps
+the ``n_elite`` best and moves the mean and the per-entry spread toward theirs
+(the cross-entropy method; the first iteration from a cold start is random
+shooting around coasting). The best plan ever seen is kept and also re-entered
+in every population. A solve is warm started from the previous best plan
+shifted by one stage, with the smaller spread ``std_warm``. Randomness comes
+only from the ``numpy.random.Generator`` given at construction, so a seed
+reproduces a run.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from models._validate import in_range, nonnegative, positive, vector
+from models.discretise import zoh_matrices
+from ocp.solution import Solution
+from ocp.tracking import TrackingProblem, TrackingWeights, target_trajectory
+
+log = logging.getLogger(__name__)
+
+_FEASIBLE_TOL = 1e-6  # m/s: speed excess still counted as feasible
+
+
+def _count(name: str, value: int, lo: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
+        raise ValueError(f"{name}: must be an integer >= {lo}, got {value!r}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class RandomShootingParams(TrackingProblem):
+    """Cross-entropy options on top of the tracking problem.
+
+    Attributes
+    ----------
+    n_samples : int
+        Candidates per iteration ``M`` (>= 2).
+    n_elite : int
+        Elite plans whose statistics the next iteration samples from (2 ..  n_samples).
+    n_iter : int
+        Iteration cap (>= 1).
+    smoothing : float
+        Weight in (0, 1] of the elite statistics in the new mean and spread (1: no memory).
+    std_init : float
+        Initial spread of a cold start, as a fraction of the box half-width (> 0).
+    std_warm : float
+        Initial spread of a warm start, same units (> 0).
+    std_tol : float
+        Stop once every entry's spread is below this, m/s^2 (>= 0).
+    speed_penalty : float
+        ``mu`` of the L1 speed-limit penalty, cost units per m/s (>= 0).
+    """
+
+    n_samples: int = 400
+    n_elite: int = 20
+    n_iter: int = 60
+    smoothing: float = 0.7
+    std_init: float = 0.5
+    std_warm: float = 0.2
+    std_tol: float = 1e-3  # m/s^2
+    speed_penalty: float = 1e5
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        n = _count("n_samples", self.n_samples, 2)
+        object.__setattr__(self, "n_samples", n)
+        elite = _count("n_elite", self.n_elite, 2)
+        if elite > n:
+            raise ValueError(f"n_elite: must be <= n_samples ({n}), got {elite}")
+        object.__setattr__(self, "n_elite", elite)
+        object.__setattr__(self, "n_iter", _count("n_iter", self.n_iter, 1))
+        object.__setattr__(self, "smoothing", in_range("smoothing", self.smoothing, 0.0, 1.0, open_lo=True))
+        object.__setattr__(self, "std_init", positive("std_init", self.std_init))
+        object.__setattr__(self, "std_warm", positive("std_warm", self.std_warm))
+        object.__setattr__(self, "std_tol", nonnegative("std_tol", self.std_tol))
+        object.__setattr__(self, "speed_penalty", nonnegative("speed_penalty", self.speed_penalty))
+
+
+def lifted_zoh(N: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """``Phi ((N+1) 6, 6)`` and ``Gamma ((N+1) 6, 3 N)`` with ``vec(X) = Phi x0 + Gamma vec(U)``.
+
+    ``vec`` stacks stage after stage (``X`` row-major ``(N+1, 6)``, ``U`` row-major
+    ``(N, 3)``); row block ``k`` holds ``F^k`` and ``F^(k-1-j) G`` for ``j < k``.
+    """
+    F, G = zoh_matrices(3, dt)
+    phi = np.zeros((N + 1, 6, 6))
+    gamma = np.zeros((N + 1, 6, N, 3))
+    phi[0] = np.eye(6)
+    for k in range(1, N + 1):
+        phi[k] = F @ phi[k - 1]
+        gamma[k] = np.einsum("ab,bjc->ajc", F, gamma[k - 1])
+        gamma[k, :, k - 1] = G
+    return phi.reshape((N + 1) * 6, 6), gamma.reshape((N + 1) * 6, N * 3)
+
+
+class RandomShooting:
+    """Cross-entropy sampling solver of the tracking problem, built once, solved many times.
+
+    Parameters
+    ----------
+    params : RandomShootingParams, optional
+        Horizon, limits, weights and sampling options; the canonical problem if omitted.
+    rng : numpy.random.Generator
+        The solver's own seeded stream.
+    """
+
+    def __init__(self, params: RandomShootingParams | None = None, *, rng: np.random.Generator) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng: must be a numpy.random.Generator, got {type(rng).__name__}")
+        self.params = p = params or RandomShootingParams()
+        self.rng = rng
+        self._phi, gamma = lifted_zoh(p.N, p.dt)
+        self._gamma_t = gamma.T.copy()  # (3N, 6(N+1)): the population is the left factor
+        self._previous: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the previous plan: the next solve starts cold."""
+        self._previous = None
+
+    def rollout(self, x0: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """States ``(M, N+1, 6)`` of plans ``U (M, N, 3)`` from ``x0`` (one matrix product)."""
+        N = self.params.N
+        flat = U.reshape(U.shape[0], 3 * N) @ self._gamma_t + self._phi @ x0
+        return flat.reshape(U.shape[0], N + 1, 6)
+
+    def evaluate(self, x0: np.ndarray, U: np.ndarray, R: np.ndarray, w: np.ndarray,
+                 v_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Cost (7.10) ``(M,)``, speed excess ``sum_k max(0, |v_k| - v_max)`` ``(M,)`` in m/s, states."""
+        p = self.params
+        X = self.rollout(x0, U)
+        e = X[:, :, :3] - R
+        J = (w[0] * np.einsum("mki,mki->m", e[:, :-1], e[:, :-1]) + w[1] * np.einsum("mki,mki->m", U, U)) * p.dt
+        J += w[2] * np.einsum("mi,mi->m", e[:, -1], e[:, -1])
+        excess = np.maximum(np.linalg.norm(X[:, 1:, 3:], axis=2) - v_max, 0.0).sum(axis=1)
+        return J, excess, X
+
+    def solve(self, x0: ArrayLike, target: ArrayLike | tuple[ArrayLike, ArrayLike],
+              weights: TrackingWeights | ArrayLike | None = None, *, u_min: ArrayLike | None = None,
+              u_max: ArrayLike | None = None, v_max: float | None = None) -> Solution:
+        """Sample the best plan, warm started from the previous best shifted by one stage.
+
+        Same call as :meth:`ocp.nmpc.NMPC.solve`.
+
+        Parameters
+        ----------
+        x0 : array_like, shape (6,)
+            UAV state ``[p (m), v (m/s)]``.
+        target : array_like (N + 1, 3) or tuple (target_pos, target_vel)
+            Predicted target positions, or position and velocity (constant-velocity prediction).
+        weights : TrackingWeights or 3-vector, optional
+            ``[w_pos, w_u, w_final]``; the params' if omitted.
+        u_min, u_max, v_max : optional
+            Limits for this solve; the params' if omitted.
+
+        Returns
+        -------
+        Solution
+            ``u``, ``U (N, 3)``, ``X (N + 1, 6)``; ``cost`` is eq. (7.10) of the best
+            plan without the penalty; ``success`` means that plan respects the speed
+            limit; ``status`` is ``"converged"`` (spread below ``std_tol``) or
+            ``"max_iter"``; ``extra`` holds ``speed_excess`` (m/s) and ``samples``.
+        """
+        start = time.perf_counter()
+        p = self.params
+        x0 = vector("x0", x0, 6)
+        R = target_trajectory(target, p.N, p.dt)
+        w = self._weights(weights)
+        lo = vector("u_min", p.u_min if u_min is None else u_min, 3)
+        hi = vector("u_max", p.u_max if u_max is None else u_max, 3)
+        if np.any(lo > hi):
+            raise ValueError(f"u_min: must be <= u_max, got {lo.tolist()} > {hi.tolist()}")
+        vmax = positive("v_max", p.v_max if v_max is None else v_max)
+        half = np.maximum(0.5 * (hi - lo), 1e-12)
+        if self._previous is None:
+            mean = np.broadcast_to(np.clip(0.0, lo, hi), (p.N, 3)).copy()
+            std = np.broadcast_to(p.std_init * half, (p.N, 3)).copy()
+        else:
+            mean = np.clip(np.vstack([self._previous[1:], self._previous[-1:]]), lo, hi)
+            std = np.broadcast_to(p.std_warm * half, (p.N, 3)).copy()
+        best_U, best_key = mean.copy(), np.inf
+        status, iterations = "max_iter", p.n_iter
+        for it in range(1, p.n_iter + 1):
+            U = np.clip(mean + std * self.rng.standard_normal((p.n_samples, p.N, 3)), lo, hi)
+            U[0], U[1] = mean, best_U
+            J, excess, _ = self.evaluate(x0, U, R, w, vmax)
+            key = J + p.speed_penalty * excess
+            order = np.argsort(key, kind="stable")
+            if key[order[0]] < best_key:
+                best_key, best_U = float(key[order[0]]), U[order[0]].copy()
+            elite = U[order[:p.n_elite]]
+            mean = p.smoothing * elite.mean(axis=0) + (1.0 - p.smoothing) * mean
+            std = p.smoothing * elite.std(axis=0) + (1.0 - p.smoothing) * std
+            if std.max() < p.std_tol:
+                status, iterations = "converged", it
+                break
+        J, excess, X = self.evaluate(x0, best_U[None], R, w, vmax)
+        self._previous = best_U.copy()
+        success = bool(excess[0] <= _FEASIBLE_TOL)
+        if not success:
+            log.info("random shooting: best plan exceeds v_max by %.3g m/s in total", excess[0])
+        return Solution(u=best_U[0].copy(), cost=float(J[0]), success=success, status=status, iterations=iterations,
+                        solve_time=time.perf_counter() - start, U=best_U.copy(), X=X[0].copy(),
+                        extra={"speed_excess": float(excess[0]), "samples": iterations * p.n_samples})
+
+    def _weights(self, weights: TrackingWeights | ArrayLike | None) -> np.ndarray:
+        if weights is None:
+            return self.params.weights.as_array()
+        if isinstance(weights, TrackingWeights):
+            return weights.as_array()
+        return TrackingWeights(*vector("weights", weights, 3)).as_array()
