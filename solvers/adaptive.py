@@ -1,0 +1,286 @@
+"""Adaptive optimisation of the tracker's bounds, thesis section 5.6, eqs. (5.24)-(5.29).
+
+Two adapters map the engagement to new bounds for the next solve of the
+tracker -- ``v_min, v_max, r_min`` (the keys of
+:meth:`ocp.minmax_tracker.MinMaxTracker.solve`'s ``bounds``), the sampling
+reference's ``n_sam`` and a warm-start control ``u_warm`` -- without rebuilding
+any Opti problem: the tracker takes bounds as parameters.
+
+- :class:`HeuristicAdaptive` (5.24)-(5.25) steps the values by distance.
+- :class:`PDAdaptive` (5.26)-(5.29) predicts the velocity the UAV needs,
+  re-centres the speed band on it and proposes its control as a warm start.
+
+:class:`AdaptiveLayer` puts either in front of a controller.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from models import _validate as val
+from ocp.solution import Solution
+
+from .observation import Observation
+
+TRACKER_KEYS = ("v_min", "v_max", "r_min")
+"""The adapters' keys that :meth:`ocp.minmax_tracker.MinMaxTracker.solve` takes as ``bounds``."""
+
+
+def _clamp_limits(v_stall: float, v_max_limit: float) -> None:
+    val.positive("v_stall", v_stall)
+    val.positive("v_max_limit", v_max_limit)
+    if v_stall > v_max_limit:
+        raise ValueError(f"v_stall: must be <= v_max_limit ({v_max_limit:g}), got {v_stall:g}")
+
+
+def _initial_band(v_min: float, v_max: float, r_min: float) -> tuple[float, float, float]:
+    v_min, v_max = val.positive("v_min", v_min), val.positive("v_max", v_max)
+    if v_min > v_max:
+        raise ValueError(f"v_min: must be <= v_max ({v_max:g}), got {v_min:g}")
+    return v_min, v_max, val.positive("r_min", r_min)
+
+
+def _count(name: str, value: Any, minimum: int) -> int:
+    """Require an integer ``>= minimum`` (sample counts and their steps)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name}: must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _speed_band(v_min: float, v_max: float, v_stall: float, v_max_limit: float) -> tuple[float, float]:
+    """``v_max`` into ``[v_stall, v_max_limit]``, then ``v_min`` into ``[v_stall, v_max]``."""
+    v_max = min(max(v_max, v_stall), v_max_limit)
+    return min(max(v_min, v_stall), v_max), v_max
+
+
+@dataclass(frozen=True)
+class HeuristicAdaptiveParams:
+    """Distance thresholds, steps and clamps of the heuristic adaptation (5.24)-(5.25).
+
+    The clamps replace (5.25): ``v_min >= -10`` is meaningless for a fixed wing
+    (it must never fly below its stall speed ``v_stall``, thesis gives none:
+    ours is one step below chapter 5's 5 m/s); ``v_max <= 20`` becomes the
+    airframe limit ``v_max_limit`` (set it to the plant's ``v_max``); ``r_min >= 1``
+    and ``n_sam >= 50`` are kept, with upper clamps so that a long close
+    phase cannot step them without bound; and always ``v_min <= v_max``.
+    """
+
+    d_near: float = 10.0  # m: closer, slow down and widen the turns
+    d_far: float = 20.0  # m: farther, speed up and tighten the turns
+    dv: float = 1.0  # m/s, step of v_min and v_max
+    dr: float = 0.5  # m, step of r_min
+    dn: int = 50  # samples, step of n_sam
+    v_stall: float = 4.0  # m/s, lower clamp of v_min and v_max
+    v_max_limit: float = 20.0  # m/s, upper clamp of v_max (5.25b)
+    r_min_floor: float = 1.0  # m, (5.25c)
+    r_min_ceiling: float = 100.0  # m
+    n_sam_min: int = 50  # (5.25d)
+    n_sam_max: int = 5000
+    cumulative: bool = True  # step the current values (True) or offset the initial ones, as printed (False)
+
+    def __post_init__(self) -> None:
+        d_near, d_far = val.positive("d_near", self.d_near), val.positive("d_far", self.d_far)
+        if d_near > d_far:
+            raise ValueError(f"d_near: must be <= d_far ({d_far:g}), got {d_near:g}")
+        for name in ("dv", "dr"):
+            val.nonnegative(name, getattr(self, name))
+        _clamp_limits(self.v_stall, self.v_max_limit)
+        floor, ceiling = val.positive("r_min_floor", self.r_min_floor), val.positive("r_min_ceiling", self.r_min_ceiling)
+        if floor > ceiling:
+            raise ValueError(f"r_min_floor: must be <= r_min_ceiling ({ceiling:g}), got {floor:g}")
+        _count("dn", self.dn, 0)
+        if _count("n_sam_min", self.n_sam_min, 1) > _count("n_sam_max", self.n_sam_max, 1):
+            raise ValueError(f"n_sam_min: must be <= n_sam_max ({self.n_sam_max}), got {self.n_sam_min}")
+        if not isinstance(self.cumulative, bool):
+            raise ValueError(f"cumulative: must be True or False, got {self.cumulative!r}")
+
+
+class HeuristicAdaptive:
+    """Step ``v_min, v_max, r_min, n_sam`` by the UAV-target distance ``d``, (5.24)-(5.25).
+
+    ::
+
+        d < d_near:  v_min - dv, v_max - dv, r_min + dr, n_sam + dn
+        d > d_far:   v_min + dv, v_max + dv, r_min - dr, n_sam - dn
+        otherwise:   unchanged (the printed ``v_min v_max`` in the middle row is a typo)
+
+    then the clamps of :class:`HeuristicAdaptiveParams`. With ``cumulative``
+    each update steps the current (clamped) values, which is what makes the
+    clamps of (5.25) bite; without it, as (5.24) prints, the result is the
+    initial values offset by one step.
+
+    Parameters
+    ----------
+    params : HeuristicAdaptiveParams
+    v_min, v_max, r_min : float
+        The tracker's own speed band (m/s) and turn radius (m): the initial values.
+    n_sam : int
+        The sampling reference's initial number of samples.
+    """
+
+    def __init__(self, params: HeuristicAdaptiveParams, v_min: float, v_max: float, r_min: float,
+                 n_sam: int = 1000) -> None:
+        self.params = params
+        v_min, v_max, r_min = _initial_band(v_min, v_max, r_min)
+        self.initial = {"v_min": v_min, "v_max": v_max, "r_min": r_min, "n_sam": _count("n_sam", n_sam, 1)}
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the initial values."""
+        self._current = dict(self.initial)
+
+    def update(self, uav_pos: np.ndarray, uav_vel: np.ndarray, target_pos: np.ndarray,
+               target_vel: np.ndarray) -> dict[str, Any]:
+        """The bounds for the next solve: ``{"v_min", "v_max", "r_min", "n_sam"}``."""
+        p = self.params
+        d = float(np.linalg.norm(np.asarray(target_pos, dtype=float) - np.asarray(uav_pos, dtype=float)))
+        step = -1 if d < p.d_near else (1 if d > p.d_far else 0)
+        base = self._current if p.cumulative else self.initial
+        v_min, v_max = _speed_band(base["v_min"] + step * p.dv, base["v_max"] + step * p.dv,
+                                   p.v_stall, p.v_max_limit)
+        self._current = {
+            "v_min": v_min,
+            "v_max": v_max,
+            "r_min": min(max(base["r_min"] - step * p.dr, p.r_min_floor), p.r_min_ceiling),
+            "n_sam": int(min(max(base["n_sam"] - step * p.dn, p.n_sam_min), p.n_sam_max)),
+        }
+        return dict(self._current)
+
+
+@dataclass(frozen=True)
+class PDAdaptiveParams:
+    """Gains, prediction time and clamps of the PD adaptation (5.26)-(5.29).
+
+    The thesis gives no numbers; ``u_max`` is chapter 5's largest acceleration
+    bound (5 m/s^2), ``t_pred`` a few control steps. ``v_max_limit`` is the
+    ``v_a_max`` of (5.26b) and (5.29b), the airframe's top speed.
+    """
+
+    k_p: float = 1.0  # 1/s, velocity error to acceleration, (5.27b)
+    k_d: float = 0.2  # s, derivative gain of (5.27b) and feed-forward gain of (5.27a)
+    t_pred: float = 1.0  # s, t_prd of (5.26), (5.29a)
+    u_max: float = 5.0  # m/s^2, u_a_max of (5.28)
+    v_stall: float = 4.0  # m/s, lower clamp of the re-centred band
+    v_max_limit: float = 20.0  # m/s, v_a_max
+
+    def __post_init__(self) -> None:
+        val.nonnegative("k_p", self.k_p)
+        val.nonnegative("k_d", self.k_d)
+        val.positive("t_pred", self.t_pred)
+        val.positive("u_max", self.u_max)
+        _clamp_limits(self.v_stall, self.v_max_limit)
+
+
+def _clip_norm(x: np.ndarray, limit: float) -> np.ndarray:
+    """``x / |x| * limit`` when ``|x| > limit``, else ``x``: (5.28), (5.29b)."""
+    n = float(np.linalg.norm(x))
+    return x * (limit / n) if n > limit else x
+
+
+class PDAdaptive:
+    """Predictive PD adaptation (5.26)-(5.29): re-centre the speed band, propose a warm start.
+
+    With ``e`` the unit vector from the UAV to the target::
+
+        v_des  = v_max_limit e                                         (5.26b)
+        v_rpr  = v_q - v_a                                             (5.26e)
+        v_err  = v_des - v_a + k_d v_rpr                               (5.27a)
+        u_req  = k_p (v_err + k_d (v_err - v_err_prev) / t_pred)       (5.27b)
+        u_ap   = u_req clipped to norm u_max                           (5.28)
+        v_ap   = v_a + u_ap t_pred, clipped to norm v_max_limit        (5.29)
+
+    The tracker's speed band, of the initial width ``w = v_max - v_min``, is
+    re-centred on the planar speed of ``v_ap``: ``[c - w/2, c + w/2]``, then
+    clamped to ``[v_stall, v_max_limit]`` with ``v_min <= v_max``; ``u_ap`` is
+    the tracker's warm start.
+
+    Readings: (5.26b)'s ``e_uav`` is (5.19b)'s, which points from the target to
+    the UAV; a pursuer's desired velocity points the other way, at the target.
+    (5.26e) adds ``v_r t_pr``, a distance, to a velocity; we keep the relative
+    velocity ``v_q - v_a``, the feed-forward of the target's motion. (5.26c-d)
+    define a predicted distance that no later equation uses. On the first
+    update ``v_err_prev = v_err`` (no derivative kick).
+
+    Parameters
+    ----------
+    params : PDAdaptiveParams
+    v_min, v_max, r_min : float
+        The tracker's own speed band (m/s) and turn radius (m).
+    """
+
+    def __init__(self, params: PDAdaptiveParams, v_min: float, v_max: float, r_min: float) -> None:
+        self.params = params
+        v_min, v_max, r_min = _initial_band(v_min, v_max, r_min)
+        self.initial = {"v_min": v_min, "v_max": v_max, "r_min": r_min}
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous velocity error."""
+        self._v_err_prev: np.ndarray | None = None
+
+    def update(self, uav_pos: np.ndarray, uav_vel: np.ndarray, target_pos: np.ndarray,
+               target_vel: np.ndarray) -> dict[str, Any]:
+        """The bounds for the next solve.
+
+        Returns
+        -------
+        dict
+            ``v_min, v_max, r_min`` (tracker bounds), ``u_warm`` (``u_ap``,
+            m/s^2) and ``v_req`` (``v_ap``, m/s), arrays of the input's length.
+        """
+        p = self.params
+        x_a, v_a = np.asarray(uav_pos, dtype=float), np.asarray(uav_vel, dtype=float)
+        x_q, v_q = np.asarray(target_pos, dtype=float), np.asarray(target_vel, dtype=float)
+        los = x_q - x_a
+        dist = float(np.linalg.norm(los))
+        e = los / dist if dist > 1e-9 else np.zeros_like(los)
+        v_err = p.v_max_limit * e - v_a + p.k_d * (v_q - v_a)
+        prev = v_err if self._v_err_prev is None else self._v_err_prev
+        self._v_err_prev = v_err
+        u_ap = _clip_norm(p.k_p * (v_err + p.k_d * (v_err - prev) / p.t_pred), p.u_max)
+        v_ap = _clip_norm(v_a + u_ap * p.t_pred, p.v_max_limit)
+        half = 0.5 * (self.initial["v_max"] - self.initial["v_min"])
+        centre = math.hypot(v_ap[0], v_ap[1])
+        v_min, v_max = _speed_band(centre - half, centre + half, p.v_stall, p.v_max_limit)
+        return {"v_min": v_min, "v_max": v_max, "r_min": self.initial["r_min"], "u_warm": u_ap, "v_req": v_ap}
+
+
+class AdaptiveLayer:
+    """A controller whose bounds an adapter sets before every solve.
+
+    The adapter sees the nearest active target; the wrapped controller must
+    accept ``solve(obs, time_limit, bounds=mapping)`` with the adapter's keys
+    (it takes the ones it uses: :data:`TRACKER_KEYS` for the min-max tracker,
+    ``n_sam`` for the sampling reference, ``u_warm`` as a start). The bounds
+    used are returned in ``extra["adaptive_bounds"]``. With no target left the
+    controller is called without bounds.
+
+    Parameters
+    ----------
+    controller : object
+        ``solve(obs, time_limit=None, bounds=None) -> Solution`` and ``plan_dt``.
+    adapter : HeuristicAdaptive or PDAdaptive
+    """
+
+    def __init__(self, controller: Any, adapter: HeuristicAdaptive | PDAdaptive) -> None:
+        self.controller = controller
+        self.adapter = adapter
+
+    @property
+    def plan_dt(self) -> float:
+        """The wrapped controller's stage length, s."""
+        return self.controller.plan_dt
+
+    def solve(self, obs: Observation, time_limit: float | None = None) -> Solution:
+        """Adapt, then solve."""
+        j = obs.nearest_opponent()
+        if j is None:
+            return self.controller.solve(obs, time_limit)
+        bounds: Mapping[str, Any] = self.adapter.update(obs.position, obs.velocity,
+                                                        obs.opponent_pos[j], obs.opponent_vel[j])
+        sol = self.controller.solve(obs, time_limit, bounds=bounds)
+        return sol.replace(extra={**sol.extra, "adaptive_bounds": dict(bounds)})
