@@ -113,9 +113,10 @@ def solver_options(backend: Backend | str, equality: Sequence[bool] | None = Non
         One flag per constraint row, true for equalities; required by fatrop's
         structure detection and ignored by the other plugins.
     warm_start : bool
-        Build for a primal-dual initial guess (IPOPT's warm-start point with
-        small bound pushes, so the guess is not pushed back into the interior,
-        and the adaptive barrier update).
+        Build for a primal-dual initial guess: IPOPT's warm-start point with
+        small bound pushes (so the guess is not pushed back into the interior)
+        and the adaptive barrier update; a small initial barrier for fatrop.
+        Ignored by sqpmethod, which always uses the guess.
 
     Returns
     -------
@@ -138,6 +139,11 @@ def solver_options(backend: Backend | str, equality: Sequence[bool] | None = Non
             raise ValueError("equality: fatrop needs one equality flag per constraint row")
         opts = {**common, "structure_detection": "auto", "equality": [bool(e) for e in equality],
                 "fatrop.print_level": 0, "fatrop.max_iter": b.max_iter, "fatrop.tol": b.tol}
+        if warm_start:
+            # Measured on the canonical NMPC loop: 12 instead of 19 iterations per step and
+            # 1 instead of 8 unconverged solves in 100; smaller or larger mu_init is worse.
+            # (This fatrop build rejects warm_start_init_point.)
+            opts.update({"fatrop.mu_init": 1e-5})
     else:
         opts = {**common, "qpsol": b.qpsol, "qpsol_options": _qp_options(b),
                 "hessian_approximation": "exact", "max_iter": b.max_iter, "tol_pr": b.tol,

@@ -133,7 +133,7 @@ class CompiledOpti:
 
     def _solver(self, *, warm_start: bool) -> ca.Function:
         """The nlpsol for cold or warm starts, each built once on first use."""
-        key = warm_start and self.backend.name == "ipopt"
+        key = warm_start and self.backend.name in ("ipopt", "fatrop")
         if key not in self._solvers:
             name, opts = solver_options(self.backend, self._equality, warm_start=key)
             self._solvers[key] = ca.nlpsol(f"compiled_{name}", name, self._nlp, opts)
@@ -161,7 +161,8 @@ class CompiledOpti:
         x_init : array_like, optional
             Flat primal guess in ``opti.x`` order; Opti's ``set_initial`` values if omitted.
         lam_g_init : array_like, optional
-            Flat dual guess in ``opti.g`` order; switches IPOPT to its warm-start point.
+            Flat dual guess in ``opti.g`` order; switches IPOPT and fatrop to
+            their warm-start options (a second nlpsol, built on first use).
 
         Returns
         -------
@@ -189,7 +190,7 @@ class CompiledOpti:
             success = bool(stats.get("success", False))
             iterations = int(stats.get("iter_count", 0))
         except RuntimeError as err:
-            log.warning("%s solve raised: %s", self.backend.name, err.args[0].splitlines()[0])
+            log.warning("%s solve raised: %s", self.backend.name, err.args[0].strip().splitlines()[-1])
             x, lam_g, cost, success, status, iterations = x0, lam0, float("nan"), False, "exception", 0
         solve_time = time.perf_counter() - start
         outputs = [o.full() for o in self._outputs.call([ca.DM(x), ca.DM(p)])]
