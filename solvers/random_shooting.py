@@ -231,3 +231,21 @@ class RandomShooting:
         if isinstance(weights, TrackingWeights):
             return weights.as_array()
         return TrackingWeights(*vector("weights", weights, 3)).as_array()
+
+
+def solve_random_shooting(x0: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike, rng: np.random.Generator,
+                          params: RandomShootingParams | None = None) -> Solution:
+    """One-shot sampling solve for notebooks: build, solve once from a cold start.
+
+    Parameters
+    ----------
+    x0 : array_like, shape (6,)
+        UAV state ``[p (m), v (m/s)]``.
+    target_pos, target_vel : array_like, shape (3,)
+        Target position (m) and velocity (m/s), predicted with constant velocity.
+    rng : numpy.random.Generator
+        The seeded stream of the samples.
+    params : RandomShootingParams, optional
+        Problem and sampling options; the canonical problem if omitted.
+    """
+    return RandomShooting(params, rng=rng).solve(x0, (target_pos, target_vel))

@@ -7,7 +7,7 @@ import pytest
 from models.discretise import zoh_matrices
 from ocp.nmpc import NMPC, NMPCParams
 from ocp.tracking import tracking_cost
-from solvers.random_shooting import RandomShooting, RandomShootingParams, lifted_zoh
+from solvers.random_shooting import RandomShooting, RandomShootingParams, lifted_zoh, solve_random_shooting
 
 X0 = np.array([100.0, -50.0, 0.0, 0.0, 10.0, 0.0])
 
@@ -73,6 +73,13 @@ def test_reproducible_per_seed():
     c = RandomShooting(RandomShootingParams(n_iter=10), rng=np.random.default_rng(8)).solve(X0, _target(0.0))
     assert a.allclose(b, atol=0.0, rtol=0.0)
     assert not np.allclose(a.U, c.U)
+
+
+def test_the_one_shot_function_is_a_cold_solve():
+    p = RandomShootingParams(n_iter=5)
+    a = solve_random_shooting(X0, *_target(0.0), np.random.default_rng(4), p)
+    b = RandomShooting(p, rng=np.random.default_rng(4)).solve(X0, _target(0.0))
+    assert a.allclose(b, atol=0.0, rtol=0.0)
 
 
 def test_warm_start_from_the_shifted_plan_beats_a_cold_start_on_the_same_budget():
