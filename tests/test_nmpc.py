@@ -111,6 +111,26 @@ def test_warm_started_receding_horizon_needs_fewer_iterations():
     assert np.linalg.norm(x[3:]) <= 20.0 + 1e-6
 
 
+@pytest.mark.parametrize("backend, u_tol", [(Backend("fatrop"), 5e-3), (Backend("sqpmethod", "qrqp"), 1e-5),
+                                            (Backend("sqpmethod", "hpipm"), 1e-5)],
+                         ids=["fatrop", "sqpmethod-qrqp", "sqpmethod-hpipm"])
+def test_other_backends_warm_start_in_receding_horizon(backend, u_tol):
+    """Each backend's warm-started loop needs fewer iterations than its cold twin and tracks
+    IPOPT's control; fatrop's looser agreement is its tolerance on the scaled objective."""
+    warm_mpc, cold_mpc, ref = NMPC(NMPCParams(backend=backend)), NMPC(NMPCParams(backend=backend)), NMPC()
+    F, G = zoh_matrices(3, 0.1)
+    x, n_warm, n_cold = X0.copy(), 0, 0
+    for i in range(30):
+        target = circle_target(0.1 * i)
+        cold_mpc.reset()
+        w, c, r = warm_mpc.solve(x, target), cold_mpc.solve(x, target), ref.solve(x, target)
+        assert w.success, (i, w.status)
+        np.testing.assert_allclose(w.u, r.u, atol=u_tol)
+        n_warm, n_cold = n_warm + w.iterations, n_cold + c.iterations
+        x = F @ x + G @ r.u
+    assert n_warm < n_cold
+
+
 def test_soft_terminal_constraint_is_exact_when_reachable():
     """With a reachable terminal point and an exact L1 penalty the terminal error vanishes."""
     p = NMPCParams(N=10, dt=0.2, w_pos=0.0, w_u=1.0, w_final=0.01)
