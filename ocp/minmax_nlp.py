@@ -3,7 +3,9 @@
 With ``phi = sign * cost`` (so the outer player always minimises):
 
 - a closed-form inner optimum (``problem.closed_form``): ``min_u phi*(u)``
-  directly, ``phi*`` smooth by construction;
+  directly; where it is split as ``base + k |a|`` (``problem.lift``), as
+  ``min_{u, tau} sign (base + k tau)`` subject to ``tau^2 >= |a|^2``,
+  ``tau >= 0``, which keeps IPOPT's Newton steps well behaved at the kink ``a = 0``;
 - otherwise the epigraph (SPEC 3.1) ``min_{u, t} t`` subject to
   ``phi(u, w_j) <= t`` on a fixed grid of directions ``w_j`` and on
   ``n_slots`` exchange slots ``mask_k (phi(u, W_k) - t) <= 1 - mask_k``. The
@@ -28,12 +30,31 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from models._validate import positive
+
 from .adversary import AdversarySearch, directions
 from .backend import Backend
 from .compiled import CompiledOpti
 from .stage_problem import StageProblem
 
 log = logging.getLogger(__name__)
+
+
+def count(name: str, value: object, lo: int) -> int:
+    """Require an integer ``>= lo`` (one-line ValueError naming the field)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
+        raise ValueError(f"{name}: must be an integer >= {lo}, got {value!r}")
+    return int(value)
+
+
+def validate_settings(n_grid: int, n_dense: int, exchange_tol: float, max_rounds: int, eps: float) -> None:
+    """Validate the solver settings shared by the tracker and the evader parameters."""
+    count("n_grid", n_grid, 3)
+    if count("n_dense", n_dense, 8) < n_grid:
+        raise ValueError(f"n_dense: must be >= n_grid ({n_grid}), got {n_dense}")
+    positive("exchange_tol", exchange_tol)
+    count("max_rounds", max_rounds, 1)
+    positive("eps", eps)
 
 
 @dataclass(frozen=True)
@@ -130,13 +151,22 @@ class MinMaxNLP:
             opti.minimize(t)
             self._slot_rows = slice(opti.ng - n_slots, opti.ng)
             self.compiled = CompiledOpti(opti, [p, slots, mask], [u, t], [u, t], backend)
+        elif problem.lift is not None:
+            self.n_slots = 0
+            tau = opti.variable()
+            base, k, a = problem.lift(u, p)
+            opti.subject_to(ca.sumsqr(a) - tau**2 <= 0)
+            opti.subject_to(-tau <= 0)
+            opti.minimize(sign * (base + k * tau))
+            self._tau = ca.Function("lift_norm", [u, p], [ca.norm_2(a)])
+            self.compiled = CompiledOpti(opti, [p], [u, tau], [u], backend)
         else:
+            self.n_slots = 0
             if problem.closed_form is not None:
                 phi = sign * problem.closed_form(u, p)[0]
             else:
                 phi = sign * problem.cost(u, ca.DM.zeros(0, 1), p)
             opti.minimize(phi)
-            self.n_slots = 0
             self.compiled = CompiledOpti(opti, [p], [u], [u], backend)
         self._previous: _Candidate | None = None
 
@@ -234,7 +264,12 @@ class MinMaxNLP:
         """One start: a single solve (closed form) or the exchange loop (epigraph)."""
         lam = None if prev is None else prev.lam_g
         if not self.epigraph:
-            x0 = self.compiled.pack([start.u]) if prev is None else prev.x
+            if prev is not None:
+                x0 = prev.x
+            elif self.problem.lift is not None:
+                x0 = self.compiled.pack([start.u, float(self._tau(start.u, p)) + 1.0])
+            else:
+                x0 = self.compiled.pack([start.u])
             raw = self.compiled.solve([p], x0, lam)
             u = raw.outputs[0].ravel()
             return self._evaluate(u, p, raw.success, raw.status, 1, raw.x, raw.lam_g), raw.iterations

@@ -33,7 +33,7 @@ from models.fixed_wing import FixedWing, FixedWingParams
 
 from . import two_step as ts
 from .backend import Backend, as_backend
-from .minmax_nlp import MinMaxNLP
+from .minmax_nlp import MinMaxNLP, count, validate_settings
 from .moving_frame import moving_frame
 from .solution import Solution
 from .stage_problem import StageProblem
@@ -41,12 +41,6 @@ from .tracker_problem import TARGET_MODELS, tracker_layout, tracker_problem, uav
 
 MODES = ("2d", "moving_frame", "native3d")
 _SCREEN_PER_EDGE = 40  # boundary samples per edge or arc screened for extra starts
-
-
-def _count(name: str, value: Any, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-        raise ValueError(f"{name}: must be an integer >= {lo}, got {value!r}")
-    return int(value)
 
 
 @dataclass(frozen=True)
@@ -83,13 +77,8 @@ class TrackerParams:
             object.__setattr__(self, "uav", FixedWingParams(dim=dim))
         elif not isinstance(self.uav, FixedWingParams) or self.uav.dim != dim:
             raise ValueError(f"uav: must be FixedWingParams with dim={dim} for mode {self.mode!r}, got {self.uav!r}")
-        _count("n_grid", self.n_grid, 3)
-        if _count("n_dense", self.n_dense, 8) < self.n_grid:
-            raise ValueError(f"n_dense: must be >= n_grid ({self.n_grid}), got {self.n_dense}")
-        val.positive("exchange_tol", self.exchange_tol)
-        _count("max_rounds", self.max_rounds, 1)
-        val.positive("eps", self.eps)
-        _count("n_starts", self.n_starts, 0)
+        validate_settings(self.n_grid, self.n_dense, self.exchange_tol, self.max_rounds, self.eps)
+        count("n_starts", self.n_starts, 0)
         if not isinstance(self.warm_start, bool):
             raise ValueError(f"warm_start: must be True or False, got {self.warm_start!r}")
         object.__setattr__(self, "backend", as_backend(self.backend))

@@ -50,6 +50,12 @@ class StageProblem:
     closed_form : casadi.Function or None
         ``(u, p) -> (J_inner, w_inner)``: the inner optimum and the adversary's
         choice in closed form, where one exists (smoothed as the Opti form is).
+    lift : casadi.Function or None
+        ``(u, p) -> (base, k, a)`` with ``J_inner = base + k |a|`` (``a``
+        includes the smoothing as an extra entry): the closed form split at its
+        norm so the NLP can lift ``|a|`` into a variable ``tau >= |a|`` (a
+        second-order cone). Requires ``sign * k >= 0``. The smoothed norm itself
+        has curvature ``~1/eps`` at ``a = 0``, where Newton steps overshoot.
     cost_batch : callable or None
         Numpy version of ``cost`` on a batch: ``(U (nu, n, 1), W (nw, 1, m), p)
         -> (n, m)``, from the same formula; faster than the Function for
@@ -69,6 +75,7 @@ class StageProblem:
     constraints: ca.Function
     box: ca.Function
     closed_form: ca.Function | None = None
+    lift: ca.Function | None = None
     cost_batch: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
     boundary: Callable[[np.ndarray, int], np.ndarray] | None = None
 

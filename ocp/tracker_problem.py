@@ -26,6 +26,7 @@ from models import kinematics as kin
 from models.fixed_wing import FixedWing, FixedWingParams
 
 from . import two_step as ts
+from .feasible_boundary import rectangle_annulus_boundary
 from .layout import Layout
 from .stage_problem import StageProblem
 
@@ -81,33 +82,6 @@ def _box(layout: Layout, dim: int, dt: float) -> ca.Function:
         lb.append(f["uz"][0])
         ub.append(f["uz"][1])
     return ca.Function("tracker_box", [p], [ca.vertcat(*lb), ca.vertcat(*ub)], ["p"], ["u_lb", "u_ub"])
-
-
-def rectangle_annulus_boundary(at: tuple[float, float], an: tuple[float, float], centre_t: float,
-                               radii: tuple[float, float], n: int) -> np.ndarray:
-    """Boundary candidates of ``{(a_t, a_n)}``-rectangle ``cap`` annulus, ``(m, 2)`` heading-frame points.
-
-    ``n`` points on each rectangle edge and ``n`` on the part of each circle
-    (centre ``(centre_t, 0)``, radius ``radii[i]``; a radius of ``inf`` or 0 is
-    skipped) that lies inside the rectangle. Points are candidates: the caller
-    filters them with the exact constraints.
-    """
-    s = np.linspace(0.0, 1.0, n)
-    t_edge = at[0] + s * (at[1] - at[0])
-    n_edge = an[0] + s * (an[1] - an[0])
-    pts = [np.column_stack([t_edge, np.full(n, an[0])]), np.column_stack([t_edge, np.full(n, an[1])]),
-           np.column_stack([np.full(n, at[0]), n_edge]), np.column_stack([np.full(n, at[1]), n_edge])]
-    alpha = np.linspace(-np.pi, np.pi, 40 * n, endpoint=False)
-    for radius in radii:
-        if not 0 < radius < math.inf:
-            continue
-        circle = np.column_stack([centre_t + radius * np.cos(alpha), radius * np.sin(alpha)])
-        inside = ((circle[:, 0] >= at[0]) & (circle[:, 0] <= at[1]) & (circle[:, 1] >= an[0])
-                  & (circle[:, 1] <= an[1]))
-        arc = circle[inside]
-        if arc.shape[0]:
-            pts.append(arc[np.linspace(0, arc.shape[0] - 1, min(n, arc.shape[0])).astype(int)])
-    return np.vstack(pts)
 
 
 class _TrackerBoundary:
@@ -179,14 +153,16 @@ def tracker_problem(uav: FixedWingParams, dt: float, target_model: str, eps: flo
     f = layout.split(p)
     c = f["v_gmax"] * dt
     r, s = ts.tracker_geometry(f["p_a"], f["v_a"], f["p_g"], u, dt)
+    closed = lift = None
     if target_model == "kim":
         cost = ts.tracker_kim(r, s, c, e)
         closed = ca.Function("tracker_kim_worst", [u, p],
                              [ts.tracker_kim_worst(r, s, c, eps, ca), ts.tracker_kim_direction(r, s, eps, ca)],
                              ["u", "p"], ["J", "w"])
+        lift = ca.Function("tracker_kim_lift", [u, p], [ts.tracker_kim_base(r, s, c), 2 * c,
+                                                        ca.vertcat(2 * r - s, eps)], ["u", "p"], ["base", "k", "a"])
     else:
         cost = ts.tracker_flee(r, s, c, e, eps, ca)
-        closed = None
     cost_fn = ca.Function(f"tracker_{target_model}", [u, e, p], [cost], ["u", "w", "p"], ["J"])
     g = ca.Function("tracker_constraints", [u, p], [uav_constraint_rows(model, layout, u, p, dt)], ["u", "p"], ["g"])
 
@@ -200,5 +176,5 @@ def tracker_problem(uav: FixedWingParams, dt: float, target_model: str, eps: flo
         return ts.tracker_flee(rr, ss, cc, ww, eps, np)
 
     return StageProblem(name=f"tracker_{target_model}_{d}d", nu=d, nw=d, layout=layout, cost=cost_fn,
-                        outer="min", inner="max", constraints=g, box=_box(layout, d, dt), closed_form=closed,
+                        outer="min", inner="max", constraints=g, box=_box(layout, d, dt), closed_form=closed, lift=lift,
                         cost_batch=cost_batch, boundary=_TrackerBoundary(model, layout, dt))

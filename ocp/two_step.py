@@ -45,6 +45,12 @@ def tracker_kim(r: Any, s: Any, c: Any, e: Any) -> Any:
     return dot(a, a) + dot(b, b)
 
 
+def tracker_kim_base(r: Any, s: Any, c: Any) -> Any:
+    """The part of the closed-form worst case without the norm: ``|r|^2 + |r - s|^2 + 2 c^2``, m^2."""
+    d = r - s
+    return dot(r, r) + dot(d, d) + 2 * c**2
+
+
 def tracker_kim_worst(r: Any, s: Any, c: Any, eps: float, xp: Any) -> Any:
     """Closed-form ``max_e J = |r|^2 + |r - s|^2 + 2 c^2 + 2 c |2r - s|`` (SPEC 3.1), m^2.
 
@@ -52,8 +58,7 @@ def tracker_kim_worst(r: Any, s: Any, c: Any, eps: float, xp: Any) -> Any:
     ``2 c e . (2r - s)`` is largest at ``e = (2r - s)/|2r - s|``. The norm is
     smoothed by ``eps`` (m), an over-estimate of at most ``2 c eps``.
     """
-    d = r - s
-    return dot(r, r) + dot(d, d) + 2 * c**2 + 2 * c * smooth_norm(2 * r - s, eps, xp)
+    return tracker_kim_base(r, s, c) + 2 * c * smooth_norm(2 * r - s, eps, xp)
 
 
 def tracker_kim_direction(r: Any, s: Any, eps: float, xp: Any) -> Any:
@@ -88,13 +93,18 @@ def evader_kim(q: Any, w: Any, c_a: Any, e: Any) -> Any:
     return dot(x, x) + dot(y, y)
 
 
+def evader_kim_base(q: Any, w: Any, c_a: Any) -> Any:
+    """The part of the closed-form best response without the norm: ``|q|^2 + |q + w|^2 + 2 c_a^2``, m^2."""
+    y = q + w
+    return dot(q, q) + dot(y, y) + 2 * c_a**2
+
+
 def evader_kim_best(q: Any, w: Any, c_a: Any, eps: float, xp: Any) -> Any:
     """Closed-form ``min_e J_g = |q|^2 + |q + w|^2 + 2 c_a^2 - 2 c_a |2q + w|`` (SPEC 3.2), m^2.
 
     The smoothed norm under-estimates the minimum by at most ``2 c_a eps``.
     """
-    y = q + w
-    return dot(q, q) + dot(y, y) + 2 * c_a**2 - 2 * c_a * smooth_norm(2 * q + w, eps, xp)
+    return evader_kim_base(q, w, c_a) - 2 * c_a * smooth_norm(2 * q + w, eps, xp)
 
 
 def evader_kim_direction(q: Any, w: Any, eps: float, xp: Any) -> Any:

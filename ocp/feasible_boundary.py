@@ -1,0 +1,41 @@
+"""Boundary samples of the planar feasible sets of chapter 3 (thesis Fig. 3.3, Algorithm 1 steps 4-10).
+
+In the heading frame ``(a_t, a_n)`` every planar envelope of the toolkit is a
+rectangle (the body box, with the curvature and turn-rate limits as bounds
+on ``a_n``) intersected with an annulus (the speed band on ``v + a dt``,
+centred at ``-|v|/dt`` on the ``a_t`` axis): the UAV's has both circles, the
+ground target's only the outer one. Algorithm 1 replaces box edges by these
+arcs; here the edges and arcs are sampled and the exact constraints decide.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def rectangle_annulus_boundary(at: tuple[float, float], an: tuple[float, float], centre_t: float,
+                               radii: tuple[float, float], n: int) -> np.ndarray:
+    """Boundary candidates of ``{(a_t, a_n)}``-rectangle ``cap`` annulus, ``(m, 2)`` heading-frame points.
+
+    ``n`` points on each rectangle edge and ``n`` on the part of each circle
+    (centre ``(centre_t, 0)``, radius ``radii[i]``; a radius of ``inf`` or 0 is
+    skipped) that lies inside the rectangle. Points are candidates: the caller
+    filters them with the exact constraints.
+    """
+    s = np.linspace(0.0, 1.0, n)
+    t_edge = at[0] + s * (at[1] - at[0])
+    n_edge = an[0] + s * (an[1] - an[0])
+    pts = [np.column_stack([t_edge, np.full(n, an[0])]), np.column_stack([t_edge, np.full(n, an[1])]),
+           np.column_stack([np.full(n, at[0]), n_edge]), np.column_stack([np.full(n, at[1]), n_edge])]
+    alpha = np.linspace(-np.pi, np.pi, 40 * n, endpoint=False)
+    for radius in radii:
+        if not 0 < radius < math.inf:
+            continue
+        circle = np.column_stack([centre_t + radius * np.cos(alpha), radius * np.sin(alpha)])
+        inside = ((circle[:, 0] >= at[0]) & (circle[:, 0] <= at[1]) & (circle[:, 1] >= an[0])
+                  & (circle[:, 1] <= an[1]))
+        arc = circle[inside]
+        if arc.shape[0]:
+            pts.append(arc[np.linspace(0, arc.shape[0] - 1, min(n, arc.shape[0])).astype(int)])
+    return np.vstack(pts)
