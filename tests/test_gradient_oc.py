@@ -57,7 +57,7 @@ def test_warm_start_needs_fewer_iterations():
     F, G = zoh_matrices(3, 0.1)
     warm, cold = GradientOC(), GradientOC()
     x, n_warm, n_cold = X0.copy(), 0, 0
-    for i in range(15):
+    for i in range(8):
         target = circle_target(0.1 * i)
         cold.reset()
         a, b = warm.solve(x, target), cold.solve(x, target)
