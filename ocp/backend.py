@@ -58,7 +58,7 @@ class Backend:
     max_iter: int = 200
     max_cpu_time: float = 1.0  # s
     tol: float = 1e-8
-    options: Mapping[str, Any] = field(default_factory=dict)
+    options: Mapping[str, Any] = field(default_factory=dict, hash=False)
 
     def __post_init__(self) -> None:
         if self.name not in BACKENDS:

@@ -5,7 +5,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocp.backend import Backend, configure, solver_options
+from ocp.backend import Backend, as_backend, configure, solver_options
 from ocp.compiled import CompiledOpti
 
 
@@ -132,6 +132,24 @@ def test_backend_validation(kwargs, match):
     with pytest.raises(ValueError, match=match) as err:
         Backend(**kwargs)
     assert "\n" not in str(err.value)
+
+
+def test_backend_from_name_and_hashable():
+    assert as_backend("sqpmethod:hpipm") == Backend(name="sqpmethod", qpsol="hpipm")
+    assert hash(Backend(options={"ipopt.mu_init": 1e-3})) == hash(Backend())
+    with pytest.raises(ValueError, match="backend"):
+        as_backend(3)
+
+
+def test_configure_sets_a_quiet_opti_solver(capfd):
+    opti, (target, radius), (x, y) = _rosenbrock_chain()
+    configure(opti, Backend("sqpmethod", "qrqp"))
+    opti.set_value(target, np.zeros(6))
+    opti.set_value(radius, 2.0)
+    sol = opti.solve()
+    assert opti.stats()["success"]
+    assert np.all(np.isfinite(sol.value(x)))
+    assert capfd.readouterr().out == ""
 
 
 def test_extra_options_merged_last():
