@@ -175,7 +175,7 @@ def test_predefined_path_through_the_quadrotor_cascade(shape):
 
     quad = Quadrotor()
     controller = QuadrotorController(quad)
-    behaviour = predefined_path(PathParams(shape=shape, shape_options={"speed": 2.0}))
+    behaviour = predefined_path(PathParams(shape=shape, speed=2.0))
     dt, steps = 0.01, 2500
     x = quad.hover_state(behaviour.reference.derivative(0.0, 0))
     errors = np.zeros(steps)
@@ -257,7 +257,8 @@ def test_every_entry_builds_from_defaults(name):
     (ConstantVelocityParams, {"velocity": (1.0, 2.0)}, "velocity"),
     (ClimbParams, {"climb_angle": 2.0}, "climb_angle"),
     (PathParams, {"shape": "star"}, "shape"),
-    (PathParams, {"shape_options": {"bogus": 1.0}}, r"shape_options\.bogus"),
+    (PathParams, {"size": 0.0}, "size"),
+    (PathParams, {"centre": (0.0, 0.0)}, "centre"),
     (PathParams, {"kd": -1.0}, "kd"),
     (ZManoeuvreParams, {"waypoints": ((0.0, 0.0, 0.0),)}, "waypoints"),
     (ZManoeuvreParams, {"waypoints": ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))}, "waypoints"),
@@ -268,3 +269,52 @@ def test_invalid_parameters_name_the_field(cls, kwargs, field):
     with pytest.raises(ValueError, match=rf"^{field}\b") as info:
         cls(**kwargs)
     assert "\n" not in str(info.value)
+
+
+def _scenario_table(behaviour: dict) -> dict:
+    """A small engine scenario: a PN pursuer at 20 m above an agile target run by ``behaviour``."""
+    return {
+        "name": "evader-check", "description": "evader entries in the engine", "duration": 25.0, "dt_ctrl": 0.1, "dt_sim": 0.05, "seed": 4,
+        "arena": {"lo": [-3000.0, -3000.0, -500.0], "hi": [3000.0, 3000.0, 1000.0]},
+        "uav": {"name": "uav", "pos": [20.0, 30.0, 20.0], "vel": [8.0, 0.0, 0.0], "v_min": 5.0, "v_max": 10.0,
+                "ux": [-5.0, 5.0], "uy": [-2.0, 5.0], "uz": [-0.2, 0.5], "r_min": 10.0,
+                "controller": {"type": "pn"}},
+        "target": {"name": "quad", "model": "agile", "pos": [0.0, 0.0, 0.0], "vel": [0.0, 0.0, 0.0],
+                   "behaviour": behaviour},
+    }
+
+
+@pytest.mark.parametrize("behaviour", [
+    {"type": "heuristic_evasion", "stall_time": [6.5, 7.0], "t_sidestep": 5.0},
+    {"type": "velocity_hold", "velocity": [3.0, 1.0, 0.0]},
+    {"type": "climb", "speed": 4.0, "climb_angle": 0.2},
+    {"type": "predefined_path", "shape": "diamond", "size": 8.0, "centre": [-8.0, 0.0, 0.0]},
+    {"type": "z_manoeuvre", "waypoints": [[0.0, 0.0, 0.0], [20.0, 0.0, 0.0], [0.0, 20.0, 5.0]]},
+    {"type": "zigzag", "speed": 4.0, "period": 10.0},
+])
+def test_entries_run_in_the_engine_from_a_scenario_table(monkeypatch, behaviour):
+    """The entries' parameter dataclasses are valid scenario schemas, and the engine drives them."""
+    from scenarios import registry
+    from scenarios.build import run_scenario
+    from scenarios.config import scenario_from_table
+
+    for name, (params_cls, build) in ENTRIES.items():
+        monkeypatch.setitem(registry.BEHAVIOURS, name, registry.Entry(params_cls, build))
+    result = run_scenario(scenario_from_table(_scenario_table(behaviour)))
+    assert result.t[-1] == pytest.approx(25.0)
+    path = np.linalg.norm(np.diff(result.target_pos[:, 0], axis=0), axis=1).sum()
+    assert path > 10.0 and np.all(np.isfinite(result.target_pos))
+    speed = np.linalg.norm(result.target_vel[:, 0], axis=1)
+    assert speed.max() <= AgileTargetParams().v_max * 1.001  # the box may keep saturate from an exact clip
+
+
+def test_entries_reject_unknown_keys_with_the_key_path(monkeypatch):
+    from scenarios import registry
+    from scenarios.config import scenario_from_table
+
+    for name, (params_cls, build) in ENTRIES.items():
+        monkeypatch.setitem(registry.BEHAVIOURS, name, registry.Entry(params_cls, build))
+    with pytest.raises(ValueError, match=r"^target\.behaviour\.d_near: must be < d_far"):
+        scenario_from_table(_scenario_table({"type": "heuristic_evasion", "d_near": 80.0}))
+    with pytest.raises(ValueError, match=r"^target\.behaviour\.radius: unknown key"):
+        scenario_from_table(_scenario_table({"type": "predefined_path", "radius": 3.0}))

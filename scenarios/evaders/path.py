@@ -1,22 +1,17 @@
 """Predefined-path targets (thesis 5.8.1): feed-forward plus PD on a reference trajectory."""
 from __future__ import annotations
 
-import inspect
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
-from types import MappingProxyType
-from typing import Any, Protocol
+from dataclasses import dataclass
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
 from models import _validate as val
-from models.min_snap import Trajectory, circle, diamond, helix, line, rectangle
+from models.min_snap import Trajectory, circle, diamond, helix
 
 from .base import BehaviourBase
 
-SHAPES: Mapping[str, Callable[..., Trajectory]] = MappingProxyType({
-    "helix": helix, "diamond": diamond, "circle": circle, "rectangle": rectangle, "line": line,
-})
+SHAPES = ("helix", "circle", "diamond")
 
 
 class Reference(Protocol):
@@ -76,15 +71,22 @@ class PathFollowing(BehaviourBase):
 
 @dataclass(frozen=True)
 class PathParams:
-    """A ready shape of :mod:`models.min_snap` and the follower's gains.
+    """A ready shape of :mod:`models.min_snap` and the follower's gains (flat, for scenario tables).
 
-    ``shape_options`` are the keyword arguments of the shape function (e.g.
-    ``radius``, ``height``, ``turns``, ``speed`` for the helix). The defaults
-    of the helix start at ``[5, 0, 0]``, the thesis' start (5.8.1).
+    ``size`` is the radius of the helix and the circle and the centre-to-vertex
+    distance of the diamond; ``height`` is the climb over the whole path
+    (helix, diamond; the circle is flat); ``turns`` applies to the helix. The
+    defaults start at ``[5, 0, 0]``, the thesis' start (5.8.1), and climb, as
+    its targets do ("steadily flying upward").
     """
 
-    shape: str = "helix"
-    shape_options: Mapping[str, Any] = field(default_factory=dict)
+    shape: Literal["helix", "circle", "diamond"] = "helix"
+    centre: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m
+    size: float = 5.0  # m
+    height: float = 5.0  # m
+    turns: float = 2.0  # helix only
+    speed: float = 2.0  # m/s, cruise speed of the time allocation
+    accel: float = 2.0  # m/s^2, start/stop of the time allocation
     kp: float = PathGains.kp  # 1/s^2
     kd: float = PathGains.kd  # 1/s
     t_start: float = 0.0  # s
@@ -92,20 +94,22 @@ class PathParams:
     def __post_init__(self) -> None:
         if self.shape not in SHAPES:
             raise ValueError(f"shape: must be one of {sorted(SHAPES)}, got {self.shape!r}")
-        allowed = inspect.signature(SHAPES[self.shape]).parameters
-        for key in self.shape_options:
-            if key not in allowed:
-                raise ValueError(f"shape_options.{key}: unknown for shape {self.shape!r}; allowed {sorted(allowed)}")
-        object.__setattr__(self, "shape_options", MappingProxyType(dict(self.shape_options)))
+        object.__setattr__(self, "centre", tuple(val.vector("centre", self.centre, 3).tolist()))
+        for name in ("size", "turns", "speed", "accel"):
+            val.positive(name, getattr(self, name))
+        val.finite("height", self.height)
         validate_gains(self.kp, self.kd, self.t_start)
 
-    @property
-    def gains(self) -> PathGains:
-        """The follower's gains."""
-        return PathGains(self.kp, self.kd, self.t_start)
+    def trajectory(self) -> Trajectory:
+        """The minimum-snap reference of the shape."""
+        if self.shape == "helix":
+            return helix(self.centre, self.size, self.height, self.turns, self.speed, accel=self.accel)
+        if self.shape == "circle":
+            return circle(self.centre, self.size, self.speed, accel=self.accel)
+        return diamond(self.centre, self.size, self.height, self.speed, accel=self.accel)
 
 
 def predefined_path(params: PathParams | None = None) -> PathFollowing:
-    """A :class:`PathFollowing` target on the shape ``params.shape`` (helix, diamond, ...)."""
+    """A :class:`PathFollowing` target on the shape ``params.shape`` (helix, circle, diamond)."""
     params = params or PathParams()
-    return PathFollowing(SHAPES[params.shape](**params.shape_options), params.gains)
+    return PathFollowing(params.trajectory(), PathGains(params.kp, params.kd, params.t_start))
