@@ -3,8 +3,8 @@
 A campaign runs ``runs`` seeded closed loops of one scenario for every variant of its
 ``[campaign]`` table (:mod:`scenarios.campaign_spec`), on an executor of
 :mod:`scenarios.executors`, and commits each finished run to ``DIR/runs.sqlite``
-(:mod:`scenarios.store`) before writing ``runs.csv``, ``summary.json`` and the histograms
-(:mod:`scenarios.campaign_report`). This is the thesis' evaluation protocol (5.7, 7.6.2: 100
+(:mod:`scenarios.store`) before writing ``runs.csv``, ``summary.json``, ``timing.json`` and the
+histograms (:mod:`scenarios.campaign_report`). This is the thesis' evaluation protocol (5.7, 7.6.2: 100
 runs with randomised initial conditions, original vs adaptive, NMPC vs gradient optimal
 control) with the runs paired: run ``i`` of every variant shares its seed and initial conditions.
 """
@@ -109,6 +109,10 @@ def _identity(runner: Runner, scenario: str, spec: CampaignSpec, seed: int, quic
 
 def _open_store(out: Path, identity: dict[str, Any], resume: bool) -> RunStore:
     path = out / "runs.sqlite"
+    if out.exists() and not out.is_dir():
+        raise CampaignError(f"--out {out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not path.exists():
+        raise CampaignError(f"--out {out}: exists and does not hold a chase campaign; choose another folder")
     store = RunStore(path)
     stored = store.identity()
     if stored is None:
@@ -139,6 +143,7 @@ def run_campaign(
     quick: bool = False,
     progress: bool | None = None,
     preferred_histograms: tuple[str, ...] = (),
+    unit: Callable[[str], str] = lambda metric: "",
 ) -> dict[str, Any]:
     """Run (or resume) a campaign and write its files; return the summary.
 
@@ -151,7 +156,7 @@ def run_campaign(
     runner : callable
         Top-level ``runner(scenario, overrides, seed, quick) -> metrics``.
     out : pathlib.Path
-        Campaign folder: ``runs.sqlite``, ``runs.csv``, ``summary.json``, ``hist_*.png``.
+        Campaign folder: ``runs.sqlite``, ``runs.csv``, ``summary.json``, ``timing.json``, ``hist_*.png``.
     runs, seed : int, optional
         Override ``spec.runs`` and ``spec.seed``. A resumed campaign may ask for more runs.
     executor, workers, scheduler
@@ -164,6 +169,8 @@ def run_campaign(
         Show a progress bar; default: when stderr is a terminal.
     preferred_histograms : tuple of str
         Metrics to plot when the spec names none.
+    unit : callable
+        Unit of a metric, for the histogram axes.
     """
     runs = spec.runs if runs is None else runs
     seed = spec.seed if seed is None else seed
@@ -180,8 +187,11 @@ def run_campaign(
                 record = outcome if isinstance(outcome, RunRecord) else _lost(task, outcome)
                 store.add(record)
                 if record.status == "failed":
-                    log.warning("run %s/%d failed: %s", record.variant, record.index, record.error)
+                    log.info("run %s/%d failed: %s", record.variant, record.index, record.error)
                 bar.update()
         records = list(store.records())
+    failed = sum(r.status == "failed" for r in records if r.index < runs)
+    if failed:
+        log.warning("%d of %d runs failed; their errors are in %s", failed, total, out / "runs.csv")
     return write_report(out, records, variants=spec.variant_names(), identity=identity, runs=runs,
-                        histograms=spec.histograms, preferred=preferred_histograms)
+                        histograms=spec.histograms, preferred=preferred_histograms, unit=unit)

@@ -1,18 +1,21 @@
-"""A finished campaign's files: ``runs.csv``, ``summary.json`` and ``hist_<metric>.png``.
+"""A finished campaign's files: ``runs.csv``, ``summary.json``, ``timing.json``, ``hist_<metric>.png``.
 
 Everything is computed from the stored runs sorted by (variant, run index), never in completion
-order, so the files are identical whatever the executor and the worker count. Each file is
-written to a temporary name and renamed, so a reader never sees a half-written one.
+order, so ``summary.json`` is identical whatever the executor and the worker count. Wall-clock
+quantities (the run's wall time, solver times) cannot be, so they are kept apart in
+``timing.json``. Each file is written to a temporary name and renamed, so a reader never sees
+a half-written one.
 """
 from __future__ import annotations
 
 import csv
 import io
 import json
+import logging
 import math
 import os
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +25,15 @@ from matplotlib.ticker import MaxNLocator
 
 from scenarios.store import RunRecord, dumps
 
+log = logging.getLogger(__name__)
+
 MAX_DEFAULT_HISTOGRAMS = 6
+_TIMING = re.compile(r"(^|\.)(solve_time|cpu_time|wall_time)")
+
+
+def is_timing(metric: str) -> bool:
+    """Whether a metric measures wall-clock or CPU time (so it differs between identical runs)."""
+    return _TIMING.search(metric) is not None
 
 
 def _atomic_write(path: Path, write: Any) -> None:
@@ -86,7 +97,7 @@ def summarise(records: Sequence[RunRecord], *, variants: Sequence[str], identity
     gives, per metric, the statistics of ``variant - first variant`` over the run indices where
     both succeeded: the paired comparison that shared seeds make possible.
     """
-    names = metric_names(records)
+    names = [m for m in metric_names(records) if not is_timing(m)]
     summary: dict[str, Any] = {**identity, "runs": runs, "variants": {}}
     for variant in variants:
         mine = [r for r in records if r.variant == variant]
@@ -109,8 +120,19 @@ def summarise(records: Sequence[RunRecord], *, variants: Sequence[str], identity
     return summary
 
 
-def write_summary(path: Path, summary: dict[str, Any]) -> None:
-    text = json.dumps(json.loads(dumps(summary)), indent=2) + "\n"
+def summarise_timing(records: Sequence[RunRecord], *, variants: Sequence[str]) -> dict[str, Any]:
+    """Per variant: statistics of each run's wall time (s) and of every timing metric."""
+    names = [m for m in metric_names(records) if is_timing(m)]
+    out: dict[str, Any] = {}
+    for variant in variants:
+        walls = [r.wall_time for r in records if r.variant == variant and r.status == "ok"]
+        out[variant] = {"wall_time": _stats(walls),
+                        **{m: _stats(list(_values(records, variant, m).values())) for m in names}}
+    return out
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    text = json.dumps(json.loads(dumps(data)), indent=2) + "\n"
     _atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
@@ -130,7 +152,7 @@ def write_csv(path: Path, records: Sequence[RunRecord]) -> None:
 def default_histograms(records: Sequence[RunRecord], preferred: Sequence[str]) -> list[str]:
     """The numeric metrics to plot: ``preferred`` ones that exist, else the first few numeric ones."""
     names = [m for m in metric_names(records)
-             if any(_numeric(r.metrics.get(m)) for r in records)]
+             if not is_timing(m) and any(_numeric(r.metrics.get(m)) for r in records)]
     chosen = [m for m in preferred if m in names]
     return chosen or names[:MAX_DEFAULT_HISTOGRAMS]
 
@@ -139,17 +161,25 @@ def _file_name(metric: str) -> str:
     return "hist_" + re.sub(r"[^A-Za-z0-9_.-]+", "_", metric) + ".png"
 
 
+def _number(x: float) -> str:
+    """A whole number for everyday magnitudes (no exponent), else four significant digits."""
+    return f"{x:.0f}" if 1e3 <= abs(x) < 1e7 else f"{x:.4g}"
+
+
 def plot_histogram(path: Path, records: Sequence[RunRecord], *, metric: str, variants: Sequence[str],
-                   title: str) -> None:
-    """Histogram of one metric with the variants overlaid on shared bins, mean marked per variant."""
+                   title: str, unit: str = "") -> bool:
+    """Histogram of one metric with the variants overlaid on shared bins, mean marked per variant.
+
+    Returns whether there was anything to plot (a finite value of ``metric`` in some run).
+    """
     per_variant = {v: list(_values(records, v, metric).values()) for v in variants}
     every = np.concatenate([np.asarray(x, dtype=float) for x in per_variant.values()] + [np.zeros(0)])
     if every.size == 0:
-        return
+        return False
     lo, hi = float(every.min()), float(every.max())
     if hi - lo <= 1e-12 * max(1.0, abs(hi)):
-        edges = np.array([lo - 0.5, lo + 0.5]) if lo == 0 else np.array([lo * 0.99, lo * 1.01])
-        edges.sort()
+        half = 0.5 if lo == 0 else 0.01 * abs(lo)  # one narrow bin around the common value
+        edges = np.array([lo - half, lo + half])
     else:
         per = max(len(x) for x in per_variant.values())
         edges = np.linspace(lo, hi, int(np.clip(round(2 * per ** (1 / 3)), 5, 30)) + 1)  # Rice rule
@@ -161,12 +191,12 @@ def plot_histogram(path: Path, records: Sequence[RunRecord], *, metric: str, var
         if not x:
             continue
         mean = float(np.mean(x))
-        spread = f" \u00b1 {np.std(x, ddof=1):.3g}" if len(x) > 1 else ""
+        spread = f" \u00b1 {_number(float(np.std(x, ddof=1)))}" if len(x) > 1 else ""
         ax.hist(x, bins=edges, histtype="stepfilled", color=colour, alpha=0.22)
         ax.hist(x, bins=edges, histtype="step", color=colour, linewidth=1.6,
-                label=f"{variant}: {mean:.4g}{spread} (n = {len(x)})")
+                label=f"{variant}: {_number(mean)}{spread} (n = {len(x)})")
         ax.axvline(mean, color=colour, linestyle="--", linewidth=1.2)
-    ax.set_xlabel(metric)
+    ax.set_xlabel(f"{metric} [{unit}]" if unit else metric)
     ax.set_ylabel("runs")
     ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_title(title)
@@ -175,18 +205,27 @@ def plot_histogram(path: Path, records: Sequence[RunRecord], *, metric: str, var
     ax.legend(frameon=False, fontsize="small")
     ax.spines[["top", "right"]].set_visible(False)
     _atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=200, format="png"))
+    return True
 
 
 def write_report(out: Path, records: Sequence[RunRecord], *, variants: Sequence[str], identity: dict[str, Any],
-                 runs: int, histograms: Sequence[str], preferred: Sequence[str] = ()) -> dict[str, Any]:
-    """Write ``runs.csv``, ``summary.json`` and the histograms into ``out``; return the summary."""
+                 runs: int, histograms: Sequence[str], preferred: Sequence[str] = (),
+                 unit: Callable[[str], str] = lambda metric: "") -> dict[str, Any]:
+    """Write ``runs.csv``, ``summary.json``, ``timing.json`` and the histograms into ``out``.
+
+    Returns the summary. ``histograms`` empty: :func:`default_histograms` with ``preferred``.
+    """
     order = {v: i for i, v in enumerate(variants)}
     records = sorted((r for r in records if r.variant in order and r.index < runs),
                      key=lambda r: (order[r.variant], r.index))
     write_csv(out / "runs.csv", records)
     summary = summarise(records, variants=variants, identity=identity, runs=runs)
-    write_summary(out / "summary.json", summary)
+    write_json(out / "summary.json", summary)
+    write_json(out / "timing.json", summarise_timing(records, variants=variants))
     for metric in histograms or default_histograms(records, preferred):
-        plot_histogram(out / _file_name(metric), records, metric=metric, variants=variants,
-                       title=f"{identity.get('scenario', '')}: {metric} over {runs} runs")
+        drawn = plot_histogram(out / _file_name(metric), records, metric=metric, variants=variants,
+                               title=f"{Path(identity['scenario']).stem}: {metric} over {runs} runs",
+                               unit=unit(metric))
+        if not drawn:
+            log.warning("histogram of %r skipped: no run has a finite value of it", metric)
     return summary

@@ -63,6 +63,7 @@ def run_tasks(
     tasks = list(tasks)
     if not tasks:
         return
+    workers = min(workers, len(tasks))
     if executor == "dask":
         yield from _dask(fn, tasks, workers, scheduler)
     elif executor == "local":

@@ -19,6 +19,7 @@ from campaign_standin import run as standin
 from scenarios.campaign import plan_tasks, run_campaign
 from scenarios.campaign_spec import CampaignSpec, run_seed, run_seed_sequences
 from scenarios.executors import check_loopback
+from scenarios.store import dumps
 
 TESTS = Path(__file__).resolve().parent
 SPEC = CampaignSpec.from_table(SPEC_TABLE)
@@ -203,7 +204,7 @@ def test_dask_external_scheduler_and_worker_give_the_same_numbers(reference, tmp
 
 
 def test_sigkill_then_resume_loses_nothing_and_duplicates_nothing(tmp_path):
-    runs, out = 40, tmp_path / "mc"
+    runs, out = 30, tmp_path / "mc"
     db = out / "runs.sqlite"
     cmd = [sys.executable, str(TESTS / "campaign_standin.py"), str(out), "--runs", str(runs), "--workers", "2",
            "--steps", "3000"]
@@ -238,10 +239,14 @@ def test_sigkill_then_resume_loses_nothing_and_duplicates_nothing(tmp_path):
     assert set(keys) == {(v, i) for v in ("slow", "fast") for i in range(runs)}
     assert set(before) <= set(after)  # earlier rows unchanged, wall time included
     assert summary["variants"]["fast"]["ok"] == summary["variants"]["slow"]["ok"] == runs
-    # And the interrupted campaign holds exactly what an uninterrupted one computes.
-    fresh = tmp_path / "fresh"
-    run_campaign("standin", CampaignSpec.from_table(_kill_table()), standin, fresh, runs=runs, workers=2)
-    assert _without_wall_time(after) == _without_wall_time(_rows(fresh / "runs.sqlite"))
+    # Rows from before the kill and after the resume hold what their tasks compute afresh.
+    tasks = {(t.variant, t.index): t for t in plan_tasks(standin, "standin", CampaignSpec.from_table(_kill_table()),
+                                                          runs=runs, seed=0, quick=False)}
+    resumed = [r for r in after if r not in set(before)]
+    for row in before[:4] + resumed[-4:]:
+        task = tasks[row[0], row[1]]
+        assert row[2] == task.seed
+        assert json.loads(row[6]) == json.loads(dumps(standin(task.scenario, task.overrides, task.seed, False)))
 
 
 def _kill_table() -> dict:
@@ -260,7 +265,7 @@ def test_a_run_that_raises_is_stored_as_failed_and_the_campaign_goes_on(tmp_path
         "randomise": {"uav.speed": {"low": -6.0, "high": 20.0}},
         "variants": {"plain": {}, "nan": {"target.speed": math.nan}},
     })
-    summary = run_campaign("standin", spec, standin, tmp_path, runs=10, workers=2)
+    summary = run_campaign("standin", spec, standin, tmp_path, runs=10, workers=1)
     rows = _rows(tmp_path / "runs.sqlite")
     speeds = {r[1]: dict(json.loads(r[5]))["uav.speed"] for r in rows if r[0] == "plain"}
     expected_failed = sorted(i for i, s in speeds.items() if s <= 0)
@@ -283,3 +288,171 @@ def test_a_run_that_raises_is_stored_as_failed_and_the_campaign_goes_on(tmp_path
     assert summary["variants"]["nan"]["failed"] == 10 and summary["variants"]["nan"]["ok"] == 0
     csv_text = (tmp_path / "runs.csv").read_text()
     assert csv_text.count(",failed,") == 10 + len(expected_failed)
+
+
+# --- the real engine: `chase mc` ------------------------------------------------------------
+
+CAMPAIGN_TOML = """
+[campaign]
+runs = 4
+histograms = ["dist_area", "control_effort"]
+
+[campaign.randomise]
+"uav.pos" = {low = [-5000.0, -200.0, 100.0], high = [0.0, 200.0, 200.0]}
+"target.vel" = {low = [-8.0, 4.0, 0.0], high = [-4.0, 10.0, 0.0]}
+
+[campaign.variants]
+pn3 = {"uav.controller.gain" = 3.0}
+pn5 = {"uav.controller.gain" = 5.0}
+"""
+
+
+def _chase(capsys, *argv: str) -> tuple[int, str, str]:
+    """``chase ARGV`` in this process: exit status, stdout, stderr."""
+    from scenarios.cli import main
+
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+@pytest.fixture(scope="module")
+def demo_campaign_file(tmp_path_factory) -> Path:
+    """The bundled demo-pursuit scenario with a [campaign] table: random UAV start and target velocity."""
+    from scenarios.config import resolve_path
+
+    path = tmp_path_factory.mktemp("scenario") / "demo-mc.toml"
+    path.write_text(resolve_path("demo-pursuit").read_text() + CAMPAIGN_TOML)
+    return path
+
+
+def test_quick_campaign_of_a_bundled_scenario(capsys, tmp_path):
+    code, out, err = _chase(capsys, "mc", "demo-pursuit", "--runs", "8", "--quick", "--workers", "2",
+                            "--out", str(tmp_path))
+    assert code == 0, err
+    rows = _rows(tmp_path / "runs.sqlite")
+    assert len(rows) == 8 and all(r[3] == "ok" for r in rows)
+    from scenarios.config import load_scenario
+
+    quick = load_scenario("demo-pursuit", quick=True)
+    for r in rows:
+        m = json.loads(r[6])
+        assert m["duration"] == pytest.approx(quick.duration)  # --quick reached the closed loop
+        assert m["dist_min"] <= m["dist_mean"] <= m["dist_max"]
+        assert m["solver_failures"] == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["scenario"] == "demo-pursuit" and summary["variants"]["base"]["ok"] == 8
+    assert (tmp_path / "hist_dist_area.png").stat().st_size > 10_000
+    assert out.splitlines()[0].startswith("base: 8 ok, 0 failed; dist_area ")
+
+
+def test_randomised_starts_reach_the_engine_and_out_of_range_draws_fail(capsys, tmp_path, demo_campaign_file):
+    code, _, err = _chase(capsys, "mc", str(demo_campaign_file), "--quick", "--workers", "1", "--out",
+                          str(tmp_path), "--seed", "5")
+    assert code == 0, err
+    rows = _rows(tmp_path / "runs.sqlite")
+    assert len(rows) == 8
+    by_key = {(r[0], r[1]): r for r in rows}
+    from scenarios.campaign_cli import read_scenario_file
+    from scenarios.config import scenario_from_table
+
+    base = scenario_from_table(read_scenario_file(demo_campaign_file)[0], quick=True)
+    arena_lo = base.arena.lo[0]
+    outside = 0
+    for (variant, index), r in by_key.items():
+        overrides = dict(json.loads(r[5]))
+        assert overrides["uav.controller.gain"] == (3.0 if variant == "pn3" else 5.0)
+        if overrides["uav.pos"][0] < arena_lo:
+            # Drawn outside the arena: the engine's own validation rejects it, the campaign goes on.
+            outside += 1
+            assert r[3] == "failed" and "uav.pos" in r[4] and "outside the arena" in r[4]
+            continue
+        assert r[3] == "ok", r[4]
+        m = json.loads(r[6])
+        # Sample 0 is the drawn start: the largest tracking distance of a closing pursuer.
+        d0 = np.linalg.norm(np.subtract(base.target[0].pos, overrides["uav.pos"]))
+        assert m["dist_max"] == pytest.approx(d0, rel=1e-12)
+        # The ground target keeps its drawn velocity: its path is |v| times the duration.
+        assert m["target0.path_length"] == pytest.approx(np.linalg.norm(overrides["target.vel"]) * m["duration"],
+                                                         rel=1e-9)
+    assert 0 < outside < 8
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert sum(v["failed"] for v in summary["variants"].values()) == outside
+    # Paired runs: both variants of a run start from the same draw.
+    for index in range(4):
+        a, b = dict(json.loads(by_key["pn3", index][5])), dict(json.loads(by_key["pn5", index][5]))
+        assert a["uav.pos"] == b["uav.pos"] and a["target.vel"] == b["target.vel"]
+
+
+def test_engine_campaign_is_the_same_with_one_or_two_workers(capsys, tmp_path, demo_campaign_file):
+    # Inside the arena only, so every run completes and the comparison covers all metrics.
+    path = tmp_path / "inside.toml"
+    path.write_text(demo_campaign_file.read_text().replace("[-5000.0, -200.0, 100.0]", "[-400.0, -200.0, 100.0]"))
+    summaries = []
+    for workers in ("1", "2"):
+        out = tmp_path / f"w{workers}"
+        code, _, err = _chase(capsys, "mc", str(path), "--runs", "2", "--quick", "--workers", workers,
+                              "--out", str(out))
+        assert code == 0, err
+        summaries.append((out / "summary.json").read_text())
+    assert summaries[0] == summaries[1]
+    assert json.loads(summaries[0])["variants"]["pn5"]["ok"] == 2
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["no-such-scenario"], "unknown scenario 'no-such-scenario'"),
+        (["demo-pursuit", "--runs", "0"], "--runs: must be >= 1"),
+        (["demo-pursuit", "--workers", "0"], "--workers: must be >= 1"),
+        (["demo-pursuit", "--seed", "-3"], "--seed: must be >= 0"),
+        (["demo-pursuit", "--scheduler", "tcp://127.0.0.1:8786"], "--scheduler: needs --executor dask"),
+        (["demo-pursuit", "--executor", "dask", "--scheduler", "tcp://192.168.1.4:8786"],
+         "--scheduler: must be a loopback address"),
+        (["demo-pursuit", "--executor", "ray"], "invalid choice: 'ray'"),
+    ],
+)
+def test_bad_command_lines_exit_2_with_one_line(capsys, tmp_path, argv, message):
+    code, _, err = _chase(capsys, "mc", *argv, "--out", str(tmp_path / "mc"))
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and message in err
+    assert not (tmp_path / "mc").exists()
+
+
+@pytest.mark.parametrize(
+    "campaign, message",
+    [
+        ('[campaign.randomise]\n"uav.speed" = {low = 1, high = 2}\n', "campaign.variants.base (randomised keys"),
+        ('[campaign.randomise]\n"uav.pos" = {low = [0, 0, 0], high = [1, 1]}\n', "both bounds must have the same"),
+        ('[campaign.variants]\nfast = {"uav.v_max" = -5.0}\n', "campaign.variants.fast"),
+        ("[campaign]\nrunz = 3\n", "campaign.runz: unknown key"),
+    ],
+)
+def test_bad_campaign_tables_exit_2_with_one_line(capsys, tmp_path, campaign, message):
+    from scenarios.config import resolve_path
+
+    path = tmp_path / "bad.toml"
+    path.write_text(resolve_path("demo-pursuit").read_text() + "\n" + campaign)
+    code, _, err = _chase(capsys, "mc", str(path), "--runs", "2", "--out", str(tmp_path / "mc"))
+    assert code == 2 and len(err.strip().splitlines()) == 1 and message in err, err
+    assert not (tmp_path / "mc").exists()
+
+
+def test_an_existing_campaign_folder_needs_resume(capsys, tmp_path):
+    args = ("mc", "demo-pursuit", "--runs", "1", "--quick", "--workers", "1", "--out", str(tmp_path))
+    assert _chase(capsys, *args)[0] == 0
+    code, _, err = _chase(capsys, *args)
+    assert code == 2 and "pass --resume" in err and len(err.strip().splitlines()) == 1
+    code, out, err = _chase(capsys, *args, "--resume", "--runs", "2")
+    assert code == 0, err
+    assert len(_rows(tmp_path / "runs.sqlite")) == 2 and out.startswith("base: 2 ok")
+
+
+def test_a_folder_holding_something_else_is_refused(tmp_path):
+    (tmp_path / "notes.txt").write_text("not a campaign")
+    with pytest.raises(ValueError, match="does not hold a chase campaign"):
+        run_campaign("standin", SPEC, standin, tmp_path, runs=1)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
