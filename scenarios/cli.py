@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from .build import run_scenario
+from .campaign_cli import add_mc_parser
 from .config import load_scenario, scenario_names
 from .engine import SimulationError
 from .metrics import compute_metrics, unit
@@ -115,6 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "VALUE is a TOML literal (a bare word is a string, `none` clears an optional key); "
                    "uav[1].KEY addresses one entry, uav.KEY all of them; repeatable")
     p.set_defaults(func=_cmd_run)
+
+    add_mc_parser(sub)
     return parser
 
 
