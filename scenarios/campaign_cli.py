@@ -83,15 +83,15 @@ def add_mc_parser(subparsers: Any) -> argparse.ArgumentParser:
         description="Run a scenario many times with seeded, randomised initial conditions for every variant of "
                     "its [campaign] table; write DIR/runs.sqlite (committed per run), runs.csv, summary.json, "
                     "timing.json and hist_<metric>.png.")
-    p.add_argument("name", help="scenario name (see `chase list`) or a .toml file")
-    p.add_argument("--runs", type=int, help="runs per variant (default: the file's [campaign] runs, else 100)")
-    p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+    p.add_argument("name", metavar="NAME", help="scenario name (see `chase list`) or a .toml file")
+    p.add_argument("--runs", metavar="N", type=int, help="runs per variant (default: the file's [campaign] runs, else 100)")
+    p.add_argument("--workers", metavar="W", type=int, default=os.cpu_count() or 1,
                    help="worker processes (default: the CPU count)")
     p.add_argument("--executor", choices=EXECUTORS, default="local",
                    help="local process pool (default) or Dask")
     p.add_argument("--scheduler", metavar="ADDR", help="address of a running Dask scheduler on 127.0.0.1")
-    p.add_argument("--out", type=Path, help="campaign folder (default: out/mc-NAME)")
-    p.add_argument("--seed", type=int, help="campaign seed (default: the file's [campaign] seed, else 0)")
+    p.add_argument("--out", metavar="DIR", type=Path, help="campaign folder (default: out/mc-NAME)")
+    p.add_argument("--seed", metavar="S", type=int, help="campaign seed (default: the file's [campaign] seed, else 0)")
     p.add_argument("--resume", action="store_true", help="continue the campaign stored in --out")
     p.add_argument("--quick", action="store_true", help="shortened closed loops, for tests and smoke runs")
     p.set_defaults(func=cmd_mc)
