@@ -26,6 +26,7 @@ from models import _validate as val
 from models.ground_target import GroundTargetParams
 
 from . import two_step as ts
+from .adversary import AdversarySearch
 from .backend import Backend, as_backend
 from .evader_problem import LAYOUT, TARGET_MODELS, evader_problem
 from .minmax_nlp import MinMaxNLP, count, validate_settings
@@ -80,24 +81,16 @@ def resolve_evader_bounds(params: EvaderParams, bounds: Mapping[str, Any] | None
     return out
 
 
-class EvaderMaximiser:
-    """The evader's max-min problem, built once, solved many times.
+class EvaderStage:
+    """The evader's stage problem and its map from world states and to a Solution (no solver).
 
-    Attributes
-    ----------
-    problem : StageProblem
-        The planar stage problem, for the sampling reference.
+    Shared by :class:`EvaderMaximiser` and the sampling reference.
     """
 
     def __init__(self, params: EvaderParams | None = None) -> None:
         self.params = params = params or EvaderParams()
         self.problem: StageProblem = evader_problem(params.target, params.dt, params.target_model, params.eps)
-        self._nlp = MinMaxNLP(self.problem, params.backend, n_grid=params.n_grid, n_slots=params.max_rounds,
-                              n_dense=params.n_dense, exchange_tol=params.exchange_tol)
-
-    def reset(self) -> None:
-        """Forget the previous solution."""
-        self._nlp.reset()
+        self.search = AdversarySearch(self.problem, params.n_dense) if params.target_model == "flee" else None
 
     def parameters(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
                    bounds: Mapping[str, Any] | None = None) -> np.ndarray:
@@ -110,11 +103,50 @@ class EvaderMaximiser:
     def best_response(self, a: ArrayLike, p: np.ndarray) -> np.ndarray:
         """``min_e J_g(a, e)`` (m^2) for rows of ``a`` (planar): exact closed form (kim) or polished grid (flee)."""
         a = np.atleast_2d(np.asarray(a, dtype=float))
-        if self.params.target_model == "flee":
-            return -self._nlp.search.worst(a, p)[0]
+        if self.search is not None:
+            return -self.search.worst(a, p)[0]
         f = LAYOUT.split(p)
         q, w = ts.evader_geometry(f["p_a"][:, None], f["p_g"][:, None], f["v_g"][:, None], a.T, self.params.dt)
         return ts.evader_kim_best(q, w, f["v_amax"] * self.params.dt, 0.0, np)
+
+    def solution(self, a: np.ndarray, w: np.ndarray | None, p: np.ndarray, dim: int, *, violation: float,
+                 success: bool, status: str, iterations: int, solve_time: float, cost: float | None = None,
+                 **extra: Any) -> Solution:
+        """A Solution from a solver's planar answer ``a``; a zero vertical component when ``dim`` is 3.
+
+        ``cost`` defaults to :meth:`best_response` at ``a``; ``extra`` gets
+        ``theta_a`` (the UAV's best-response heading, rad), ``violation`` and the keywords.
+        """
+        a = np.asarray(a, dtype=float)
+        cost = float(self.best_response(a, p)[0]) if cost is None else float(cost)
+        info: dict[str, Any] = {"violation": float(violation), **extra}
+        if w is not None:
+            info["theta_a"] = float(math.atan2(w[1], w[0]))
+        u = a if dim == 2 else np.append(a, 0.0)
+        return Solution(u=u, cost=cost, success=success, status=status, iterations=iterations,
+                        solve_time=solve_time, extra=info)
+
+
+class EvaderMaximiser:
+    """The evader's max-min problem, built once, solved many times.
+
+    Attributes
+    ----------
+    problem : StageProblem
+        The planar stage problem, for the sampling reference.
+    stage : EvaderStage
+    """
+
+    def __init__(self, params: EvaderParams | None = None) -> None:
+        self.stage = EvaderStage(params)
+        self.params = params = self.stage.params
+        self.problem: StageProblem = self.stage.problem
+        self._nlp = MinMaxNLP(self.problem, params.backend, n_grid=params.n_grid, n_slots=params.max_rounds,
+                              n_dense=params.n_dense, exchange_tol=params.exchange_tol)
+
+    def reset(self) -> None:
+        """Forget the previous solution."""
+        self._nlp.reset()
 
     def solve(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
               bounds: Mapping[str, Any] | None = None) -> Solution:
@@ -135,18 +167,16 @@ class EvaderMaximiser:
             UAV's best response ``min_e J_g`` (m^2). ``extra``: ``theta_a`` (the
             UAV's best-response heading, rad), ``violation``, ``rounds``.
         """
-        p = self.parameters(uav_pos, uav_vel, target_pos, target_vel, bounds)
+        p = self.stage.parameters(uav_pos, uav_vel, target_pos, target_vel, bounds)
         lb, ub = self.problem.bounding_box(p)
         starts = self._nlp.screen(p, self.problem.boundary(p, self.params.n_edge), self.params.n_starts,
                                   0.05 * float(np.linalg.norm(ub - lb)))
         res = self._nlp.solve(p, [np.zeros(2), *starts], warm=self.params.warm_start)
-        cost = -res.phi if self.params.target_model == "flee" else float(self.best_response(res.u, p)[0])
-        extra: dict[str, Any] = {"violation": res.violation, "rounds": res.rounds}
-        if res.w is not None:
-            extra["theta_a"] = float(math.atan2(res.w[1], res.w[0]))
-        u = res.u if np.asarray(target_pos).size == 2 else np.append(res.u, 0.0)
-        return Solution(u=u, cost=cost, success=res.success, status=res.status, iterations=res.iterations,
-                        solve_time=res.solve_time, extra=extra)
+        return self.stage.solution(res.u, res.w, p, np.asarray(target_pos).size, violation=res.violation,
+                                   success=res.success, status=res.status, iterations=res.iterations,
+                                   solve_time=res.solve_time,
+                                   cost=-res.phi if self.params.target_model == "flee" else None,
+                                   rounds=res.rounds)
 
 
 def solve_evader(uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
