@@ -89,7 +89,8 @@ class HeuristicAdaptiveParams:
         for name in ("dv", "dr"):
             val.nonnegative(name, getattr(self, name))
         _clamp_limits(self.v_stall, self.v_max_limit)
-        floor, ceiling = val.positive("r_min_floor", self.r_min_floor), val.positive("r_min_ceiling", self.r_min_ceiling)
+        floor = val.positive("r_min_floor", self.r_min_floor)
+        ceiling = val.positive("r_min_ceiling", self.r_min_ceiling)
         if floor > ceiling:
             raise ValueError(f"r_min_floor: must be <= r_min_ceiling ({ceiling:g}), got {floor:g}")
         _count("dn", self.dn, 0)

@@ -274,7 +274,8 @@ def test_invalid_parameters_name_the_field(cls, kwargs, field):
 def _scenario_table(behaviour: dict) -> dict:
     """A small engine scenario: a PN pursuer at 20 m above an agile target run by ``behaviour``."""
     return {
-        "name": "evader-check", "description": "evader entries in the engine", "duration": 25.0, "dt_ctrl": 0.1, "dt_sim": 0.05, "seed": 4,
+        "name": "evader-check", "description": "evader entries in the engine",
+        "duration": 25.0, "dt_ctrl": 0.1, "dt_sim": 0.05, "seed": 4,
         "arena": {"lo": [-3000.0, -3000.0, -500.0], "hi": [3000.0, 3000.0, 1000.0]},
         "uav": {"name": "uav", "pos": [20.0, 30.0, 20.0], "vel": [8.0, 0.0, 0.0], "v_min": 5.0, "v_max": 10.0,
                 "ux": [-5.0, 5.0], "uy": [-2.0, 5.0], "uz": [-0.2, 0.5], "r_min": 10.0,
