@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
 from models import FixedWing, FixedWingParams
 from ocp.solution import Solution
+from scenarios.pursuit import PurePursuit, PurePursuitParams
 from solvers.observation import Observation
 from solvers.safety import SafetyLayer, SafetyParams, closest_approach, safety_command
 
@@ -58,6 +60,14 @@ def test_no_turn_when_already_flying_away():
     cmd = safety_command([0, 0, 0], [10, 0, 0], [[-5.0, 0.0, 0.0]], [[20.0, 0.0, 0.0]], SafetyParams(), 10.0)
     assert cmd.active
     np.testing.assert_allclose(cmd.u, 0.0, atol=1e-12)
+
+
+@dataclass(frozen=True)
+class SafePursuitParams:
+    """A scenario table for pure pursuit under the safety layer (nested tables ``pursuit``, ``safety``)."""
+
+    pursuit: PurePursuitParams = PurePursuitParams()
+    safety: SafetyParams = SafetyParams()
 
 
 class _Pursuit:
@@ -144,3 +154,35 @@ def test_invalid_parameters_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=rf"^{field}: ") as info:
         SafetyParams(**kwargs)
     assert "\n" not in str(info.value)
+
+
+def test_layer_in_the_engine_against_a_head_on_target(monkeypatch):
+    """Through the scenario schema, the receding-horizon driver and the plant: no fallback, safe distance kept."""
+    from scenarios import registry
+    from scenarios.build import run_scenario
+    from scenarios.config import scenario_from_table
+    from scenarios.evaders import ENTRIES
+
+    def build(p, ctx):
+        return SafetyLayer(PurePursuit(p.pursuit, ctx.model, ctx.dt_ctrl), p.safety, ctx.model, ctx.dt_ctrl)
+
+    monkeypatch.setitem(registry.CONTROLLERS, "safe_pursuit", registry.Entry(SafePursuitParams, build))
+    monkeypatch.setitem(registry.BEHAVIOURS, "velocity_hold", registry.Entry(*ENTRIES["velocity_hold"]))
+    table = {
+        "name": "safety-check", "description": "head-on", "duration": 20.0, "dt_ctrl": 0.1, "dt_sim": 0.05,
+        "seed": 2, "arena": {"lo": [-1000.0, -1000.0, -100.0], "hi": [1000.0, 1000.0, 500.0]},
+        "uav": {"name": "uav", "pos": [0.0, 0.0, 20.0], "vel": [10.0, 0.0, 0.0], "v_min": 5.0, "v_max": 10.0,
+                "ux": [-5.0, 5.0], "uy": [-2.0, 5.0], "uz": [-0.2, 0.5], "r_min": 10.0,
+                "controller": {"type": "safe_pursuit", "safety": {"d_safe": 10.0}}},
+        "target": {"name": "quad", "model": "agile", "pos": [150.0, 0.0, 20.0], "vel": [-7.0, 0.0, 0.0],
+                   "behaviour": {"type": "velocity_hold", "velocity": [-7.0, 0.0, 0.0]}},
+    }
+    result = run_scenario(scenario_from_table(table))
+    separation = np.linalg.norm(result.uav_pos[:, 0] - result.target_pos[:, 0], axis=1)
+    assert result.t[-1] == pytest.approx(20.0)
+    assert separation.min() >= 10.0 - 0.5
+    assert separation[-1] > 10.0
+    assert result.stats[0].fallbacks == 0
+    table["uav"]["controller"] = {"type": "pure_pursuit"}
+    bare = run_scenario(scenario_from_table(table))
+    assert np.linalg.norm(bare.uav_pos[:, 0] - bare.target_pos[:, 0], axis=1).min() < 10.0
