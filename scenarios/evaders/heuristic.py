@@ -18,8 +18,9 @@ class HeuristicEvasionParams:
 
     The distance regimes follow the text of 5.4 (the printed (5.20a) has
     thresholds 50/10/5 that contradict it). The thesis gives no magnitude for
-    the dive and the climbing stall, nor a duration for the side-step (its code
-    applies it at one step, ``timer == 200`` at ``dt = 0.1``); ours are below.
+    the dive and the climbing stall, nor a duration for the side-step (it acts
+    "if the timer variable is equal to 200", one step of 0.1 s, too short to
+    matter at 1.5 m/s^2); ours are below.
     """
 
     d_far: float = 50.0  # m: beyond it the evader coasts
