@@ -1,0 +1,301 @@
+"""The sampling reference solver: thesis Algorithm 1 and its reference [14], for any StageProblem.
+
+The thesis solves its min-max problems by sampling: controls on the boundary
+of the feasible set (box edges replaced by the speed-band arcs, Algorithm 1
+steps 4-10) and inside it (step 11); each sample's worst case is taken over a
+grid of the adversary's directions; the best sample is polished by gradient
+descent with Armijo's rule (step 15). Here:
+
+- boundary samples come from the problem's own sampler (edges and arcs, ``n_edge``
+  per edge or arc) and from ray bisection: rays from a feasible interior point
+  to the bounding box, bisected to the first constraint crossing;
+- interior samples are a deterministic low-discrepancy (Kronecker) sequence in
+  the bounding box, kept where feasible;
+- every evaluation is vectorised (the problem's numpy ``cost_batch`` or its
+  CasADi Function over many columns); no Python loop over samples;
+- the polish is projected gradient descent with the textbook Armijo test along
+  the projection arc, ``phi(x(a)) <= phi(u) + c grad . (x(a) - u)`` with
+  ``x(a) = P(u - a grad)``. The reference implementation's test has the wrong
+  sign and its step is not projected. ``P`` backtracks into feasibility: the
+  last feasible point on the segment from the (feasible) iterate to the trial
+  point, found by vectorised bisection. It is not the Euclidean projection, so
+  an iterate on the boundary whose gradient points outward stops there; the
+  boundary samples cover that case.
+
+Algorithm 1 stops at the best boundary sample when it beats the interior; the
+polish here starts from the best sample of either kind (it only accepts
+decreases, so it never loses to Algorithm 1).
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike
+
+from models._validate import in_range, positive
+from ocp.adversary import AdversarySearch, directions
+from ocp.evader import EvaderMaximiser, EvaderParams, EvaderStage
+from ocp.minmax_nlp import count
+from ocp.minmax_tracker import MinMaxTracker, TrackerParams
+from ocp.solution import Solution
+from ocp.stage_problem import StageProblem
+from ocp.tracker_stage import TrackerStage
+
+SOLVERS = ("opti", "sampling")
+_BISECT = 24  # points per bisection round (three rounds: resolution 1/24^3 of the segment)
+
+
+@dataclass(frozen=True)
+class SamplingParams:
+    """Sample counts and descent settings of the sampling reference.
+
+    Defaults follow the reference implementation: 100 samples per edge of the
+    feasible set and ``n_sam = 1000`` interior points.
+    """
+
+    n_sam: int = 1000  # interior samples (the thesis' n_sam)
+    n_edge: int | None = None  # boundary samples per edge or arc; None: n_sam // 10
+    n_rays: int = 64  # boundary points by ray bisection (0: none)
+    n_adversary: int = 72  # adversary grid: circle points (2D) or sphere points (3D)
+    n_report: int = 720  # adversary grid (Newton-polished) for the reported cost
+    max_iter: int = 50  # projected-gradient iterations
+    armijo_c: float = 1e-4  # sufficient-decrease constant
+    armijo_beta: float = 0.5  # backtracking factor
+    step_tol: float = 1e-9  # m/s^2 (control units): stop when an accepted step is shorter
+    feas_tol: float = 1e-9  # a control is feasible when every g <= feas_tol
+
+    def __post_init__(self) -> None:
+        count("n_sam", self.n_sam, 1)
+        if self.n_edge is not None:
+            count("n_edge", self.n_edge, 2)
+        count("n_rays", self.n_rays, 0)
+        count("n_adversary", self.n_adversary, 4)
+        count("n_report", self.n_report, 8)
+        count("max_iter", self.max_iter, 0)
+        in_range("armijo_c", self.armijo_c, 0.0, 1.0, open_lo=True)
+        in_range("armijo_beta", self.armijo_beta, 0.0, 1.0, open_lo=True)
+        if self.armijo_beta >= 1.0 or self.armijo_c >= 1.0:
+            raise ValueError(f"armijo_c, armijo_beta: must be < 1, got {self.armijo_c!r}, {self.armijo_beta!r}")
+        positive("step_tol", self.step_tol)
+        positive("feas_tol", self.feas_tol)
+
+    @property
+    def edge(self) -> int:
+        """Boundary samples per edge or arc."""
+        return self.n_edge if self.n_edge is not None else max(2, self.n_sam // 10)
+
+
+def kronecker(n: int, d: int) -> np.ndarray:
+    """``n`` points of the additive recurrence ``frac(1/2 + k alpha)`` in ``[0, 1)^d`` (Roberts' R_d sequence)."""
+    g = 2.0
+    for _ in range(30):
+        g = (1 + g) ** (1 / (d + 1))
+    alpha = g ** -np.arange(1, d + 1)
+    return np.mod(0.5 + np.arange(1, n + 1)[:, None] * alpha, 1.0)
+
+
+class SamplingSolver:
+    """Algorithm 1 for one :class:`~ocp.stage_problem.StageProblem`, set up once.
+
+    Parameters
+    ----------
+    problem : StageProblem
+    params : SamplingParams
+    """
+
+    def __init__(self, problem: StageProblem, params: SamplingParams | None = None) -> None:
+        params = params or SamplingParams()
+        self.problem, self.params = problem, params
+        self.grid = directions(problem.nw, params.n_adversary) if problem.nw else np.zeros((1, 0))
+        self.unit = kronecker(params.n_sam, problem.nu)
+        self.rays = directions(problem.nu, params.n_rays) if params.n_rays else np.zeros((0, problem.nu))
+        u, w, p = ca.SX.sym("u", problem.nu), ca.SX.sym("w", problem.nw), ca.SX.sym("p", problem.layout.size)
+        phi = problem.sign * problem.cost(u, w, p)
+        self._grad = ca.Function("sampling_grad", [u, w, p], [ca.gradient(phi, u)])
+        needs_search = problem.nw and problem.closed_form is None
+        self._report = AdversarySearch(problem, params.n_report) if needs_search else None
+
+    # ------------------------------------------------------------------ evaluation
+    def worst_on_grid(self, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Grid worst case ``max_j phi(u, w_j)`` of rows of ``u`` and the index of the maximiser."""
+        values = self.problem.phi_batch(u, self.grid, p)
+        j = np.argmax(values, axis=1)
+        return values[np.arange(values.shape[0]), j], j
+
+    def _feasible(self, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return self.problem.violation(u, p) <= self.params.feas_tol
+
+    def _last_feasible(self, start: np.ndarray, end: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Per row, the last feasible point of ``start + l (end - start)`` before the first infeasible one.
+
+        ``start`` rows are feasible. Vectorised bisection: three rounds of
+        ``_BISECT`` points each.
+        """
+        lo, hi = np.zeros(start.shape[0]), np.ones(start.shape[0])
+        frac = np.linspace(0.0, 1.0, _BISECT + 1)[1:]
+        for _ in range(3):
+            lam = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
+            pts = start[:, None, :] + lam[:, :, None] * (end - start)[:, None, :]
+            ok = self._feasible(pts.reshape(-1, start.shape[1]), p).reshape(lam.shape)
+            first_bad = np.where(ok.all(axis=1), _BISECT, np.argmin(ok, axis=1))
+            rows = np.arange(start.shape[0])
+            new_lo = np.where(first_bad > 0, lam[rows, np.maximum(first_bad - 1, 0)], lo)
+            hi = np.where(first_bad < _BISECT, lam[rows, np.minimum(first_bad, _BISECT - 1)], hi)
+            lo = new_lo
+        return start + lo[:, None] * (end - start)
+
+    def _ray_boundary(self, centre: np.ndarray, lb: np.ndarray, ub: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Boundary points on rays from a feasible ``centre`` to the bounding box."""
+        if not self.rays.shape[0]:
+            return np.zeros((0, self.problem.nu))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_box = np.where(self.rays > 0, (ub - centre) / self.rays,
+                             np.where(self.rays < 0, (lb - centre) / self.rays, np.inf)).min(axis=1)
+        ends = centre + t_box[:, None] * self.rays
+        return self._last_feasible(np.repeat(centre[None, :], ends.shape[0], axis=0), ends, p)
+
+    # ------------------------------------------------------------------ solving
+    def solve(self, p: ArrayLike) -> Solution:
+        """Algorithm 1 at parameters ``p``; never raises.
+
+        Returns
+        -------
+        Solution
+            ``cost`` the inner optimum of the original cost at ``u`` (closed
+            form, or a polished dense adversary search); ``success`` false when
+            no sample is feasible (then ``u`` is the least violating sample);
+            ``iterations`` the gradient steps. ``extra``: ``w`` (the adversary's
+            reply), ``cost_grid`` (the grid value that was optimised),
+            ``violation``, ``source`` (``"boundary"``/``"interior"``), ``n_feasible``.
+        """
+        clock = time.perf_counter()
+        p = np.asarray(p, dtype=float).ravel()
+        pr, prm = self.problem, self.params
+        lb, ub = pr.bounding_box(p)
+        interior = lb + (ub - lb) * self.unit
+        ok_in = self._feasible(interior, p)
+        parts = [pr.boundary(p, prm.edge)] if pr.boundary is not None else []
+        if ok_in.any():
+            feasible_in = interior[ok_in]
+            centre = feasible_in[np.argmin(np.linalg.norm(feasible_in - feasible_in.mean(axis=0), axis=1))]
+            parts.append(self._ray_boundary(centre, lb, ub, p))
+        boundary = np.vstack(parts) if parts else np.zeros((0, pr.nu))
+        ok_bd = self._feasible(boundary, p) if boundary.shape[0] else np.zeros(0, dtype=bool)
+        candidates = np.vstack([boundary[ok_bd], interior[ok_in]])
+        n_feasible = candidates.shape[0]
+        if not n_feasible:
+            everything = np.vstack([boundary, interior])
+            u = everything[np.argmin(pr.violation(everything, p))]
+            return self._result(u, p, clock, False, "no_feasible_sample", 0, "none", 0)
+        values, _ = self.worst_on_grid(candidates, p)
+        k = int(np.argmin(values))
+        source = "boundary" if k < int(ok_bd.sum()) else "interior"
+        u, iterations = self._descend(candidates[k], float(values[k]), p, float(np.linalg.norm(ub - lb)))
+        return self._result(u, p, clock, True, "Sampling_Succeeded", iterations, source, n_feasible)
+
+    def _descend(self, u: np.ndarray, f: float, p: np.ndarray, scale: float) -> tuple[np.ndarray, int]:
+        """Projected gradient descent on the grid worst case with the textbook Armijo test."""
+        prm = self.params
+        alpha = None
+        for it in range(prm.max_iter):
+            _, j = self.worst_on_grid(u[None, :], p)
+            g = np.asarray(self._grad(u, self.grid[j[0]], p), dtype=float).ravel()
+            gnorm = float(np.linalg.norm(g))
+            if gnorm == 0.0:
+                return u, it
+            if alpha is None:
+                alpha = 0.1 * scale / gnorm  # first trial moves a tenth of the box diagonal
+            while True:
+                x = self._last_feasible(u[None, :], (u - alpha * g)[None, :], p)[0]
+                fx = float(self.worst_on_grid(x[None, :], p)[0][0])
+                if fx <= f + prm.armijo_c * float(g @ (x - u)):
+                    break
+                alpha *= prm.armijo_beta
+                if alpha * gnorm < prm.step_tol:
+                    return u, it
+            if np.linalg.norm(x - u) < prm.step_tol:
+                return u, it + 1
+            u, f = x, fx
+            alpha /= prm.armijo_beta
+        return u, prm.max_iter
+
+    def _result(self, u: np.ndarray, p: np.ndarray, clock: float, success: bool, status: str, iterations: int,
+                source: str, n_feasible: int) -> Solution:
+        pr = self.problem
+        grid_value = float(self.worst_on_grid(u[None, :], p)[0][0])
+        w = None
+        if pr.closed_form is not None:
+            value, w_cf = pr.closed_form(u, p)
+            cost, w = float(value), np.asarray(w_cf, dtype=float).ravel()
+        elif self._report is not None:
+            phi, w_all = self._report.worst(u[None, :], p)
+            cost, w = pr.sign * float(phi[0]), w_all[0]
+        else:
+            cost = pr.sign * grid_value
+        extra: dict[str, Any] = {"w": w, "cost_grid": pr.sign * grid_value,
+                                 "violation": float(pr.violation(u, p)[0]), "source": source,
+                                 "n_feasible": n_feasible}
+        return Solution(u=u, cost=cost, success=success, status=status, iterations=iterations,
+                        solve_time=time.perf_counter() - clock, extra=extra)
+
+
+# ---------------------------------------------------------------------- the tracker and the evader
+class SamplingTracker:
+    """The min-max tracker solved by the sampling reference; same ``solve`` as :class:`ocp.minmax_tracker.MinMaxTracker`."""
+
+    def __init__(self, params: TrackerParams | None = None, sampling: SamplingParams | None = None) -> None:
+        self.stage = TrackerStage(params)
+        self.params, self.problem = self.stage.params, self.stage.problem
+        self.solver = SamplingSolver(self.problem, sampling)
+
+    def solve(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
+              bounds: Mapping[str, Any] | None = None) -> Solution:
+        """As :meth:`ocp.minmax_tracker.MinMaxTracker.solve`; ``cost`` the exact worst case at the sampled ``u``."""
+        st = self.stage.state(uav_pos, uav_vel, target_pos, target_vel, bounds)
+        raw = self.solver.solve(st.p)
+        return self.stage.solution(st, raw.u, raw.extra["w"], violation=raw.extra["violation"],
+                                   success=raw.success, status=raw.status, iterations=raw.iterations,
+                                   solve_time=raw.solve_time, source=raw.extra["source"],
+                                   n_feasible=raw.extra["n_feasible"])
+
+
+class SamplingEvader:
+    """The evader solved by the sampling reference; same ``solve`` as :class:`ocp.evader.EvaderMaximiser`."""
+
+    def __init__(self, params: EvaderParams | None = None, sampling: SamplingParams | None = None) -> None:
+        self.stage = EvaderStage(params)
+        self.params, self.problem = self.stage.params, self.stage.problem
+        self.solver = SamplingSolver(self.problem, sampling)
+
+    def solve(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
+              bounds: Mapping[str, Any] | None = None) -> Solution:
+        """As :meth:`ocp.evader.EvaderMaximiser.solve`; ``cost`` the UAV's exact best response at the sampled ``a``."""
+        p = self.stage.parameters(uav_pos, uav_vel, target_pos, target_vel, bounds)
+        raw = self.solver.solve(p)
+        return self.stage.solution(raw.u, raw.extra["w"], p, np.asarray(target_pos).size,
+                                   violation=raw.extra["violation"], success=raw.success, status=raw.status,
+                                   iterations=raw.iterations, solve_time=raw.solve_time,
+                                   source=raw.extra["source"], n_feasible=raw.extra["n_feasible"])
+
+
+def build_tracker(params: TrackerParams | None = None, solver: str = "opti",
+                  sampling: SamplingParams | None = None) -> MinMaxTracker | SamplingTracker:
+    """The tracker with the chosen solver, ``"opti"`` (IPOPT) or ``"sampling"`` (Algorithm 1)."""
+    if solver not in SOLVERS:
+        raise ValueError(f"solver: must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    return MinMaxTracker(params) if solver == "opti" else SamplingTracker(params, sampling)
+
+
+def build_evader(params: EvaderParams | None = None, solver: str = "opti",
+                 sampling: SamplingParams | None = None) -> EvaderMaximiser | SamplingEvader:
+    """The evader with the chosen solver, ``"opti"`` (IPOPT, multi-start) or ``"sampling"`` (Algorithm 1)."""
+    if solver not in SOLVERS:
+        raise ValueError(f"solver: must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    return EvaderMaximiser(params) if solver == "opti" else SamplingEvader(params, sampling)
+
+
