@@ -39,6 +39,8 @@ from ocp.tracking import TrackingProblem, TrackingWeights, target_trajectory, tr
 
 log = logging.getLogger(__name__)
 
+_STEP_MIN = 1e-16  # below this the Armijo backtracking has failed (rounding, not progress)
+
 
 @dataclass(frozen=True)
 class GradientOCParams(TrackingProblem):
@@ -129,15 +131,12 @@ class GradientOC:
         for it in range(1, p.max_iter + 1):
             if np.abs(np.clip(U - g, lo, hi) - U).max() < p.pg_tol:
                 return U, it - 1, "converged_projected_gradient"
-            while True:
-                U_new = np.clip(U - a * g, lo, hi)
-                d = U_new - U
-                f_new = float(self._objective(U_new, *args))
-                if f_new <= f - p.armijo_c / a * float(np.sum(d * d)) or a < 1e-16:
-                    break
+            U_new = np.clip(U - a * g, lo, hi)
+            while float(self._objective(U_new, *args)) > f - p.armijo_c / a * float(np.sum((U_new - U) ** 2)):
                 a *= p.armijo_beta
-            if a < 1e-16:
-                return U, it, "line_search_failed"
+                if a < _STEP_MIN:
+                    return U, it, "line_search_failed"
+                U_new = np.clip(U - a * g, lo, hi)
             f_dm, g_dm = self._gradient(U_new, *args)
             f_new, g_new = float(f_dm), g_dm.full()
             converged = abs(f - f_new) < p.eps * (1.0 + abs(f))
