@@ -21,6 +21,7 @@ from typing import Any
 from . import toml_writer
 from .build import run_scenario
 from .campaign import CampaignError, run_campaign
+from .campaign_report import format_number
 from .campaign_spec import CampaignSpec, Override
 from .config import data_dir, resolve_path, scenario_from_table
 from .executors import EXECUTORS, check_loopback
@@ -116,8 +117,8 @@ def _print_summary(summary: dict[str, Any], out: Path, metrics: tuple[str, ...])
         parts = []
         for m in shown:
             s = stats[m]
-            spread = f" \u00b1 {s['std']:.4g}" if s["std"] is not None else ""
-            parts.append(f"{m} {s['mean']:.4g}{spread}")
+            spread = f" \u00b1 {format_number(s['std'])}" if s["std"] is not None else ""
+            parts.append(f"{m} {format_number(s['mean'])}{spread}")
         print(f"{variant}: {entry['ok']} ok, {entry['failed']} failed" + (f"; {', '.join(parts)}" if parts else ""))
     print(f"wrote {out}")
 

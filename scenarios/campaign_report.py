@@ -161,7 +161,7 @@ def _file_name(metric: str) -> str:
     return "hist_" + re.sub(r"[^A-Za-z0-9_.-]+", "_", metric) + ".png"
 
 
-def _number(x: float) -> str:
+def format_number(x: float) -> str:
     """A whole number for everyday magnitudes (no exponent), else four significant digits."""
     return f"{x:.0f}" if 1e3 <= abs(x) < 1e7 else f"{x:.4g}"
 
@@ -191,10 +191,10 @@ def plot_histogram(path: Path, records: Sequence[RunRecord], *, metric: str, var
         if not x:
             continue
         mean = float(np.mean(x))
-        spread = f" \u00b1 {_number(float(np.std(x, ddof=1)))}" if len(x) > 1 else ""
+        spread = f" \u00b1 {format_number(float(np.std(x, ddof=1)))}" if len(x) > 1 else ""
         ax.hist(x, bins=edges, histtype="stepfilled", color=colour, alpha=0.22)
         ax.hist(x, bins=edges, histtype="step", color=colour, linewidth=1.6,
-                label=f"{variant}: {_number(mean)}{spread} (n = {len(x)})")
+                label=f"{variant}: {format_number(mean)}{spread} (n = {len(x)})")
         ax.axvline(mean, color=colour, linestyle="--", linewidth=1.2)
     ax.set_xlabel(f"{metric} [{unit}]" if unit else metric)
     ax.set_ylabel("runs")
