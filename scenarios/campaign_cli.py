@@ -10,7 +10,6 @@ overrides stored beside it.
 from __future__ import annotations
 
 import argparse
-import logging
 import os
 import sys
 import tomllib
@@ -27,7 +26,6 @@ from .config import data_dir, resolve_path, scenario_from_table
 from .executors import EXECUTORS, check_loopback
 from .metrics import compute_metrics, unit
 
-log = logging.getLogger(__name__)
 
 MAIN_METRICS = ("dist_area", "dist_mean", "dist_min", "frac_in_range", "control_effort", "path_length")
 """Histograms drawn when the ``[campaign]`` table names none (those the run produced)."""
