@@ -8,16 +8,17 @@ varied within allowable limits") is declared in the scenario file::
     seed = 0                    # default for ``chase mc --seed``
     histograms = ["area", "score"]  # metrics to plot (default: a standard set, see campaign_report)
 
-    [campaign.randomise]        # dotted scenario key -> distribution
-    "uav.0.pos" = {low = [10, 20, 15], high = [30, 40, 25]}
-    "target.0.speed" = {low = 5, high = 7}
-    "uav.0.heading" = {mean = 0.0, std = 0.3}
+    [campaign.randomise]        # scenario key path (as for --set) -> distribution
+    "uav[0].pos" = {low = [10, 20, 15], high = [30, 40, 25]}
+    "target.vel" = {low = [-8, 4, 0], high = [-4, 10, 0]}
+    "uav.controller.gain" = {mean = 4.0, std = 0.3}
 
     [campaign.variants]         # named override sets, every run executed for each (paired)
-    original = {}
-    pd = {"uav.0.adaptive" = "pd"}
+    pn3 = {"uav.controller.gain" = 3.0}
+    pn5 = {"uav.controller.gain" = 5.0}
 
-Unquoted dotted keys (TOML nested tables) are flattened to the same dotted keys. The seed of
+Key paths are those of ``--set`` (:mod:`scenarios.overrides`) and are applied by the same
+function; unquoted dotted keys (TOML nested tables) are flattened to dotted paths. The seed of
 run ``i`` depends only on the campaign seed and ``i`` (``SeedSequence(seed).spawn``), and every
 variant of run ``i`` gets the same seed and the same sampled initial conditions, so variants are
 compared pairwise and results do not depend on worker count or completion order.
