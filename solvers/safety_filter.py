@@ -48,6 +48,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike
 
 from models import _validate as val
+from models import kinematics as kin
 from models.fixed_wing import FixedWing, FixedWingParams
 
 log = logging.getLogger(__name__)
@@ -122,11 +123,12 @@ class FilterResult:
 
 
 def _states(name: str, value: ArrayLike | None, n: int, dim: int) -> np.ndarray:
-    if value is None and n == 0:
+    """``value`` as a finite ``(n, dim)`` array; ``None`` stands for ``n = 0`` rows."""
+    arr = np.zeros((0, dim)) if value is None else np.asarray(value, dtype=float)
+    if arr.size == 0 and n == 0:
         return np.zeros((0, dim))
-    arr = np.asarray(value, dtype=float).reshape(-1, dim) if value is not None else np.zeros((0, dim))
     if arr.shape != (n, dim) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: must be a finite array of shape ({n}, {dim}), got {np.shape(value)}")
+        raise ValueError(f"{name}: must be a finite array of shape ({n}, {dim}), got shape {arr.shape}")
     return arr
 
 
@@ -214,7 +216,7 @@ class SafetyFilter:
         prm = self.params.uav
         values, lo, hi = [], [], []
         for v in vel:
-            s = max(float(np.hypot(v[0], v[1])), 1e-9)
+            s = max(float(np.hypot(v[0], v[1])), kin.SPEED_EPS)
             c, sn = v[0] / s, v[1] / s
             values += [c, sn, -sn, c] + ([1.0] if self.dim == 3 else [])
             n_lim = self.model.normal_accel_limit(v)
@@ -314,14 +316,14 @@ class SafetyFilter:
 
     def _clip(self, u_des: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """The desired commands clipped to each UAV's heading-frame box (the fallback)."""
-        out = np.empty_like(u_des)
-        values, lo, hi = self._box(vel)
-        k = 5 if self.dim == 3 else 4
-        for i, (u, v) in enumerate(zip(u_des, vel)):
-            c, sn = values[i * k], values[i * k + 1]
-            a_t = np.clip(u[0] * c + u[1] * sn, lo[i * self.dim], hi[i * self.dim])
-            a_n = np.clip(-u[0] * sn + u[1] * c, lo[i * self.dim + 1], hi[i * self.dim + 1])
-            out[i, :2] = [a_t * c - a_n * sn, a_t * sn + a_n * c]
-            if self.dim == 3:
-                out[i, 2] = np.clip(u[2], lo[i * 3 + 2], hi[i * 3 + 2])
+        _, lo, hi = self._box(vel)
+        out = u_des.copy()
+        d = self.dim
+        for i, v in enumerate(vel):
+            s = max(float(np.hypot(v[0], v[1])), kin.SPEED_EPS)
+            rot = np.array([[v[0], v[1]], [-v[1], v[0]]]) / s  # world -> heading frame
+            body = np.clip(rot @ u_des[i, :2], lo[i * d:i * d + 2], hi[i * d:i * d + 2])
+            out[i, :2] = rot.T @ body
+            if d == 3:
+                out[i, 2] = np.clip(u_des[i, 2], lo[i * d + 2], hi[i * d + 2])
         return out

@@ -150,6 +150,16 @@ def test_unrecoverable_separation_uses_slack():
     assert res.u[0, 0] == pytest.approx(-5.0, abs=1e-6)  # brakes as hard as the box allows
 
 
+def test_solver_failure_falls_back_to_the_clipped_command():
+    f = SafetyFilter(1, n_target=1, params=SafetyFilterParams(dt=0.5, steps=3, uav=UAV, max_iter=1))
+    heading = np.array([0.6, 0.8, 0.0])
+    res = f.filter([[0.0, 0.0, 50.0]], [15.0 * heading], [[9.0, 0.0, 3.0]], [[20.0, 20.0, 50.0]], [[0.0, 0.0, 0.0]])
+    assert not res.success
+    a_t, a_n = 9.0 * 0.6, -9.0 * 0.8
+    expected = np.clip(a_t, -5, 5) * heading[:2] + np.clip(a_n, -5, 5) * np.array([-0.8, 0.6])
+    assert np.allclose(res.u[0], [*expected, 2.0])
+
+
 @pytest.mark.parametrize("kwargs, match", [(dict(d_min_uav=-6.0), "d_min_uav"), (dict(steps=0), "steps"),
                                            (dict(dt=0.0), "dt")])
 def test_bad_params_rejected(kwargs, match):
