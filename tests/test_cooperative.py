@@ -45,7 +45,8 @@ def test_tracking_term_is_the_worst_case_over_the_reference():
 def test_uav_uav_term_counts_only_closing():
     p, q = ca.DM([0.0, 0.0, 0.0]), ca.DM([30.0, 40.0, 0.0])
     toward = ca.DM([3.0, 4.0, 0.0])  # 5 m/s straight at the teammate
-    assert _num(cc.uav_uav(p, toward, q, ca.DM.zeros(3), 2.0, 5.0, 1e-6)) == pytest.approx(2 * 25 / (2 * 50 * 5), rel=1e-6)
+    expected = 2.0 * 5.0**2 / (2 * 50.0 * 5.0)  # k_a v_c^2 / (2 d a_ref)
+    assert _num(cc.uav_uav(p, toward, q, ca.DM.zeros(3), 2.0, 5.0, 1e-6)) == pytest.approx(expected, rel=1e-6)
     assert _num(cc.uav_uav(p, -toward, q, ca.DM.zeros(3), 2.0, 5.0, 1e-6)) < 1e-12
     sideways = ca.DM([4.0, -3.0, 0.0])
     assert _num(cc.uav_uav(p, sideways, q, ca.DM.zeros(3), 2.0, 5.0, 1e-6)) < 1e-12

@@ -53,7 +53,8 @@ def test_most_suitable_uav_pursues():
     a = assign_pursuit(uav_pos, uav_vel, [target], p)
     assert (a.target, a.uav, a.trackers) == (0, 0, (1, 2))
     # Only proximity counts: the closest UAV goes, whatever its heading.
-    near = assign_pursuit(uav_pos, uav_vel, [target], TaskAssignmentParams(facility=FACILITY, w_pos=1, w_vel=0, w_int=0))
+    proximity_only = TaskAssignmentParams(facility=FACILITY, w_pos=1, w_vel=0, w_int=0)
+    near = assign_pursuit(uav_pos, uav_vel, [target], proximity_only)
     assert near.uav == 2
 
 
