@@ -31,7 +31,8 @@ def _pursuer(spec: UavSpec, index: int, dt_ctrl: float, seq: np.random.SeedSeque
         ref_ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(ref_seq))
         reference = ref_entry.build(ref_entry.params(), ref_ctx).solve
     uy = spec.params.uy
-    hold = SafeHold(lateral_accel=max(-uy[0], uy[1]), vertical_gain=spec.driver.hold_vertical_gain)
+    hold = SafeHold(lateral_accel=min(-uy[0], uy[1]), interval=dt_ctrl, vertical_gain=spec.driver.hold_vertical_gain,
+                    normal_limit=model.normal_accel_limit)
     driver = RecedingHorizonDriver(controller, hold, reference=reference, cpu_time_cap=spec.driver.cpu_time_cap)
     return Pursuer(agent, driver)
 

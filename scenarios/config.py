@@ -247,12 +247,10 @@ def scenario_from_table(table: dict[str, Any], overrides: list[str] | tuple[str,
                         seed: int | None = None, quick: bool = False) -> Scenario:
     """:func:`load_scenario` for an already parsed TOML table (not modified)."""
     table = copy.deepcopy(table)
-    singles = frozenset(k for k in AGENT_LISTS if isinstance(table.get(k), dict))
-    for kind in singles:
-        table[kind] = [table[kind]]
     apply_overrides(table, list(overrides))
     if seed is not None:
         table["seed"] = seed
+    singles = frozenset(k for k in AGENT_LISTS if isinstance(table.get(k), dict))
     scenario = parse_scenario(table, singles)
     if quick and scenario.duration > scenario.quick_duration:
         scenario = dataclasses.replace(scenario, duration=max(scenario.quick_duration, scenario.dt_ctrl))

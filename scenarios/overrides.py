@@ -51,35 +51,46 @@ def parse_override(text: str) -> tuple[str, list[str | int], Any]:
     return key, parse_path(key), parse_value(key, value.strip())
 
 
-def _assign(node: Any, parts: list[str | int], value: Any, where: str) -> None:
-    head, rest = parts[0], parts[1:]
-    if isinstance(node, list):
-        if isinstance(head, str):
-            for i, item in enumerate(node):
-                _assign(item, parts, value, f"{where}[{i}]")
-            return
-        if not 0 <= head < len(node):
-            raise ValueError(f"{where}[{head}]: index out of range ({len(node)} entries)")
-        if rest:
-            _assign(node[head], rest, value, f"{where}[{head}]")
-        else:
-            node[head] = value
+def _assign(table: dict[str, Any], parts: list[str | int], value: Any, where: str) -> None:
+    """Set ``parts`` (a key, its indices, then the rest) below ``table``, whose path is ``where``."""
+    key, rest = parts[0], list(parts[1:])
+    here = f"{where}.{key}" if where else str(key)
+    indices = []
+    while rest and isinstance(rest[0], int):
+        indices.append(rest.pop(0))
+    if not rest and not indices:
+        table[key] = value
         return
-    if not isinstance(node, dict):
-        raise ValueError(f"{where}: is a value, not a table")
-    if isinstance(head, int):
-        raise ValueError(f"{where}: is a table, not an array")
-    here = f"{where}.{head}" if where else head
+    if key not in table:
+        if indices:
+            raise ValueError(f"{here}: not in the scenario, cannot index it")
+        table[key] = {}
+    parent, slot, node = table, key, table[key]
+    for i in indices:
+        if isinstance(node, dict):
+            if i == 0:
+                continue  # a single table is an array of one
+            raise ValueError(f"{here}[{i}]: index out of range ({here} is a single table)")
+        if not isinstance(node, list):
+            raise ValueError(f"{here}: is not an array")
+        if not 0 <= i < len(node):
+            raise ValueError(f"{here}[{i}]: index out of range ({len(node)} entries)")
+        parent, slot, node = node, i, node[i]
+        here = f"{here}[{i}]"
     if not rest:
-        node[head] = value
+        parent[slot] = value
         return
-    if head not in node:
-        node[head] = {}
-    _assign(node[head], rest, value, here)
+    if isinstance(node, dict):
+        _assign(node, rest, value, here)
+    elif isinstance(node, list) and node and all(isinstance(item, dict) for item in node):
+        for i, item in enumerate(node):
+            _assign(item, rest, value, f"{here}[{i}]")
+    else:
+        raise ValueError(f"{here}: is a value, not a table")
 
 
 def apply_overrides(table: dict[str, Any], overrides: list[str]) -> None:
     """Apply each ``key=value`` of ``overrides`` to ``table`` in place, in order."""
     for text in overrides:
-        _key, parts, value = parse_override(text)
+        _, parts, value = parse_override(text)
         _assign(table, parts, value, "")

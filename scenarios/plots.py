@@ -117,7 +117,7 @@ def plot_distance(result: ClosedLoopResult, path: Path, title: str, params: Metr
         ax.plot(result.t, d[:, i], color=_colour(UAV_COLOURS, i), lw=1.5, label=name)
     for n, e in enumerate(e for e in result.events if e.kind == "capture"):
         i = result.uav_names.index(e.agents[0])
-        ax.plot(e.t, d[e.step, i], "k*", ms=11, label="capture" if n == 0 else None)
+        ax.plot(e.t, d[e.step, i], "k*", ms=11, clip_on=False, zorder=5, label="capture" if n == 0 else None)
     for n, e in enumerate(e for e in result.events if e.kind == "neutralised"):
         ax.axvline(e.t, color="k", lw=0.8, ls=":", label="neutralisation" if n == 0 else None)
     ax.set_xlabel("time [s]")
@@ -126,7 +126,7 @@ def plot_distance(result: ClosedLoopResult, path: Path, title: str, params: Metr
     ax.set_xlim(result.t[0], result.t[-1] + 0.02 * span)
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, frameon=False)
+    ax.legend(loc="upper center", fontsize=8, frameon=False)
     ax.set_title(title)
     return _save(fig, path)
 

@@ -61,23 +61,34 @@ class Controller(Protocol):
 class SafeHold:
     """Last-resort command: keep speed, level turn away from the nearest target.
 
-    ``u = s * a_lat * n_left + (-k_z v_z) e_z`` with ``n_left`` the horizontal
-    normal to the velocity and ``s = -1`` when the target lies to the left.
-    The plant's saturation then applies the airframe's limits.
+    ``u = s a_n n + a_t t - k_z v_z e_z`` with ``t``, ``n`` the horizontal unit
+    tangent and left normal of the velocity, ``s = -1`` when the target lies
+    to the left. The command is held for ``interval`` while the velocity turns
+    by ``omega = a_n / |v_xy|``, so a fixed world-frame normal acceleration
+    gains a mean tangential part ``a_n omega interval / 2``; ``a_t`` cancels it
+    and the speed is kept. The plant's saturation applies the airframe's limits.
 
     Attributes
     ----------
     lateral_accel : float
-        Commanded normal acceleration, m/s^2 (the model's normal limit).
+        Commanded normal acceleration ``a_n``, m/s^2 (the airframe's box).
+    interval : float
+        How long the command is held (the control interval), s.
     vertical_gain : float
         ``k_z`` in 1/s; levels the flight path.
+    normal_limit : callable, optional
+        ``v -> a_n max`` (m/s^2) of the curvature, bank and turn-rate limits at
+        velocity ``v``; ``a_n`` is reduced to it so the correction matches
+        the turn the plant will fly.
     """
 
     lateral_accel: float
+    interval: float
     vertical_gain: float = 0.5
+    normal_limit: Callable[[np.ndarray], float] | None = None
 
     def __post_init__(self) -> None:
-        for name in ("lateral_accel", "vertical_gain"):
+        for name in ("lateral_accel", "interval", "vertical_gain"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name}: must be > 0, got {value!r}")
@@ -85,12 +96,21 @@ class SafeHold:
     def __call__(self, obs: Observation) -> np.ndarray:
         v = obs.velocity
         speed = math.hypot(v[0], v[1])
-        left = np.array([-v[1], v[0]]) / speed if speed > 1e-9 else np.array([0.0, 1.0])
+        a_n = self.lateral_accel
+        if self.normal_limit is not None:
+            a_n = min(a_n, self.normal_limit(np.array(v)))
+        if speed < 1e-9:
+            tangent, a_t = np.array([1.0, 0.0]), 0.0
+        else:
+            tangent = np.array([v[0], v[1]]) / speed
+            a_t = -(a_n**2) * self.interval / (2 * speed)
+        left = np.array([-tangent[1], tangent[0]])
         j = obs.nearest_opponent()
         side = 1.0
         if j is not None and float(np.dot(obs.opponent_pos[j, :2] - obs.position[:2], left)) > 0:
             side = -1.0
-        return np.array([*(side * self.lateral_accel * left), -self.vertical_gain * v[2]])
+        horizontal = side * a_n * left + a_t * tangent
+        return np.array([*horizontal, -self.vertical_gain * v[2]])
 
 
 @dataclass(frozen=True)
@@ -198,7 +218,9 @@ class RecedingHorizonDriver:
             sol = self.controller.solve(obs, self.cpu_time_cap)
             reason = _unusable(sol)
         except Exception as exc:  # a controller bug must not end the run; it is counted
-            log.warning("controller raised at t = %.3f s: %s", obs.t, exc)
+            first = self._counts["exceptions"] == 0
+            log.log(logging.WARNING if first else logging.DEBUG, "controller raised at t = %.3f s: %s%s", obs.t,
+                    exc, " (further exceptions are counted and logged at debug level)" if first else "")
             sol, reason = None, "exceptions"
         cpu = time.process_time() - start
         if reason is None and self.cpu_time_cap is not None and cpu > self.cpu_time_cap:
@@ -223,7 +245,7 @@ class RecedingHorizonDriver:
                 if _unusable(ref) is None:
                     return "reference", ref.replace(status="fallback:reference")
             except Exception as exc:  # the reference is a fallback: its failure falls further
-                log.warning("reference raised at t = %.3f s: %s", obs.t, exc)
+                log.debug("reference raised at t = %.3f s: %s", obs.t, exc)
         u = self.hold(obs)
         return "safe_hold", Solution(u=u, cost=math.nan, success=False, status="fallback:safe_hold",
                                      iterations=0, solve_time=0.0)
