@@ -132,7 +132,8 @@ def _component(table_name: str, entries: dict[str, registry.Entry]):
         if kind is None:
             raise ValueError(f"{join(path, 'type')}: required key missing (known: {', '.join(sorted(entries))})")
         if kind not in entries:
-            raise ValueError(f"{join(path, 'type')}: unknown {table_name} {kind!r} (known: {', '.join(sorted(entries))})")
+            known = ", ".join(sorted(entries))
+            raise ValueError(f"{join(path, 'type')}: unknown {table_name} {kind!r} (known: {known})")
         params = build(entries[kind].params, {k: v for k, v in table.items() if k != "type"}, path, ignore={"type"})
         return ComponentSpec(kind, params)
     return parse
