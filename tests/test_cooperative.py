@@ -147,6 +147,24 @@ def test_closed_form_matches_dense_adversary_and_sampling_reference():
     assert ref.cost - opti.cost <= 1e-3 * opti.cost
 
 
+def test_warm_start_takes_fewer_iterations():
+    warm = CooperativeTracker(CooperativeParams(uav=UAV3))
+    p, v = np.array([-200.0, 50.0, 190.0]), np.array([14.0, 3.0, 0.5])
+    g, vg = np.array([0.0, 0.0, 0.0]), np.array([2.0, 1.0, 0.0])
+    mates = np.array([[-150.0, 80.0, 200.0], [-230.0, 20.0, 195.0]])
+    warm.solve(p, v, g, vg, mates)
+    total_warm = total_cold = 0
+    for k in range(1, 4):
+        shift = 0.5 * k
+        args = (p + v * shift, v, g + vg * shift, vg, mates + [7.0 * shift, 0.0, 0.0])
+        a = warm.solve(*args)
+        b = CooperativeTracker(CooperativeParams(uav=UAV3)).solve(*args)
+        assert a.success and b.success
+        assert np.allclose(a.u, b.u, atol=1e-6)
+        total_warm, total_cold = total_warm + a.iterations, total_cold + b.iterations
+    assert total_warm < total_cold
+
+
 def _bearing_spread(w, steps=40, h=0.5):
     """Mean resultant length of the UAVs' bearings from the target (0: evenly spread, 1: together)."""
     n = 3
