@@ -91,7 +91,7 @@ def test_resolved_scenario_reloads_to_the_same_configuration(demo_run):
 def test_plots_are_pngs(demo_run):
     _, out = demo_run
     pngs = sorted(p.name for p in out.glob("*.png"))
-    assert pngs == ["distance.png", "solve_time.png", "states.png", "trajectories.png"]
+    assert {"distance.png", "solve_time.png", "states.png", "trajectories.png"} <= set(pngs)  # chapters add more
     for name in pngs:
         assert (out / name).read_bytes()[:8] == PNG
 
