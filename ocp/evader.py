@@ -42,7 +42,7 @@ class EvaderParams:
     v_amax: float = 40.0  # m/s, UAV top speed assumed by the target (3.22)
     target: GroundTargetParams | None = None  # None: GroundTargetParams(dim=2, v_gmax=16.7, (3.5.4) limits)
     target_model: str = "kim"  # "kim" (closed form) | "flee"
-    n_starts: int = 4  # boundary-sampled IPOPT starts per solve (besides the warm start)
+    n_starts: int = 2  # boundary-sampled IPOPT starts per solve (besides the warm start and coasting)
     n_edge: int = 40  # boundary samples per edge or arc screened for the starts
     n_grid: int = 16  # fixed epigraph directions (flee)
     n_dense: int = 720  # adversary search grid (flee)
