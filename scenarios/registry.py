@@ -16,6 +16,9 @@ import numpy as np
 from models import AgileTarget, AgileTargetParams, FixedWing, FixedWingParams, GroundTarget, GroundTargetParams
 
 from .behaviours import ConstantVelocity, ConstantVelocityParams
+from .horizon_pursuers import (GradientPursuer, GradientPursuerParams, NMPCPursuer, NMPCPursuerParams,
+                               RandomShootingPursuer, RandomShootingPursuerParams)
+from .intruder import Intruder, IntruderParams
 from .pursuit import ProportionalNavigation, ProportionalNavigationParams, PurePursuit, PurePursuitParams
 
 
@@ -70,8 +73,12 @@ TARGET_MODELS: dict[str, ModelEntry] = {
 CONTROLLERS: dict[str, Entry] = {
     "pure_pursuit": Entry(PurePursuitParams, lambda p, ctx: PurePursuit(p, ctx.model, ctx.dt_ctrl)),
     "pn": Entry(ProportionalNavigationParams, lambda p, ctx: ProportionalNavigation(p, ctx.model, ctx.dt_ctrl)),
+    "nmpc": Entry(NMPCPursuerParams, lambda p, ctx: NMPCPursuer(p, ctx.model)),
+    "gradient": Entry(GradientPursuerParams, lambda p, ctx: GradientPursuer(p, ctx.model)),
+    "random_shooting": Entry(RandomShootingPursuerParams, lambda p, ctx: RandomShootingPursuer(p, ctx.model, ctx.rng)),
 }
 
 BEHAVIOURS: dict[str, Entry] = {
     "constant_velocity": Entry(ConstantVelocityParams, lambda p, ctx: ConstantVelocity(p)),
+    "intruder": Entry(IntruderParams, lambda p, ctx: Intruder(p)),
 }
