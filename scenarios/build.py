@@ -15,6 +15,7 @@ from .agents import DoubleIntegratorAgent
 from .config import Scenario, TargetSpec, UavSpec
 from .engine import ClosedLoop, ClosedLoopResult, Evader, Pursuer
 from .events import EventMonitor
+from .mission_loop import MissionSupervisor
 from .sensing import TargetSensor
 
 
@@ -55,8 +56,12 @@ def build_loop(scenario: Scenario) -> ClosedLoop:
     sensor = TargetSensor(scenario.sensing, len(evaders), np.random.default_rng(sensing))
     monitor = EventMonitor(scenario.events, scenario.arena, [s.name for s in scenario.uav],
                            [s.name for s in scenario.target])
+    mission = None
+    if scenario.mission is not None:
+        mission = MissionSupervisor(scenario.mission, scenario.uav[0].name, [s.name for s in scenario.target],
+                                    int(round(scenario.duration / scenario.dt_sim)) + 1)
     return ClosedLoop(pursuers, evaders, duration=scenario.duration, dt_ctrl=scenario.dt_ctrl,
-                      dt_sim=scenario.dt_sim, sensor=sensor, monitor=monitor)
+                      dt_sim=scenario.dt_sim, sensor=sensor, monitor=monitor, mission=mission)
 
 
 def run_scenario(scenario: Scenario) -> ClosedLoopResult:

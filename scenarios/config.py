@@ -23,6 +23,7 @@ from models import _validate as val
 from . import registry
 from .events import Arena, EventParams
 from .metrics import MetricParams
+from .mission import MissionParams
 from .overrides import apply_overrides
 from .schema import build, join, unparse
 from .sensing import SensingParams
@@ -103,6 +104,7 @@ class Scenario:
     sensing: SensingParams = SensingParams()
     events: EventParams = EventParams()
     metrics: MetricParams = MetricParams()
+    mission: MissionParams | None = None  # chapter 7: target selection and neutralisation by the mission
 
     def __post_init__(self) -> None:
         val.positive("duration", self.duration)
@@ -122,6 +124,14 @@ class Scenario:
         duplicate = next((n for n in names if names.count(n) > 1), None)
         if duplicate is not None:
             raise ValueError(f"name: agent names must be unique, {duplicate!r} is repeated")
+        if self.mission is not None:
+            if len(self.uav) != 1:
+                raise ValueError(f"mission: needs exactly one UAV, got {len(self.uav)}")
+            if not self.target:
+                raise ValueError("mission: needs at least one target")
+            for key in ("capture_radius", "engage_radius"):
+                if getattr(self.events, key) is not None:
+                    raise ValueError(f"events.{key}: leave it unset with a [mission] (the mission neutralises)")
 
 
 def _component(table_name: str, entries: dict[str, registry.Entry]):
@@ -248,6 +258,7 @@ def scenario_from_table(table: dict[str, Any], overrides: list[str] | tuple[str,
                         seed: int | None = None, quick: bool = False) -> Scenario:
     """:func:`load_scenario` for an already parsed TOML table (not modified)."""
     table = copy.deepcopy(table)
+    table.pop("campaign", None)  # the Monte Carlo table (scenarios.campaign_spec) is not part of one run
     apply_overrides(table, list(overrides))
     if seed is not None:
         table["seed"] = seed

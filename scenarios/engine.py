@@ -25,6 +25,7 @@ from solvers.receding_horizon import SOURCES, DriverStats, RecedingHorizonDriver
 from .agents import Agent
 from .behaviours import Behaviour
 from .events import Event, EventMonitor
+from .mission_loop import MissionLog, MissionSupervisor
 from .sensing import TargetSensor
 
 
@@ -82,6 +83,9 @@ class ClosedLoopResult:
     uav_names, target_names : tuple of str
     dt_sim, dt_ctrl : float
         s.
+    mission : MissionLog or None
+        What the chapter 7 mission decided (tracked target, projectile,
+        events with the decision scores), when the scenario has one.
     """
 
     t: np.ndarray
@@ -106,6 +110,7 @@ class ClosedLoopResult:
     target_names: tuple[str, ...]
     dt_sim: float
     dt_ctrl: float
+    mission: MissionLog | None = None
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The log as plain arrays (no objects), for ``numpy.savez`` without pickling."""
@@ -123,6 +128,8 @@ class ClosedLoopResult:
             event_agents=np.array([",".join(e.agents) for e in self.events], dtype=str),
             event_detail=np.array([e.detail for e in self.events], dtype=str),
         )
+        if self.mission is not None:
+            out.update(self.mission.arrays())
         return out
 
 
@@ -158,10 +165,15 @@ class ClosedLoop:
         integer multiple of ``dt_sim``.
     sensor : TargetSensor
     monitor : EventMonitor
+    mission : MissionSupervisor, optional
+        The chapter 7 mission: stepped at every sample, it chooses the one
+        target the pursuer sees, takes targets out of the monitor's active set,
+        makes neutralised ones fall and ends the run when none is left.
     """
 
     def __init__(self, pursuers: list[Pursuer], evaders: list[Evader], *, duration: float, dt_ctrl: float,
-                 dt_sim: float, sensor: TargetSensor, monitor: EventMonitor) -> None:
+                 dt_sim: float, sensor: TargetSensor, monitor: EventMonitor,
+                 mission: MissionSupervisor | None = None) -> None:
         if not pursuers:
             raise ValueError("pursuers: at least one is needed")
         ratio = dt_ctrl / dt_sim
@@ -172,6 +184,7 @@ class ClosedLoop:
         self.every = int(round(ratio))
         self.dt_sim, self.dt_ctrl = float(dt_sim), float(dt_ctrl)
         self.sensor, self.monitor = sensor, monitor
+        self.mission = mission
 
     def _states(self, agents: list[Agent]) -> tuple[np.ndarray, np.ndarray]:
         pos = np.array([a.position for a in agents], dtype=float).reshape(-1, 3)
@@ -198,6 +211,9 @@ class ClosedLoop:
         # A target counts at the sample where it is neutralised (the capture
         # range is a distance of the run), so log activity before the events.
         arrived_active = self.monitor.active.copy()
+        if self.mission is not None:
+            stop = self.mission.update(0, 0.0, uavs, targets, self.monitor)
+            termination = stop or termination
         for k in range(self.n_steps + 1):
             t = k * self.dt_sim
             up, uv = self._states(uavs)
@@ -209,14 +225,14 @@ class ClosedLoop:
             if k % self.every == 0:
                 log.control_update[k] = True
                 est_p, est_v = self.sensor.observe(t, qp, qv)
-                active = self.monitor.active.copy()
+                active = self.monitor.active.copy() if self.mission is None else self.mission.tracked_mask
                 for i, pursuer in enumerate(self.pursuers):
                     decision = pursuer.driver.step(Observation(t, i, up, uv, est_p, est_v, active))
                     cmd_u[i] = decision.u
                     log.solve_time[k, i] = decision.cpu_time
                     success[i], source[i] = decision.success, SOURCES.index(decision.source)
                 for j, evader in enumerate(self.evaders):
-                    if active[j]:
+                    if self.monitor.active[j]:
                         cmd_q[j] = evader.behaviour.command(Observation(t, j, qp, qv, up, uv, np.ones(nu, bool)))
             log.uav_cmd[k], log.success[k], log.source[k] = cmd_u, success, source
             log.target_est_pos[k], log.target_est_vel[k] = est_p, est_v
@@ -229,9 +245,13 @@ class ClosedLoop:
                     self._check(agent, "target", j, k)
                 else:
                     log.target_acc[k, j] = 0.0
+                    if self.mission is not None:
+                        self.mission.fall(j, agent, self.dt_sim)
             arrived_active = self.monitor.active.copy()
             stop = self.monitor.check(k + 1, t + self.dt_sim, self.dt_sim,
                                       self._states(uavs)[0], self._states(targets)[0])
+            if self.mission is not None:
+                stop = stop or self.mission.update(k + 1, t + self.dt_sim, uavs, targets, self.monitor)
             termination = stop or termination
         T = k + 1
         arrays = log.truncated(T)
@@ -242,7 +262,7 @@ class ClosedLoop:
             **arrays, events=tuple(self.monitor.events), termination=termination,
             stats=tuple(p.driver.stats for p in self.pursuers),
             uav_names=tuple(a.name for a in uavs), target_names=tuple(a.name for a in targets),
-            dt_sim=self.dt_sim, dt_ctrl=self.dt_ctrl)
+            dt_sim=self.dt_sim, dt_ctrl=self.dt_ctrl, mission=None if self.mission is None else self.mission.log(T))
 
     def _check(self, agent: Agent, kind: str, index: int, k: int) -> None:
         if not np.all(np.isfinite(agent.state)):

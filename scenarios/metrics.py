@@ -18,6 +18,7 @@ import numpy as np
 
 from models import _validate as val
 from .engine import ClosedLoopResult
+from .mission_report import mission_summary
 
 
 @dataclass(frozen=True)
@@ -144,6 +145,7 @@ def compute_metrics(result: ClosedLoopResult, params: MetricParams) -> dict[str,
 
     Per-UAV quantities aggregate over UAVs by :func:`_aggregate`; with several
     UAVs each also appears as ``uavN.<name>``; ``targetN.path_length`` per target.
+    A run with a chapter 7 mission adds :func:`scenarios.mission_report.mission_summary`.
     """
     d = tracking_distance(result)
     fov = in_field_of_view(result, params.fov_half_angle)
@@ -170,4 +172,6 @@ def compute_metrics(result: ClosedLoopResult, params: MetricParams) -> dict[str,
         for j in range(len(result.target_names)):
             out[f"target{j}.path_length"] = _path_length(result.target_pos[:, j])
     out.update(_solver(result))
+    if result.mission is not None:
+        out.update(mission_summary(result))
     return out
