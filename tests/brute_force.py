@@ -214,13 +214,14 @@ def evader_cost(p_a, p_g, v_g, v_amax, dt, model):
     return cost
 
 
-def minmax(cost, limits, v, dt, sign: float, feas_tol: float = 0.0) -> tuple[np.ndarray, float]:
+def minmax(cost, limits, v, dt, sign: float, feas_tol: float = 1e-12) -> tuple[np.ndarray, float]:
     """``argmin_u max_theta sign*cost`` over the feasible controls (sign=+1 tracker, -1 evader).
 
     Two grid searches, each with straight boundaries on grid lines: in
     heading-frame coordinates ``(a_t, a_n)``, where the acceleration box is
     axis-aligned, and in polar coordinates ``(rho, alpha)`` around the centre
     of the speed band, where its circles are ``rho = const``. The better wins.
+    ``feas_tol`` admits grid points on the boundary (box corners) despite rounding.
     Returns the world-frame control and ``max_theta cost`` (tracker) /
     ``min_theta cost`` (evader) there.
     """
