@@ -10,8 +10,8 @@ not a constraint on the target's control and is left out.
 
 At rest the heading frame is undefined and the model's symbolic box would
 vanish (its body components are regularised to zero); the frame is then
-taken along ``+x`` (a velocity of ``1e-6 m/s``), as the model's numeric
-``saturate`` does.
+taken along ``+x`` below ``1 mm/s`` (the body limits see ``[1e-3, 0] m/s``), as the
+model's numeric ``saturate`` does; the speed limit always sees the true velocity.
 """
 from __future__ import annotations
 
@@ -29,13 +29,17 @@ from .layout import Layout
 from .stage_problem import StageProblem
 
 TARGET_MODELS = ("kim", "flee")
-REST_SPEED = 1e-6  # m/s, below which the heading frame is taken along +x
+REST_SPEED = 1e-3  # m/s, below which the heading frame is taken along +x
 
 LAYOUT = Layout([("p_a", 2), ("p_g", 2), ("v_g", 2), ("v_amax", 1), ("v_gmax", 1), ("ax", 2), ("ay", 2)])
 
 
 def _frame_velocity(v: Any) -> Any:
-    """``v``, or ``[REST_SPEED, 0]`` at rest, defining the heading frame."""
+    """``v``, or ``[REST_SPEED, 0]`` at rest, defining the heading frame.
+
+    ``planar_speed`` regularises by ``1e-9 m/s``, so the substitute must be far
+    above that for the frame to be exactly ``+x`` (``cos = 1 - 5e-13``).
+    """
     return ca.if_else(ca.norm_2(v) > REST_SPEED, v, ca.vertcat(REST_SPEED, 0))
 
 
@@ -45,8 +49,11 @@ def _constraint_rows(model: GroundTarget, a: Any, p: Any, dt: float) -> Any:
     bounds = {"v_gmax": f["v_gmax"], "ax": (f["ax"][0], f["ax"][1]), "ay": (f["ay"][0], f["ay"][1])}
     # Rows in m/s or m/s^2, as the tracker's (see ocp.tracker_problem).
     scale = {"speed": 1 / (2 * f["v_gmax"]), "turn_rate": kin.planar_speed(v)}
+    # The speed limit acts on the true next velocity, the body limits in the (regularised) heading frame.
+    cons = [c for c in model.constraints(f["v_g"], a, dt, bounds) if c.name == "speed"]
+    cons += [c for c in model.constraints(v, a, dt, bounds) if c.name != "speed"]
     rows = []
-    for c in model.constraints(v, a, dt, bounds):
+    for c in cons:
         k = scale.get(c.name, 1)
         rows += [k * (c.lb - c.expr), k * (c.expr - c.ub)]
     return ca.vertcat(*rows)

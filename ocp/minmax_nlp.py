@@ -72,7 +72,9 @@ class NLPResult:
     success : bool
         Solver converged (and, for the epigraph, the exchange loop did).
     status : str
-        Solver status of the chosen candidate, or ``"exchange_not_converged"``/``"start"``.
+        Solver status of the chosen candidate, ``"exchange_not_converged"``, ``"start"``
+        (a start, none of the solves converged) or ``"best_start"`` (a feasible start
+        better than every converged solve, which then counts as success).
     iterations : int
         Solver iterations summed over every start and exchange round.
     solve_time : float
@@ -244,19 +246,29 @@ class MinMaxNLP:
         best = self._pick(candidates)
         if best.x is not None:
             self._previous = best
+        elif best.violation <= self.feas_tol and any(c.success for c in candidates):
+            # A feasible start beat every converged solve: IPOPT stopped at a worse
+            # stationary point (non-concave evader, flat plateaus of flee's max(0, .)).
+            best.success, best.status = True, "best_start"
         return NLPResult(best.u, best.phi, best.w, best.success, best.status, iterations,
                          time.perf_counter() - clock, best.violation, best.rounds)
 
     def _pick(self, candidates: list[_Candidate]) -> _Candidate:
-        """The best feasible candidate, a solved one unless a start is better beyond round-off; else the least violating."""
+        """The best feasible candidate, a solved one unless a start is better beyond the solver's accuracy.
+
+        Without a feasible candidate, the least violating.
+        """
         feasible = [c for c in candidates if c.violation <= self.feas_tol and np.isfinite(c.phi)]
         if not feasible:
             return min(candidates, key=lambda c: (c.violation, not c.success))
         best = min(feasible, key=lambda c: c.phi)
         solved = [c for c in feasible if c.x is not None]
         if solved:
+            # A start can beat every solve only by the solver's accuracy: the exchange
+            # tolerance of the epigraph, IPOPT's tolerance otherwise.
+            tie = self.exchange_tol if self.epigraph else 1e-8
             best_solved = min(solved, key=lambda c: (c.phi, not c.success))
-            if best_solved.phi <= best.phi + 1e-9 * max(1.0, abs(best.phi)):
+            if best_solved.phi <= best.phi + tie * max(1.0, abs(best.phi)):
                 return best_solved
         return best
 
