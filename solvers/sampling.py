@@ -77,10 +77,10 @@ class SamplingParams:
         count("n_adversary", self.n_adversary, 4)
         count("n_report", self.n_report, 8)
         count("max_iter", self.max_iter, 0)
-        in_range("armijo_c", self.armijo_c, 0.0, 1.0, open_lo=True)
-        in_range("armijo_beta", self.armijo_beta, 0.0, 1.0, open_lo=True)
-        if self.armijo_beta >= 1.0 or self.armijo_c >= 1.0:
-            raise ValueError(f"armijo_c, armijo_beta: must be < 1, got {self.armijo_c!r}, {self.armijo_beta!r}")
+        for name in ("armijo_c", "armijo_beta"):
+            value = getattr(self, name)
+            if in_range(name, value, 0.0, 1.0, open_lo=True) == 1.0:
+                raise ValueError(f"{name}: must be in (0, 1), got {value!r}")
         positive("step_tol", self.step_tol)
         positive("feas_tol", self.feas_tol)
 
