@@ -84,3 +84,11 @@ class DoubleIntegratorAgent:
         x = np.asarray(self.model.zoh(self.state, u_applied, dt), dtype=float).ravel()
         self.state = np.asarray(self.project(x), dtype=float) if self.project is not None else x
         return self._embed(u_applied, 0.0)
+
+    def drift(self, displacement: np.ndarray) -> None:
+        """Move the position by ``displacement`` (m, ``(3,)``), the velocity untouched.
+
+        The air mass carrying the vehicle (wind, SPEC 2.6): the velocity state
+        is the air-relative one, which the wind does not change.
+        """
+        self.state[: self.dim] += np.asarray(displacement, dtype=float)[: self.dim]

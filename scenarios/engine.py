@@ -15,7 +15,9 @@ applied on ``[t_k, t_{k+1})``, so the last row is NaN (no step follows it);
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -35,10 +37,15 @@ class SimulationError(RuntimeError):
 
 @dataclass(frozen=True)
 class Pursuer:
-    """A UAV: its plant and the driver of its controller."""
+    """A UAV: its plant, the driver of its controller and the controller's layers.
+
+    ``layers`` are the wrappers around the controller (the chapter 5 safety and
+    adaptive layers) whose ``counts() -> dict[str, int]`` the result reports.
+    """
 
     agent: Agent
     driver: RecedingHorizonDriver
+    layers: tuple[Any, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -86,6 +93,12 @@ class ClosedLoopResult:
     mission : MissionLog or None
         What the chapter 7 mission decided (tracked target, projectile,
         events with the decision scores), when the scenario has one.
+    wind : (T, 3) or None
+        Wind velocity (m/s) added to every UAV's ground velocity on
+        ``[t_k, t_{k+1})`` (last row NaN), when the scenario has wind.
+    layer_counts : tuple of dict
+        Per UAV, the counters of its controller layers (e.g.
+        ``safety_activations``, ``adaptive_updates``); empty dicts without layers.
     """
 
     t: np.ndarray
@@ -111,6 +124,8 @@ class ClosedLoopResult:
     dt_sim: float
     dt_ctrl: float
     mission: MissionLog | None = None
+    wind: np.ndarray | None = None
+    layer_counts: tuple[dict[str, int], ...] = ()
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The log as plain arrays (no objects), for ``numpy.savez`` without pickling."""
@@ -136,9 +151,11 @@ class ClosedLoopResult:
 class _Log:
     """Preallocated arrays for ``T`` samples."""
 
-    def __init__(self, T: int, nu: int, nq: int) -> None:
+    def __init__(self, T: int, nu: int, nq: int, wind: bool = False) -> None:
         nan = np.nan
         self.t = np.full(T, nan)
+        if wind:
+            self.wind = np.full((T, 3), nan)
         for name in ("uav_pos", "uav_vel", "uav_acc", "uav_cmd"):
             setattr(self, name, np.full((T, nu, 3), nan))
         for name in ("target_pos", "target_vel", "target_acc", "target_est_pos", "target_est_vel"):
@@ -169,11 +186,16 @@ class ClosedLoop:
         The chapter 7 mission: stepped at every sample, it chooses the one
         target the pursuer sees, takes targets out of the monitor's active set,
         makes neutralised ones fall and ends the run when none is left.
+    wind : callable, optional
+        ``wind(k) -> w`` (m/s, ``(3,)``), the wind on step ``k``
+        (:class:`scenarios.wind_field.WindField`): after its plant step each
+        UAV drifts by ``w dt_sim`` (``agent.drift``), thesis 5.7.3.
     """
 
     def __init__(self, pursuers: list[Pursuer], evaders: list[Evader], *, duration: float, dt_ctrl: float,
                  dt_sim: float, sensor: TargetSensor, monitor: EventMonitor,
-                 mission: MissionSupervisor | None = None) -> None:
+                 mission: MissionSupervisor | None = None,
+                 wind: Callable[[int], np.ndarray] | None = None) -> None:
         if not pursuers:
             raise ValueError("pursuers: at least one is needed")
         ratio = dt_ctrl / dt_sim
@@ -185,6 +207,7 @@ class ClosedLoop:
         self.dt_sim, self.dt_ctrl = float(dt_sim), float(dt_ctrl)
         self.sensor, self.monitor = sensor, monitor
         self.mission = mission
+        self.wind = wind
 
     def _states(self, agents: list[Agent]) -> tuple[np.ndarray, np.ndarray]:
         pos = np.array([a.position for a in agents], dtype=float).reshape(-1, 3)
@@ -202,7 +225,7 @@ class ClosedLoop:
         uavs = [p.agent for p in self.pursuers]
         targets = [e.agent for e in self.evaders]
         nu, nq = len(uavs), len(targets)
-        log = _Log(self.n_steps + 1, nu, nq)
+        log = _Log(self.n_steps + 1, nu, nq, wind=self.wind is not None)
         cmd_u, cmd_q = np.zeros((nu, 3)), np.zeros((nq, 3))
         est_p, est_v = self._states(targets)
         success, source = np.zeros(nu, dtype=bool), np.zeros(nu, dtype=np.int8)
@@ -236,8 +259,13 @@ class ClosedLoop:
                         cmd_q[j] = evader.behaviour.command(Observation(t, j, qp, qv, up, uv, np.ones(nu, bool)))
             log.uav_cmd[k], log.success[k], log.source[k] = cmd_u, success, source
             log.target_est_pos[k], log.target_est_vel[k] = est_p, est_v
+            w = None if self.wind is None else np.asarray(self.wind(k), dtype=float)
+            if w is not None:
+                log.wind[k] = w
             for i, agent in enumerate(uavs):
                 log.uav_acc[k, i] = agent.step(cmd_u[i], self.dt_sim)
+                if w is not None:
+                    agent.drift(w * self.dt_sim)
                 self._check(agent, "uav", i, k)
             for j, agent in enumerate(targets):
                 if self.monitor.active[j]:
@@ -262,7 +290,9 @@ class ClosedLoop:
             **arrays, events=tuple(self.monitor.events), termination=termination,
             stats=tuple(p.driver.stats for p in self.pursuers),
             uav_names=tuple(a.name for a in uavs), target_names=tuple(a.name for a in targets),
-            dt_sim=self.dt_sim, dt_ctrl=self.dt_ctrl, mission=None if self.mission is None else self.mission.log(T))
+            dt_sim=self.dt_sim, dt_ctrl=self.dt_ctrl, mission=None if self.mission is None else self.mission.log(T),
+            layer_counts=tuple({k: v for layer in p.layers for k, v in layer.counts().items()}
+                               for p in self.pursuers))
 
     def _check(self, agent: Agent, kind: str, index: int, k: int) -> None:
         if not np.all(np.isfinite(agent.state)):
