@@ -270,11 +270,16 @@ class AdaptiveLayer:
     def __init__(self, controller: Any, adapter: HeuristicAdaptive | PDAdaptive) -> None:
         self.controller = controller
         self.adapter = adapter
+        self.updates = 0
 
     @property
     def plan_dt(self) -> float:
         """The wrapped controller's stage length, s."""
         return self.controller.plan_dt
+
+    def counts(self) -> dict[str, int]:
+        """``{"adaptive_updates": n}``: the solves the adapter set bounds for so far."""
+        return {"adaptive_updates": self.updates}
 
     def solve(self, obs: Observation, time_limit: float | None = None) -> Solution:
         """Adapt, then solve."""
@@ -283,5 +288,6 @@ class AdaptiveLayer:
             return self.controller.solve(obs, time_limit)
         bounds: Mapping[str, Any] = self.adapter.update(obs.position, obs.velocity,
                                                         obs.opponent_pos[j], obs.opponent_vel[j])
+        self.updates += 1
         sol = self.controller.solve(obs, time_limit, bounds=bounds)
         return sol.replace(extra={**sol.extra, "adaptive_bounds": dict(bounds)})

@@ -200,6 +200,10 @@ class SafetyLayer:
         """The wrapped controller's stage length, s."""
         return self.controller.plan_dt
 
+    def counts(self) -> dict[str, int]:
+        """``{"safety_activations": n}``: the control updates the layer overrode so far."""
+        return {"safety_activations": self.activations}
+
     def solve(self, obs: Observation, time_limit: float | None = None) -> Solution:
         """The wrapped controller's solution, or the avoidance command while a threat is near."""
         start = time.perf_counter()
