@@ -16,10 +16,13 @@ import numpy as np
 from models import AgileTarget, AgileTargetParams, FixedWing, FixedWingParams, GroundTarget, GroundTargetParams
 
 from .behaviours import ConstantVelocity, ConstantVelocityParams
+from .evaders import ENTRIES as EVADER_ENTRIES
 from .horizon_pursuers import (GradientPursuer, GradientPursuerParams, NMPCPursuer, NMPCPursuerParams,
                                RandomShootingPursuer, RandomShootingPursuerParams)
 from .intruder import Intruder, IntruderParams
+from .minmax_pursuer import MinMaxPursuer, MinMaxPursuerParams
 from .pursuit import ProportionalNavigation, ProportionalNavigationParams, PurePursuit, PurePursuitParams
+from .smart_evader import SmartEvader, SmartEvaderParams
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,12 @@ class ModelEntry:
     project: Callable[[Any], Callable[[np.ndarray], np.ndarray] | None] = lambda model: None
 
 
+def _reset(behaviour: Any, ctx: BuildContext) -> Any:
+    """Seed a behaviour that draws at reset (e.g. the sampling backend's interior samples)."""
+    behaviour.reset(ctx.rng)
+    return behaviour
+
+
 UAV_MODELS: dict[str, ModelEntry] = {
     "fixed_wing": ModelEntry(FixedWingParams, FixedWing),
 }
@@ -76,9 +85,12 @@ CONTROLLERS: dict[str, Entry] = {
     "nmpc": Entry(NMPCPursuerParams, lambda p, ctx: NMPCPursuer(p, ctx.model)),
     "gradient": Entry(GradientPursuerParams, lambda p, ctx: GradientPursuer(p, ctx.model)),
     "random_shooting": Entry(RandomShootingPursuerParams, lambda p, ctx: RandomShootingPursuer(p, ctx.model, ctx.rng)),
+    "minmax": Entry(MinMaxPursuerParams, lambda p, ctx: MinMaxPursuer(p, ctx.model, ctx.dt_ctrl)),
 }
 
 BEHAVIOURS: dict[str, Entry] = {
     "constant_velocity": Entry(ConstantVelocityParams, lambda p, ctx: ConstantVelocity(p)),
     "intruder": Entry(IntruderParams, lambda p, ctx: Intruder(p)),
+    **{name: Entry(*entry) for name, entry in EVADER_ENTRIES.items()},
+    "smart_evader": Entry(SmartEvaderParams, lambda p, ctx: _reset(SmartEvader(p, ctx.model.params), ctx)),
 }
