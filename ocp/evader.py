@@ -142,7 +142,7 @@ class EvaderMaximiser:
         self.params = params = self.stage.params
         self.problem: StageProblem = self.stage.problem
         self._nlp = MinMaxNLP(self.problem, params.backend, n_grid=params.n_grid, n_slots=params.max_rounds,
-                              n_dense=params.n_dense, exchange_tol=params.exchange_tol)
+                              n_dense=params.n_dense, exchange_tol=params.exchange_tol, search=self.stage.search)
 
     def reset(self) -> None:
         """Forget the previous solution."""

@@ -126,21 +126,22 @@ class MinMaxNLP:
         Relative tolerance of the exchange loop.
     feas_tol : float
         Violation below which a candidate counts as feasible.
+    search : AdversarySearch, optional
+        The adversary search to use (shared with the caller); built from
+        ``problem`` and ``n_dense`` if the epigraph needs one and none is given.
     """
 
     def __init__(self, problem: StageProblem, backend: Backend | str = "ipopt", *, n_grid: int = 16,
                  n_slots: int = 10, n_dense: int = 720, exchange_tol: float = 1e-6,
-                 feas_tol: float = 1e-6) -> None:
+                 feas_tol: float = 1e-6, search: AdversarySearch | None = None) -> None:
         self.problem = problem
         self.exchange_tol, self.feas_tol = exchange_tol, feas_tol
         self.epigraph = problem.nw > 0 and problem.closed_form is None
-        self.search = AdversarySearch(problem, n_dense) if problem.nw > 0 else None
+        self.search = search if search is not None or not self.epigraph else AdversarySearch(problem, n_dense)
         opti = ca.Opti()
         u = opti.variable(problem.nu)
         p = opti.parameter(problem.layout.size)
-        g = problem.constraints(u, p)
-        self._ng_model = g.numel()
-        opti.subject_to(g <= 0)
+        opti.subject_to(problem.constraints(u, p) <= 0)
         sign = problem.sign
         if self.epigraph:
             self.n_slots = n_slots
@@ -177,7 +178,8 @@ class MinMaxNLP:
         self._previous = None
 
     # ------------------------------------------------------------------ evaluation
-    def worst_case(self, u: np.ndarray, p: np.ndarray, *, polish: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    def worst_case(self, u: np.ndarray, p: np.ndarray, *,
+                   polish: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
         """``max_w phi(u, w)`` for rows of ``u`` and the adversary's replies (``None`` without adversary).
 
         ``polish=False`` skips the Newton polish of the adversary search (screening only).
@@ -192,7 +194,7 @@ class MinMaxNLP:
         return self.search.worst(u, p, polish=polish)
 
     def screen(self, p: np.ndarray, u: np.ndarray, k: int, min_separation: float) -> list[np.ndarray]:
-        """The ``k`` best feasible controls among rows of ``u`` by worst case, pairwise at least ``min_separation`` apart.
+        """The ``k`` best feasible rows of ``u`` by worst case, pairwise at least ``min_separation`` apart.
 
         Used to pick multi-start points from boundary samples of a non-convex problem.
         """

@@ -12,7 +12,7 @@ The feasible set of the planar control is, in the heading frame
 ``(a_t, a_n)``, a rectangle (box, curvature and turn-rate limits are all
 linear in ``u`` at the given ``v_a``) intersected with the annulus of the
 speed band centred at ``-v_a/dt``: its boundary is four straight edges and two
-circular arcs, which :func:`_planar_boundary` samples for the sampling reference.
+circular arcs, which :class:`_TrackerBoundary` samples for the sampling reference.
 """
 from __future__ import annotations
 
@@ -61,23 +61,22 @@ def uav_constraint_rows(model: FixedWing, layout: Layout, u: Any, p: Any, dt: fl
     return ca.vertcat(*rows)
 
 
-def _heading_frame(v: Any) -> tuple[Any, Any, Any]:
-    """Planar speed and the heading-frame unit vectors ``t = v_xy/|v_xy|``, ``n`` to its left."""
+def _heading_axes(v: Any) -> tuple[Any, Any]:
+    """The heading-frame unit vectors ``t = v_xy/|v_xy|`` and ``n`` to its left."""
     s = kin.planar_speed(v)
     c, sn = v[0] / s, v[1] / s
-    return s, ca.vertcat(c, sn), ca.vertcat(-sn, c)
+    return ca.vertcat(c, sn), ca.vertcat(-sn, c)
 
 
 def _box(layout: Layout, dim: int, dt: float) -> ca.Function:
     """World-frame bounding box of the heading-frame box intersected with the speed-band disc."""
     p = ca.SX.sym("p", layout.size)
     f = layout.split(p)
-    _, t, n = _heading_frame(f["v_a"])
+    t, n = _heading_axes(f["v_a"])
     corners = ca.horzcat(*[a * t + b * n for a in (f["ux"][0], f["ux"][1]) for b in (f["uy"][0], f["uy"][1])])
     centre, radius = -f["v_a"][:2] / dt, f["v_max"] / dt
-    lb = ca.fmax(ca.mmin(corners[0, :]), centre[0] - radius), ca.fmax(ca.mmin(corners[1, :]), centre[1] - radius)
-    ub = ca.fmin(ca.mmax(corners[0, :]), centre[0] + radius), ca.fmin(ca.mmax(corners[1, :]), centre[1] + radius)
-    lb, ub = list(lb), list(ub)
+    lb = [ca.fmax(ca.mmin(corners[i, :]), centre[i] - radius) for i in range(2)]
+    ub = [ca.fmin(ca.mmax(corners[i, :]), centre[i] + radius) for i in range(2)]
     if dim == 3:
         lb.append(f["uz"][0])
         ub.append(f["uz"][1])
@@ -85,7 +84,12 @@ def _box(layout: Layout, dim: int, dt: float) -> ca.Function:
 
 
 class _TrackerBoundary:
-    """Problem-specific boundary sampler of the tracker (edges and arcs, extruded in ``u_z`` in 3D)."""
+    """Problem-specific boundary sampler of the tracker (edges and arcs, extruded in ``u_z`` in 3D).
+
+    The rectangle's ``a_n`` bounds fold in the curvature and turn-rate limits
+    at the given bounds; the points are candidates, kept only where the exact
+    constraints hold.
+    """
 
     def __init__(self, model: FixedWing, layout: Layout, dt: float) -> None:
         self.model, self.layout, self.dt = model, layout, dt
@@ -118,7 +122,7 @@ class _TrackerBoundary:
         side = np.column_stack([np.repeat(planar, levels.size, axis=0), np.tile(levels, planar.shape[0])])
         lo, hi = planar.min(axis=0), planar.max(axis=0)
         g = np.linspace(0.0, 1.0, max(3, int(math.sqrt(n))))
-        lattice = np.array([[lo[0] + a * (hi[0] - lo[0]), lo[1] + b * (hi[1] - lo[1])] for a in g for b in g])
+        lattice = lo + (hi - lo) * np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
         cover = np.vstack([planar, lattice])
         z_sets = [np.full(cover.shape[0], z) for z in faces]
         if prm.sigma_max is not None:
@@ -176,5 +180,5 @@ def tracker_problem(uav: FixedWingParams, dt: float, target_model: str, eps: flo
         return ts.tracker_flee(rr, ss, cc, ww, eps, np)
 
     return StageProblem(name=f"tracker_{target_model}_{d}d", nu=d, nw=d, layout=layout, cost=cost_fn,
-                        outer="min", inner="max", constraints=g, box=_box(layout, d, dt), closed_form=closed, lift=lift,
-                        cost_batch=cost_batch, boundary=_TrackerBoundary(model, layout, dt))
+                        outer="min", inner="max", constraints=g, box=_box(layout, d, dt), closed_form=closed,
+                        lift=lift, cost_batch=cost_batch, boundary=_TrackerBoundary(model, layout, dt))

@@ -246,7 +246,7 @@ class SamplingSolver:
 
 # ---------------------------------------------------------------------- the tracker and the evader
 class SamplingTracker:
-    """The min-max tracker solved by the sampling reference; same ``solve`` as :class:`ocp.minmax_tracker.MinMaxTracker`."""
+    """The min-max tracker solved by the sampling reference; ``solve`` as :class:`ocp.minmax_tracker.MinMaxTracker`."""
 
     def __init__(self, params: TrackerParams | None = None, sampling: SamplingParams | None = None) -> None:
         self.stage = TrackerStage(params)
@@ -274,7 +274,7 @@ class SamplingEvader:
 
     def solve(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
               bounds: Mapping[str, Any] | None = None) -> Solution:
-        """As :meth:`ocp.evader.EvaderMaximiser.solve`; ``cost`` the UAV's exact best response at the sampled ``a``."""
+        """As :meth:`ocp.evader.EvaderMaximiser.solve`; ``cost`` the UAV's exact best response at ``a``."""
         p = self.stage.parameters(uav_pos, uav_vel, target_pos, target_vel, bounds)
         raw = self.solver.solve(p)
         return self.stage.solution(raw.u, raw.extra["w"], p, np.asarray(target_pos).size,
