@@ -29,7 +29,7 @@ import numpy as np
 from .agents import Agent
 from .events import Event, EventMonitor
 from .mission import Mission, MissionEvent, MissionParams, ballistic_fall
-from .mission.events import NEUTRALISED, REACHED_FACILITY
+from .mission.events import LAUNCH, NEUTRALISED, REACHED_FACILITY
 
 COMPLETE = "mission_complete"
 """The termination of a run whose mission has no target left."""
@@ -47,6 +47,8 @@ class MissionLog:
         Whether each target is neutralised at sample ``k``.
     projectile_pos : (T, 3)
         Position of the projectile in flight, m; NaN when none flies.
+    shot : (T,) int
+        Which launch (0, 1, ... in launch order) is in flight at sample ``k``, ``-1`` for none.
     events : tuple of MissionEvent
         The mission's log in order, the decision scores at each ``select``.
     facility : 3 floats
@@ -56,6 +58,7 @@ class MissionLog:
     tracked: np.ndarray
     neutralised: np.ndarray
     projectile_pos: np.ndarray
+    shot: np.ndarray
     events: tuple[MissionEvent, ...]
     facility: tuple[float, float, float]
 
@@ -71,6 +74,7 @@ class MissionLog:
                 scores[row] = e.scores
         return {
             "tracked": self.tracked, "neutralised": self.neutralised, "projectile_pos": self.projectile_pos,
+            "shot": self.shot,
             "facility": np.array(self.facility, dtype=float),
             "mission_event_t": np.array([e.t for e in self.events], dtype=float),
             "mission_event_kind": np.array([e.kind for e in self.events], dtype=str),
@@ -102,6 +106,8 @@ class MissionSupervisor:
         self._tracked = np.full(n_samples, -1, dtype=int)
         self._neutralised = np.zeros((n_samples, len(target_names)), dtype=bool)
         self._projectile = np.full((n_samples, 3), np.nan)
+        self._shot = np.full(n_samples, -1, dtype=int)
+        self._launches = 0
 
     @property
     def tracked_mask(self) -> np.ndarray:
@@ -122,11 +128,13 @@ class MissionSupervisor:
         selected, events = self.mission.update(t, uav, q)
         for e in events:
             self._record(step, t, e, monitor)
+            self._launches += e.kind == LAUNCH
         self._tracked[step] = -1 if selected is None else selected
         self._neutralised[step] = self.mission.neutralised
         projectile = self.mission.projectile_state
         if projectile is not None:
             self._projectile[step] = projectile[:3]
+            self._shot[step] = self._launches - 1
         return COMPLETE if self.mission.done else None
 
     def _record(self, step: int, t: float, e: MissionEvent, monitor: EventMonitor) -> None:
@@ -153,4 +161,5 @@ class MissionSupervisor:
     def log(self, n_samples: int) -> MissionLog:
         """The log of the first ``n_samples`` samples (the run may end early)."""
         return MissionLog(self._tracked[:n_samples].copy(), self._neutralised[:n_samples].copy(),
-                          self._projectile[:n_samples].copy(), self.mission.events, self.params.facility)
+                          self._projectile[:n_samples].copy(), self._shot[:n_samples].copy(), self.mission.events,
+                          self.params.facility)

@@ -66,10 +66,8 @@ def plot_mission_trajectories(result: ClosedLoopResult, path: Path, title: str) 
         k = _sample(result, e.t)
         ax.scatter(*p_u[k], color=_colour(TARGET_COLOURS, e.target), edgecolor="k", marker="D", s=45,
                    depthshade=False, label="selection" if n == 0 else None)
-    for n, (start, _, _, _) in enumerate(shots(result)):
-        flight = log.projectile_pos[start:]
-        stop = np.flatnonzero(~np.isfinite(flight[:, 0]))
-        flight = flight[: stop[0] if stop.size else len(flight)]
+    for n in range(len(shots(result))):
+        flight = log.projectile_pos[log.shot == n]
         ax.plot(*flight.T, color="0.3", lw=1.0, ls="--", label="projectile" if n == 0 else None)
     ax.scatter(*log.facility, color="k", marker="^", s=120, depthshade=False, label="facility")
     ax.set_xlabel("East [m]")
@@ -153,10 +151,11 @@ def plot_projectile(result: ClosedLoopResult, path: Path, title: str, capture_ra
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax_r = fig.add_subplot(1, 2, 2)
     for n, (start, j, closest, outcome) in enumerate(shots(result)):
-        flight = log.projectile_pos[start:]
-        stop = np.flatnonzero(~np.isfinite(flight[:, 0]))
-        end = start + (stop[0] if stop.size else len(flight))
-        p, q = log.projectile_pos[start:end], result.target_pos[start:end + 1, j]
+        samples = np.flatnonzero(log.shot == n)
+        if not samples.size:
+            continue
+        end = samples[-1] + 1
+        p, q = log.projectile_pos[samples], result.target_pos[start:min(end + 1, len(result.t)), j]
         colour = _colour(TARGET_COLOURS, j)
         label = f"shot {n + 1} at {result.target_names[j]}: {outcome or 'cut short'}"
         ax3.plot(*p.T, color="0.3", lw=1.2, ls="--")

@@ -40,26 +40,34 @@ def _joined(values: list[Any]) -> str:
 
 
 def shots(result: ClosedLoopResult) -> list[tuple[int, int, float, str]]:
-    """``(launch sample, target, closest range in m, outcome)`` of every projectile flight in the log.
+    """``(launch sample, target, closest range in m, outcome)`` of every projectile launch, in order.
 
-    A flight is a run of samples with a finite ``projectile_pos``; its target is
-    the one tracked at its first sample and its outcome is what the mission
-    logged at the sample after its last: ``"net"``, ``"miss"``, or ``""`` when
-    the flight was cut short (its target left the mission otherwise, or the
-    run ended). The closest range is taken at the plant samples, so for a hit
-    it is above the deployment range (the net deploys between samples).
+    The target is the one tracked at launch; the outcome is what the mission
+    logged when the flight ended: ``"net"``, ``"miss"``, or ``""`` when it was
+    cut short (its target left the mission otherwise, or the run ended). The
+    closest range is taken at the plant samples of the flight, so for a hit it
+    may be above the deployment range (the net deploys between samples); for a
+    miss it is an upper bound of the true closest approach, which is above the
+    deployment range.
     """
     log = result.mission
-    outcome_at = {round(e.t / result.dt_sim): e.detail if e.kind == NEUTRALISED else MISS
-                  for e in log.events if e.kind == MISS or (e.kind == NEUTRALISED and e.detail == "net")}
-    flying = np.isfinite(log.projectile_pos[:, 0])
-    edges = np.diff(np.concatenate([[False], flying, [False]]).astype(int))
+    launches = [e for e in log.events if e.kind == LAUNCH]
     out = []
-    for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
-        j = int(log.tracked[start])
-        r = np.linalg.norm(log.projectile_pos[start:stop] - result.target_pos[start:stop, j], axis=1)
-        out.append((int(start), j, float(r.min()), outcome_at.get(int(stop), "")))
+    for n, launch in enumerate(launches):
+        samples = np.flatnonzero(log.shot == n)
+        j = int(launch.target)
+        r = np.linalg.norm(log.projectile_pos[samples] - result.target_pos[samples, j], axis=1)
+        end = launches[n + 1].t if n + 1 < len(launches) else math.inf
+        outcome = next((e for e in log.events if launch.t < e.t <= end and e.target == j
+                        and (e.kind == MISS or (e.kind == NEUTRALISED and e.detail == "net"))), None)
+        label = "" if outcome is None else "miss" if outcome.kind == MISS else "net"
+        out.append((int(samples[0]) if samples.size else _sample(result, launch.t), j,
+                    float(r.min()) if r.size else math.nan, label))
     return out
+
+
+def _sample(result: ClosedLoopResult, t: float) -> int:
+    return int(round((t - float(result.t[0])) / result.dt_sim))
 
 
 def _facility_distance(result: ClosedLoopResult, facility: np.ndarray) -> float:
