@@ -224,9 +224,9 @@ class SafetyFilter:
             hi += [prm.ux[1], min(prm.uy[1], n_lim)] + ([prm.uz[1]] if self.dim == 3 else [])
         return values, np.array(lo), np.array(hi)
 
-    def _separation(self, pos: np.ndarray, vel: np.ndarray, u_des: np.ndarray, obstacles: dict[str, tuple]
-                    ) -> tuple[list[float], np.ndarray]:
-        """Values of the separation rows in entry order, and their lower bounds."""
+    def _separation(self, pos: np.ndarray, vel: np.ndarray, u_des: np.ndarray, obstacles: dict[str, tuple],
+                    target_mask: np.ndarray) -> tuple[list[float], np.ndarray]:
+        """Values of the separation rows in entry order, and their lower bounds (``-inf``: row off)."""
         p = self.params
         values, lower = [], []
         for r in range(self.n_sep):
@@ -242,7 +242,8 @@ class SafetyFilter:
             dist = float(np.linalg.norm(delta))
             n = delta / dist if dist > _EPS else np.eye(self.dim)[0]
             values += n.tolist() + ((-n).tolist() if kind == "uav" else []) + [1.0]
-            lower.append((d_min - dist) / half + float(n @ du))
+            on = kind != "target" or target_mask[i, j]
+            lower.append((d_min - dist) / half + float(n @ du) if on else -np.inf)
         values += [1.0] * self.n_sep
         return values, np.array(lower)
 
@@ -250,7 +251,7 @@ class SafetyFilter:
     def filter(self, uav_pos: ArrayLike, uav_vel: ArrayLike, u_des: ArrayLike,
                target_pos: ArrayLike | None = None, target_vel: ArrayLike | None = None,
                other_pos: ArrayLike | None = None, other_vel: ArrayLike | None = None, *,
-               warm_start: bool = True) -> FilterResult:
+               target_mask: ArrayLike | None = None, warm_start: bool = True) -> FilterResult:
         """The safe commands closest to ``u_des``.
 
         Parameters
@@ -262,6 +263,10 @@ class SafetyFilter:
             ``(n_target, dim)``; targets move at constant velocity over the look-ahead.
         other_pos, other_vel : array_like, optional
             ``(n_other, dim)``; uncontrolled UAVs, also at constant velocity.
+        target_mask : array_like of bool, optional
+            ``(n_uav, n_target)``: which UAV-target separations to keep (all
+            if omitted); e.g. off for a neutralised target, or for the target
+            a UAV is sent to intercept.
         warm_start : bool
             Start from the previous call's primal-dual solution.
 
@@ -277,8 +282,11 @@ class SafetyFilter:
                                 _states("target_vel", target_vel, self.n_target, d), self.params.d_min_target),
                      "other": (_states("other_pos", other_pos, self.n_other, d),
                                _states("other_vel", other_vel, self.n_other, d), self.params.d_min_uav)}
+        mask = np.ones((N, self.n_target), dtype=bool) if target_mask is None else np.asarray(target_mask, dtype=bool)
+        if mask.shape != (N, self.n_target):
+            raise ValueError(f"target_mask: must have shape ({N}, {self.n_target}), got {mask.shape}")
         box_values, box_lo, box_hi = self._box(vel)
-        sep_values, sep_lo = self._separation(pos, vel, ud, obstacles)
+        sep_values, sep_lo = self._separation(pos, vel, ud, obstacles, mask)
         values = np.array(box_values + sep_values)
         self._q[:N * d] = -ud.ravel()
         self._l[:self.n_box], self._u[:self.n_box] = box_lo, box_hi
@@ -306,7 +314,8 @@ class SafetyFilter:
             rows = self._A.copy()
             rows.data = values[self._order]
             residual = (rows @ np.r_[u.ravel(), slack])[self.n_box:self.n_box + self.n_sep] - slack - sep_lo
-            active = int(np.sum(residual <= 1e-6 * (1.0 + np.abs(sep_lo))))
+            on = np.isfinite(sep_lo)
+            active = int(np.sum(on & (residual <= 1e-6 * (1.0 + np.abs(np.where(on, sep_lo, 0.0))))))
         else:
             active = 0
         return FilterResult(u=u, changed=np.linalg.norm(u - ud, axis=1),

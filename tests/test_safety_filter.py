@@ -109,6 +109,22 @@ def test_single_halfspace_is_a_projection():
     assert np.allclose(res.u[0], u_des[0] + step * n, atol=1e-7)
 
 
+def test_target_mask_switches_off_exactly_the_masked_pairs():
+    """A masked UAV-target pair is ignored; the same filter with the other target alone agrees."""
+    params = SafetyFilterParams(dt=1.0, steps=1, uav=UAV)
+    pos, vel, u_des = np.zeros((1, 3)), np.array([[10.0, 0.0, 0.0]]), np.zeros((1, 3))
+    targets, still = np.array([[14.0, 3.0, 0.0], [14.0, -3.0, 0.0]]), np.zeros((2, 3))
+    both = SafetyFilter(1, n_target=2, params=params).filter(pos, vel, u_des, targets, still)
+    masked = SafetyFilter(1, n_target=2, params=params).filter(pos, vel, u_des, targets, still,
+                                                               target_mask=[[False, True]])
+    alone = SafetyFilter(1, n_target=1, params=params).filter(pos, vel, u_des, targets[1:], still[1:])
+    assert np.allclose(masked.u, alone.u, atol=1e-7) and masked.active == alone.active == 1
+    assert not np.allclose(both.u, masked.u, atol=1e-3)
+    off = SafetyFilter(1, n_target=2, params=params).filter(pos, vel, u_des, targets, still,
+                                                            target_mask=[[False, False]])
+    assert np.allclose(off.u, u_des, atol=1e-9) and off.active == 0 and off.slack < 1e-9
+
+
 def test_safe_commands_unchanged_and_box_projection():
     params = SafetyFilterParams(dt=0.2, uav=UAV)
     f = SafetyFilter(3, n_target=1, params=params)
