@@ -14,7 +14,9 @@ from typing import Any
 import numpy as np
 
 from models import AgileTarget, AgileTargetParams, FixedWing, FixedWingParams, GroundTarget, GroundTargetParams
+from solvers.adaptive import HeuristicAdaptive, HeuristicAdaptiveParams, PDAdaptive, PDAdaptiveParams
 
+from .agents import DoubleIntegratorAgent
 from .behaviours import ConstantVelocity, ConstantVelocityParams
 from .evaders import ENTRIES as EVADER_ENTRIES
 from .horizon_pursuers import (GradientPursuer, GradientPursuerParams, NMPCPursuer, NMPCPursuerParams,
@@ -22,6 +24,7 @@ from .horizon_pursuers import (GradientPursuer, GradientPursuerParams, NMPCPursu
 from .intruder import Intruder, IntruderParams
 from .minmax_pursuer import MinMaxPursuer, MinMaxPursuerParams
 from .pursuit import ProportionalNavigation, ProportionalNavigationParams, PurePursuit, PurePursuitParams
+from .quadrotor_plant import QuadrotorAgent, QuadrotorTarget, QuadrotorTargetParams
 from .smart_evader import SmartEvader, SmartEvaderParams
 
 
@@ -57,11 +60,22 @@ class Entry:
 
 @dataclass(frozen=True)
 class ModelEntry:
-    """A vehicle model: its parameter dataclass, its class and the plant's state projection."""
+    """A vehicle model: its parameter dataclass, its class, the plant's state projection and the plant.
+
+    ``agent(name, model, pos, vel, project)`` builds the simulated vehicle: the
+    double integrator for every point-mass model, the rigid body for the quadrotor.
+    """
 
     params: type
     build: Callable[[Any], Any]
     project: Callable[[Any], Callable[[np.ndarray], np.ndarray] | None] = lambda model: None
+    agent: Callable[..., Any] = DoubleIntegratorAgent
+
+
+def _tracker_band(ctx: BuildContext) -> tuple[float, float, float]:
+    """The airframe's ``v_min, v_max, r_min`` (m/s, m): an adapter's initial values (1 m without a curvature limit)."""
+    air = ctx.model.params
+    return air.v_min, air.v_max, air.r_min if air.r_min is not None else 1.0
 
 
 def _reset(behaviour: Any, ctx: BuildContext) -> Any:
@@ -77,7 +91,17 @@ UAV_MODELS: dict[str, ModelEntry] = {
 TARGET_MODELS: dict[str, ModelEntry] = {
     "ground": ModelEntry(GroundTargetParams, GroundTarget, lambda model: model.follow_terrain),
     "agile": ModelEntry(AgileTargetParams, AgileTarget),
+    "quadrotor": ModelEntry(QuadrotorTargetParams, QuadrotorTarget, agent=QuadrotorAgent),
 }
+
+ADAPTERS: dict[str, Entry] = {
+    "heuristic": Entry(HeuristicAdaptiveParams, lambda p, ctx: HeuristicAdaptive(p, *_tracker_band(ctx))),
+    "pd": Entry(PDAdaptiveParams, lambda p, ctx: PDAdaptive(p, *_tracker_band(ctx))),
+}
+"""Table ``[uav.adaptive]``, thesis 5.6: what sets the tracker's bounds before each solve."""
+
+BOUNDED_CONTROLLERS = frozenset({"minmax"})
+"""Controllers whose ``solve`` takes an adapter's ``bounds`` (so may carry ``[uav.adaptive]``)."""
 
 CONTROLLERS: dict[str, Entry] = {
     "pure_pursuit": Entry(PurePursuitParams, lambda p, ctx: PurePursuit(p, ctx.model, ctx.dt_ctrl)),
