@@ -1,31 +1,46 @@
 """From a validated :class:`~scenarios.config.Scenario` to a runnable :class:`~scenarios.engine.ClosedLoop`.
 
-Randomness: the scenario seed spawns three independent streams (sensing,
-UAVs, targets), each spawning one per agent, so adding a target does not
-change the UAVs' streams and every component gets its own generator.
+Randomness: the scenario seed spawns four independent streams (sensing,
+UAVs, targets, wind turbulence), the UAVs' and targets' each spawning one per
+agent, so adding a target does not change the UAVs' streams and every
+component gets its own generator.
+
+A UAV's controller is wrapped by its chapter 5 layers, innermost first: the
+adaptive layer (bounds set before each solve), then the safety layer, which
+overrides everything below it while a target threatens to come too close.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from solvers.adaptive import AdaptiveLayer
 from solvers.receding_horizon import RecedingHorizonDriver, SafeHold
+from solvers.safety import SafetyLayer
 
 from . import registry
-from .agents import DoubleIntegratorAgent
 from .config import Scenario, TargetSpec, UavSpec
 from .engine import ClosedLoop, ClosedLoopResult, Evader, Pursuer
 from .events import EventMonitor
 from .mission_loop import MissionSupervisor
 from .sensing import TargetSensor
+from .wind_field import WindField
 
 
 def _pursuer(spec: UavSpec, index: int, dt_ctrl: float, seq: np.random.SeedSequence) -> Pursuer:
     entry = registry.UAV_MODELS[spec.model]
     model = entry.build(spec.params)
-    agent = DoubleIntegratorAgent(spec.name, model, spec.pos, spec.vel, entry.project(model))
+    agent = entry.agent(spec.name, model, spec.pos, spec.vel, entry.project(model))
     own, ref_seq = seq.spawn(2)
     ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(own))
     controller = registry.CONTROLLERS[spec.controller.type].build(spec.controller.params, ctx)
+    layers = []
+    if spec.adaptive is not None:
+        adapter = registry.ADAPTERS[spec.adaptive.type].build(spec.adaptive.params, ctx)
+        controller = AdaptiveLayer(controller, adapter)
+        layers.append(controller)
+    if spec.safety is not None:
+        controller = SafetyLayer(controller, spec.safety, model, dt_ctrl)
+        layers.append(controller)
     reference = None
     if spec.driver.reference != "none":
         ref_entry = registry.CONTROLLERS[spec.driver.reference]
@@ -35,20 +50,20 @@ def _pursuer(spec: UavSpec, index: int, dt_ctrl: float, seq: np.random.SeedSeque
     hold = SafeHold(lateral_accel=min(-uy[0], uy[1]), interval=dt_ctrl, vertical_gain=spec.driver.hold_vertical_gain,
                     normal_limit=model.normal_accel_limit)
     driver = RecedingHorizonDriver(controller, hold, reference=reference, cpu_time_cap=spec.driver.cpu_time_cap)
-    return Pursuer(agent, driver)
+    return Pursuer(agent, driver, tuple(layers))
 
 
 def _evader(spec: TargetSpec, index: int, dt_ctrl: float, seq: np.random.SeedSequence) -> Evader:
     entry = registry.TARGET_MODELS[spec.model]
     model = entry.build(spec.params)
-    agent = DoubleIntegratorAgent(spec.name, model, spec.pos, spec.vel, entry.project(model))
+    agent = entry.agent(spec.name, model, spec.pos, spec.vel, entry.project(model))
     ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(seq))
     return Evader(agent, registry.BEHAVIOURS[spec.behaviour.type].build(spec.behaviour.params, ctx))
 
 
 def build_loop(scenario: Scenario) -> ClosedLoop:
     """The closed loop of ``scenario``, every component freshly built and seeded."""
-    sensing, uav_seqs, target_seqs = np.random.SeedSequence(scenario.seed).spawn(3)
+    sensing, uav_seqs, target_seqs, wind_seq = np.random.SeedSequence(scenario.seed).spawn(4)
     pursuers = [_pursuer(s, i, scenario.dt_ctrl, q)
                 for i, (s, q) in enumerate(zip(scenario.uav, uav_seqs.spawn(len(scenario.uav))))]
     evaders = [_evader(s, j, scenario.dt_ctrl, q)
@@ -60,8 +75,11 @@ def build_loop(scenario: Scenario) -> ClosedLoop:
     if scenario.mission is not None:
         mission = MissionSupervisor(scenario.mission, scenario.uav[0].name, [s.name for s in scenario.target],
                                     int(round(scenario.duration / scenario.dt_sim)) + 1)
+    n_steps = int(round(scenario.duration / scenario.dt_sim))
+    wind = None if scenario.wind is None else WindField(scenario.wind, scenario.dt_sim, n_steps,
+                                                         np.random.default_rng(wind_seq))
     return ClosedLoop(pursuers, evaders, duration=scenario.duration, dt_ctrl=scenario.dt_ctrl,
-                      dt_sim=scenario.dt_sim, sensor=sensor, monitor=monitor, mission=mission)
+                      dt_sim=scenario.dt_sim, sensor=sensor, monitor=monitor, mission=mission, wind=wind)
 
 
 def run_scenario(scenario: Scenario) -> ClosedLoopResult:

@@ -5,8 +5,11 @@ holds the run settings, ``[arena]``, ``[sensing]``, ``[events]``,
 ``[metrics]``, and the agents: ``[uav]`` / ``[[uav]]`` and ``[target]`` /
 ``[[target]]``, each with its model's parameters inline, a ``controller`` or
 ``behaviour`` table chosen by ``type`` from :mod:`scenarios.registry`, and for
-UAVs a ``driver`` table (CPU-time cap, reference solver). Every error is a
-``ValueError`` whose one line names the key path.
+UAVs a ``driver`` table (CPU-time cap, reference solver) and the optional
+chapter 5 layers ``[uav.safety]`` and ``[uav.adaptive]``; an optional
+``[wind]`` gust; an optional ``[campaign]`` table, validated here and used by
+``chase mc`` only. Every error is a ``ValueError`` whose one line names the
+key path.
 """
 from __future__ import annotations
 
@@ -19,8 +22,11 @@ from pathlib import Path
 from typing import Any
 
 from models import _validate as val
+from models.wind import GustParams
+from solvers.safety import SafetyParams
 
 from . import registry
+from .campaign_spec import CampaignSpec
 from .events import Arena, EventParams
 from .metrics import MetricParams
 from .mission import MissionParams
@@ -73,6 +79,14 @@ class UavSpec:
     controller: ComponentSpec
     driver: DriverSpec = DriverSpec()
     model: str = "fixed_wing"
+    safety: SafetyParams | None = None  # [uav.safety]: collision-avoidance layer (thesis 5.5); absent: none
+    adaptive: ComponentSpec | None = None  # [uav.adaptive]: type "heuristic" | "pd" (thesis 5.6); absent: none
+
+    def __post_init__(self) -> None:
+        if self.adaptive is not None and self.controller.type not in registry.BOUNDED_CONTROLLERS:
+            known = ", ".join(sorted(registry.BOUNDED_CONTROLLERS))
+            raise ValueError(f"adaptive: needs a controller that takes bounds ({known}), "
+                             f"got {self.controller.type!r}")
 
 
 @dataclass(frozen=True)
@@ -105,6 +119,7 @@ class Scenario:
     events: EventParams = EventParams()
     metrics: MetricParams = MetricParams()
     mission: MissionParams | None = None  # chapter 7: target selection and neutralisation by the mission
+    wind: GustParams | None = None  # chapter 5: a gust added to every UAV's ground velocity (5.7.3)
 
     def __post_init__(self) -> None:
         val.positive("duration", self.duration)
@@ -154,12 +169,14 @@ def _agent(kind: str, table: Any, path: str, index: int) -> Any:
     if not isinstance(table, dict):
         raise ValueError(f"{path}: must be a table")
     own = {f.name for f in dataclasses.fields(cls)} - {"params"}
+    custom = {component: _component(component, entries),
+              **{name: _component(name, table) for name, table in _LAYERS.get(kind, {}).items()}}
     model = table.get("model", default_model)
     if not isinstance(model, str) or model not in models:
         raise ValueError(f"{join(path, 'model')}: unknown model {model!r} (known: {', '.join(sorted(models))})")
     params = build(models[model].params, {k: v for k, v in table.items() if k not in own}, path, ignore=own)
     mine = {"name": f"{kind}{index}", **{k: v for k, v in table.items() if k in own}}
-    spec = build(cls, mine, path, custom={component: _component(component, entries)}, extra={"params": params})
+    spec = build(cls, mine, path, custom=custom, extra={"params": params})
     if model == "ground" and spec.params.terrain is None and spec.vel[2] != 0:
         raise ValueError(f"{join(path, 'vel')}: a ground target on flat ground needs vz = 0, got {spec.vel[2]:g}")
     return spec
@@ -170,6 +187,8 @@ _KINDS: dict[str, tuple[type, dict, str, dict, str]] = {
     "uav": (UavSpec, registry.UAV_MODELS, "controller", registry.CONTROLLERS, "fixed_wing"),
     "target": (TargetSpec, registry.TARGET_MODELS, "behaviour", registry.BEHAVIOURS, "ground"),
 }
+# Per agent key: its optional components chosen by type, and their registries.
+_LAYERS: dict[str, dict[str, dict]] = {"uav": {"adaptive": registry.ADAPTERS}}
 
 
 def _agents(kind: str, value: Any, single: bool) -> tuple[Any, ...]:
@@ -258,7 +277,9 @@ def scenario_from_table(table: dict[str, Any], overrides: list[str] | tuple[str,
                         seed: int | None = None, quick: bool = False) -> Scenario:
     """:func:`load_scenario` for an already parsed TOML table (not modified)."""
     table = copy.deepcopy(table)
-    table.pop("campaign", None)  # the Monte Carlo table (scenarios.campaign_spec) is not part of one run
+    campaign = table.pop("campaign", None)  # the Monte Carlo table is not part of one run,
+    if campaign is not None:  # but a broken one is an error of the file for `chase run` too
+        CampaignSpec.from_table(campaign)
     apply_overrides(table, list(overrides))
     if seed is not None:
         table["seed"] = seed
@@ -274,11 +295,14 @@ def scenario_table(scenario: Scenario) -> dict[str, Any]:
     out = unparse(scenario, skip=AGENT_LISTS)
     for kind, component in (("uav", "controller"), ("target", "behaviour")):
         rows = []
+        layers = tuple(_LAYERS.get(kind, {}))
         for spec in getattr(scenario, kind):
-            row = unparse(spec, skip=("params", component))
+            row = unparse(spec, skip=("params", component, *layers))
             row.update(unparse(spec.params))
-            part = getattr(spec, component)
-            row[component] = {"type": part.type, **unparse(part.params)}
+            for name in (component, *layers):
+                part = getattr(spec, name)
+                if part is not None:
+                    row[name] = {"type": part.type, **unparse(part.params)}
             rows.append(row)
         if rows:
             out[kind] = rows
