@@ -1,0 +1,101 @@
+"""Table 7.1's comparison: the paired verdict on hand-made runs, and a quick paired campaign of NMPC
+against gradient optimal control on ch7-compare that writes the table, the histograms and the verdict."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from scenarios.ch7_compare import (CONTROLLERS, THESIS, compare_records, controller_variants, paired_verdict,
+                                   run_comparison)
+from scenarios.store import RunRecord
+
+
+def records(values: dict[str, list[float]], metric: str = "s_utot") -> list[RunRecord]:
+    return [RunRecord(name, i, i, "ok", None, (), {metric: v}, 0.0) for name, xs in values.items()
+            for i, v in enumerate(xs)]
+
+
+def test_a_consistent_paired_difference_names_the_winner(rng):
+    base = rng.normal(400.0, 50.0, 30)
+    recs = records({"nmpc": list(base), "gradient": list(base - 5.0 + rng.normal(0, 1.0, 30))})
+    lower = paired_verdict(recs, "nmpc", "gradient", "s_utot", "lower")
+    assert lower["winner"] == "gradient" and lower["n"] == 30
+    assert lower["mean_difference"] == pytest.approx(-5.0, abs=1.0)
+    assert paired_verdict(recs, "nmpc", "gradient", "s_utot", "higher")["winner"] == "nmpc"
+
+
+def test_noise_around_zero_names_no_winner(rng):
+    base = rng.normal(400.0, 50.0, 30)
+    recs = records({"nmpc": list(base), "gradient": list(base + rng.normal(0.0, 1.0, 30))})
+    v = paired_verdict(recs, "nmpc", "gradient", "s_utot", "lower")
+    assert v["winner"] is None and abs(v["mean_difference"]) < 2 * v["standard_error"]
+
+
+def test_pairing_uses_only_runs_both_completed():
+    recs = records({"nmpc": [10.0, 20.0, 30.0], "gradient": [9.0, 19.0, 29.0]})
+    recs[2] = RunRecord("nmpc", 2, 2, "failed", "boom", (), {}, 0.0)
+    v = paired_verdict(recs, "nmpc", "gradient", "s_utot", "lower")
+    assert v["n"] == 2 and v["mean_difference"] == pytest.approx(-1.0) and v["standard_error"] == 0.0
+    assert v["winner"] == "gradient"  # the same improvement on every shared run
+    one_pair = paired_verdict(recs[:1] + recs[3:4], "nmpc", "gradient", "s_utot", "lower")
+    assert one_pair["n"] == 1 and one_pair["winner"] is None and one_pair["standard_error"] is None
+
+
+def test_table_sets_the_thesis_beside_ours_and_says_who_did_better(rng):
+    base = rng.normal(400.0, 30.0, 20)
+    recs = records({"nmpc": list(base), "gradient": list(base + 8.0 + rng.normal(0, 1.0, 20))})
+    c = compare_records(recs, ["nmpc", "gradient"], scenario="ch7-compare", runs=20)
+    row = next(line for line in c.text.splitlines() if line.startswith("| s_utot"))
+    cells = [x.strip() for x in row.strip("|").split("|")]
+    assert cells[3:5] == ["957.2", "800.2"] and cells[5] == "nmpc" and cells[6] == "optimal"
+    assert "**nmpc did better**" in c.text and "Overall, nmpc vs gradient" in c.text
+    assert c.stats["s_utot"]["nmpc"]["n"] == 20
+
+
+def test_controller_names_are_checked():
+    assert [n for n, _ in controller_variants(["nmpc", "gradient", "sampling"])] == ["nmpc", "gradient", "sampling"]
+    for bad, message in ((["nmpc"], "at least two"), (["nmpc", "mpc"], "unknown controller 'mpc'"),
+                         (["nmpc", "nmpc"], "each controller once")):
+        with pytest.raises(ValueError, match=message):
+            controller_variants(bad)
+    assert set(CONTROLLERS) == {"nmpc", "gradient", "gradient_open_loop", "sampling"}
+    assert set(THESIS) == {"nmpc", "optimal"}
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare")
+    return out, run_comparison("ch7-compare", ["nmpc", "gradient"], out, runs=4, quick=True, workers=2,
+                               progress=False)
+
+
+def test_quick_comparison_writes_the_table_histograms_and_verdict(quick):
+    out, c = quick
+    for name in ("comparison.md", "comparison.json", "summary.json", "runs.csv", "compare_trajectories.png",
+                 *(f"hist_{m}.png" for m in ("s_utot", "s_qtot", "eps_f", "d_rel", "t_tot", "p_met"))):
+        assert (out / name).stat().st_size > 0, name
+    text = (out / "comparison.md").read_text()
+    assert text == c.text
+    for metric in ("s_utot", "s_qtot", "eps_f", "d_rel", "t_tot", "p_met"):
+        line = next(x for x in text.splitlines() if x.startswith(f"- {metric} "))
+        assert "did better" in line or "neither did clearly better" in line
+    doc = json.loads((out / "comparison.json").read_text())
+    assert doc["controllers"] == ["nmpc", "gradient"] and doc["thesis_row"]["gradient"] == "optimal"
+    assert all(c.stats[m][name]["n"] == 4 for m in ("s_utot", "d_rel") for name in ("nmpc", "gradient"))
+
+
+def test_quick_comparison_runs_are_paired_and_both_fly_the_same_problem(quick):
+    _, c = quick
+    # The same cost solved to optimality by two solvers: paired paths agree to a few percent.
+    a, b = (c.stats["s_utot"][n]["mean"] for n in ("nmpc", "gradient"))
+    assert abs(a - b) < 0.05 * a
+    assert c.stats["solve_time_median"]["nmpc"]["n"] == 4
+
+
+@pytest.mark.slow
+def test_full_comparison_of_100_runs(tmp_path):
+    c = run_comparison("ch7-compare", ["nmpc", "gradient"], tmp_path, runs=100, workers=2, progress=False)
+    assert all(c.stats["s_utot"][n]["n"] >= 95 for n in ("nmpc", "gradient"))
+    assert np.isfinite(c.stats["p_met"]["nmpc"]["mean"])
