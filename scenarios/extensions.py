@@ -15,9 +15,10 @@ from typing import Any
 from .ch34_metrics import chapter_metrics
 from .ch34_plots import chapter_plots
 from .engine import ClosedLoopResult
+from .mission_plots import mission_outputs
 
 METRICS: tuple[Callable[[Any, ClosedLoopResult], dict[str, float | int | str]], ...] = (chapter_metrics,)
-PLOTS: tuple[Callable[[Any, ClosedLoopResult, Path], list[Path]], ...] = (chapter_plots,)
+PLOTS: tuple[Callable[[Any, ClosedLoopResult, Path], list[Path]], ...] = (chapter_plots, mission_outputs)
 
 
 def extra_metrics(scenario: Any, result: ClosedLoopResult) -> dict[str, float | int | str]:
