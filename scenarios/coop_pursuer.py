@@ -1,0 +1,178 @@
+"""The cooperative tracker of chapter 6 as a closed-loop pursuer (SPEC 3.5-3.6, thesis 6.3-6.5).
+
+Each UAV solves its own :class:`ocp.cooperative.CooperativeTracker` problem
+(``J_comb = w1 J_tr + w2 J_avd + w3 J_alt`` with hard separations), built
+once and warm started, against one of two aims decided by the team layer
+(:class:`scenarios.team.TeamCoordinator`, which the pursuer reads):
+
+- the **cluster**: the centre of the active targets not given to a pursuer
+  (one target: the target itself), at ``z_d = h_c + z_offset``; with
+  ``[team.altitude]`` the vertical channel is instead the multi-target
+  altitude problem (6.20-6.29) of this UAV's camera, whose ``a_z`` replaces
+  the tracker's ``u_z`` and whose end altitude is the tracker's ``z_d``;
+- a **break-away target**, when the task assignment gives it to this UAV:
+  a second tracker, built once with the same costs but aimed
+  ``pursue_z_offset`` above the target and without the UAV-target
+  separation, since intercepting it is the point (the team's safety filter
+  likewise releases that one pair).
+
+Teammates enter as their broadcast plans of the previous update (the team
+layer predicts them to ``t + dt``). When the aim switches, the tracker
+taking over starts cold: its last solution was for another geometry.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from models import _validate as val
+from models.fixed_wing import FixedWingParams
+from ocp.cooperative import CooperativeParams, CooperativeTracker
+from ocp.multi_target_altitude import MultiTargetAltitude
+from ocp.solution import Solution
+from solvers.observation import Observation
+
+from .team import TeamCoordinator
+
+# The pursuit tracker's UAV-target term and constraint are switched off by
+# shrinking them to this (m); CooperativeParams needs them positive.
+_NO_SEPARATION = 0.1
+
+
+@dataclass(frozen=True)
+class CooperativePursuerParams:
+    """Table ``[uav.controller]`` with ``type = "cooperative"`` (fields of :class:`ocp.cooperative.CooperativeParams`).
+
+    The airframe comes from the UAV, ``n_uav``, ``index`` and the focal
+    lengths from the scenario (``[team]``).
+    """
+
+    w1: float = 0.5  # weight of J_tr (6.3)
+    w2: float = 0.3  # weight of J_avd
+    w3: float = 0.2  # weight of J_alt
+    dt: float = 2.0  # s, prediction interval
+    v_gmax: float = 5.0  # m/s, target's assumed top speed
+    d_min_uav: float = 6.0  # m, hard UAV-UAV separation
+    d_min_target: float = 10.0  # m, hard UAV-target separation
+    d_warn_target: float = 20.0  # m, where the UAV-target term starts
+    k_a: float = 2.0  # avoidance gain of (6.10b)
+    a_ref: float = 5.0  # m/s^2, normalises J_uu
+    k_spread: float = 1.0  # weight of the angular spread inside J_avd
+    spread_phase: float = 0.0  # rad, rotation of the spread goals (6.14c)
+    z_offset: float = 200.0  # m, desired height above the aim (6.16)
+    h_band: float = 20.0  # m, altitude error at which J_alt's first term is 1
+    lambda_a: float = 1e4  # m^2, FPA term weight of (6.16)
+    lambda_v: float = 1.0  # s^2, vertical-speed weight of (6.16)
+    pursue_z_offset: float = 5.0  # m, height above a break-away target while intercepting it
+    pursue_w1: float = 0.6  # weights while intercepting (w2 = 1 - w1 - w3)
+    pursue_w3: float = 0.3
+
+    def __post_init__(self) -> None:
+        airframe = FixedWingParams(dim=3)
+        self.tracker_params(1, 0, (0.05,), airframe)
+        self.pursuit_params(1, 0, (0.05,), airframe)
+        val.finite("spread_phase", self.spread_phase)
+
+    def tracker_params(self, n_uav: int, index: int, focal_lengths: tuple[float, ...],
+                       airframe: FixedWingParams) -> CooperativeParams:
+        """The cluster tracker's :class:`~ocp.cooperative.CooperativeParams`."""
+        own = {f.name: getattr(self, f.name) for f in dataclasses.fields(CooperativeParams)
+               if f.name in {g.name for g in dataclasses.fields(self)}}
+        try:
+            return CooperativeParams(n_uav=n_uav, index=index, focal_lengths=focal_lengths, uav=airframe, **own)
+        except ValueError as exc:
+            if str(exc).startswith("w1, w2, w3"):
+                raise ValueError(str(exc).replace("w1, w2, w3", "w1", 1)) from None
+            raise
+
+    def pursuit_params(self, n_uav: int, index: int, focal_lengths: tuple[float, ...],
+                       airframe: FixedWingParams) -> CooperativeParams:
+        """The break-away pursuit tracker's parameters: own weights and aim, no UAV-target separation."""
+        w2 = 1.0 - self.pursue_w1 - self.pursue_w3
+        if min(self.pursue_w1, self.pursue_w3, w2) < 0 or max(self.pursue_w1, self.pursue_w3) > 1:
+            raise ValueError(f"pursue_w1: pursue_w1 and pursue_w3 must be >= 0 with a sum <= 1, "
+                             f"got {self.pursue_w1!r} and {self.pursue_w3!r}")
+        val.finite("pursue_z_offset", self.pursue_z_offset)
+        base = self.tracker_params(n_uav, index, focal_lengths, airframe)
+        return dataclasses.replace(base, w1=self.pursue_w1, w2=w2, w3=self.pursue_w3, z_offset=self.pursue_z_offset,
+                                   d_min_target=_NO_SEPARATION, d_warn_target=2 * _NO_SEPARATION)
+
+
+class CooperativePursuer:
+    """One UAV's cooperative controller (see the module docstring).
+
+    Parameters
+    ----------
+    params : CooperativePursuerParams
+    model : models.FixedWing
+        The UAV's model (3D).
+    index : int
+        The UAV's index in the team.
+    team : TeamCoordinator
+        The closed loop's team layer.
+    """
+
+    def __init__(self, params: CooperativePursuerParams, model: Any, index: int, team: TeamCoordinator) -> None:
+        if team is None:
+            raise ValueError("team: a cooperative controller needs the scenario's [team] table")
+        self.params, self.team, self.index = params, team, int(index)
+        airframe: FixedWingParams = model.params
+        cams = team.focal_lengths
+        self.tracker = CooperativeTracker(params.tracker_params(team.n_uav, index, cams, airframe))
+        self.pursuit = None
+        if team.spec.assignment is not None:
+            self.pursuit = CooperativeTracker(params.pursuit_params(team.n_uav, index, cams, airframe))
+        self.altitude = None
+        if team.spec.altitude is not None:
+            self.altitude = MultiTargetAltitude(team.spec.altitude.params(team.n_target, cams[index], airframe.uz))
+        self.plan_dt = params.dt
+        self._mode = "cluster"
+
+    def solve(self, obs: Observation, time_limit: float | None = None) -> Solution:
+        """The command for ``obs``, world-frame acceleration (m/s^2, ``(3,)``).
+
+        ``time_limit`` is not passed on (IPOPT bounds its own iterations; the
+        driver discards a solve that overruns its cap). ``extra`` holds the
+        tracker's, plus ``mode`` (``"cluster"``/``"pursue"``), ``aim`` (m) and,
+        with the multi-target altitude, ``J_h``, ``J_x``, ``J_rho``, ``h_alt``.
+        """
+        p, v = np.array(obs.position), np.array(obs.velocity)
+        assigned = self.team.assignment(obs)
+        pursuing = assigned is not None and assigned.uav == self.index and self.pursuit is not None
+        mode = "pursue" if pursuing else "cluster"
+        tracker = self.pursuit if pursuing else self.tracker
+        if mode != self._mode:
+            tracker.reset()
+            self._mode = mode
+        alt = None
+        if pursuing:
+            aim, aim_vel = np.array(obs.opponent_pos[assigned.target]), np.array(obs.opponent_vel[assigned.target])
+            z_d = None
+        else:
+            cluster = self.team.cluster(obs)
+            if cluster is None:
+                return Solution(u=np.array([0.0, 0.0, -0.5 * v[2]]), cost=math.nan, success=True, status="no_target",
+                                iterations=0, solve_time=0.0, extra={"mode": "idle"})
+            aim, aim_vel = cluster.centre, cluster.velocity
+            z_d = None
+            if self.altitude is not None:
+                band = self.team.spec.altitude
+                alt = self.altitude.solve(p, v, obs.opponent_pos[cluster.members], h_min=aim[2] + band.h_min_offset,
+                                          h_max=aim[2] + band.h_max_offset, centre=aim)
+                z_d = alt.extra["h"]
+        mates_p, mates_v = self.team.teammates(obs, self.params.dt)
+        sol = tracker.solve(p, v, aim, aim_vel, mates_p, mates_v, z_d=z_d, spread_phase=self.params.spread_phase)
+        u = np.array(sol.u, dtype=float)
+        extra: dict[str, Any] = {**sol.extra, "mode": mode, "aim": aim}
+        if alt is None:
+            return sol.replace(u=u, extra=extra)
+        u[2] = alt.u[0]
+        extra.update(J_h=alt.cost, J_x=alt.extra["J_x"], J_rho=alt.extra["J_rho"], h_alt=alt.extra["h"])
+        return sol.replace(u=u, success=sol.success and alt.success,
+                           status=sol.status if alt.success else f"altitude:{alt.status}",
+                           iterations=sol.iterations + alt.iterations, solve_time=sol.solve_time + alt.solve_time,
+                           extra=extra)
