@@ -23,15 +23,16 @@ from .engine import ClosedLoop, ClosedLoopResult, Evader, Pursuer
 from .events import EventMonitor
 from .mission_loop import MissionSupervisor
 from .sensing import TargetSensor
+from .team import TeamCoordinator
 from .wind_field import WindField
 
 
-def _pursuer(spec: UavSpec, index: int, dt_ctrl: float, seq: np.random.SeedSequence) -> Pursuer:
+def _pursuer(spec: UavSpec, index: int, dt_ctrl: float, seq: np.random.SeedSequence, shared: dict) -> Pursuer:
     entry = registry.UAV_MODELS[spec.model]
     model = entry.build(spec.params)
     agent = entry.agent(spec.name, model, spec.pos, spec.vel, entry.project(model))
     own, ref_seq = seq.spawn(2)
-    ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(own))
+    ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(own), shared)
     controller = registry.CONTROLLERS[spec.controller.type].build(spec.controller.params, ctx)
     layers = []
     if spec.adaptive is not None:
@@ -44,7 +45,7 @@ def _pursuer(spec: UavSpec, index: int, dt_ctrl: float, seq: np.random.SeedSeque
     reference = None
     if spec.driver.reference != "none":
         ref_entry = registry.CONTROLLERS[spec.driver.reference]
-        ref_ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(ref_seq))
+        ref_ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(ref_seq), shared)
         reference = ref_entry.build(ref_entry.params(), ref_ctx).solve
     uy = spec.params.uy
     hold = SafeHold(lateral_accel=min(-uy[0], uy[1]), interval=dt_ctrl, vertical_gain=spec.driver.hold_vertical_gain,
@@ -53,20 +54,26 @@ def _pursuer(spec: UavSpec, index: int, dt_ctrl: float, seq: np.random.SeedSeque
     return Pursuer(agent, driver, tuple(layers))
 
 
-def _evader(spec: TargetSpec, index: int, dt_ctrl: float, seq: np.random.SeedSequence) -> Evader:
+def _evader(spec: TargetSpec, index: int, dt_ctrl: float, seq: np.random.SeedSequence, shared: dict) -> Evader:
     entry = registry.TARGET_MODELS[spec.model]
     model = entry.build(spec.params)
     agent = entry.agent(spec.name, model, spec.pos, spec.vel, entry.project(model))
-    ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(seq))
+    ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(seq), shared)
     return Evader(agent, registry.BEHAVIOURS[spec.behaviour.type].build(spec.behaviour.params, ctx))
 
 
 def build_loop(scenario: Scenario) -> ClosedLoop:
     """The closed loop of ``scenario``, every component freshly built and seeded."""
     sensing, uav_seqs, target_seqs, wind_seq = np.random.SeedSequence(scenario.seed).spawn(4)
-    pursuers = [_pursuer(s, i, scenario.dt_ctrl, q)
+    n_steps = int(round(scenario.duration / scenario.dt_sim))
+    # One per loop: what cooperating components share (registry.BuildContext.shared).
+    shared: dict = {}
+    if scenario.team is not None:
+        shared["team"] = TeamCoordinator(scenario.team, len(scenario.uav), len(scenario.target),
+                                         scenario.uav[0].params, scenario.dt_ctrl, n_steps + 1)
+    pursuers = [_pursuer(s, i, scenario.dt_ctrl, q, shared)
                 for i, (s, q) in enumerate(zip(scenario.uav, uav_seqs.spawn(len(scenario.uav))))]
-    evaders = [_evader(s, j, scenario.dt_ctrl, q)
+    evaders = [_evader(s, j, scenario.dt_ctrl, q, shared)
                for j, (s, q) in enumerate(zip(scenario.target, target_seqs.spawn(len(scenario.target))))]
     sensor = TargetSensor(scenario.sensing, len(evaders), np.random.default_rng(sensing))
     monitor = EventMonitor(scenario.events, scenario.arena, [s.name for s in scenario.uav],
@@ -75,11 +82,11 @@ def build_loop(scenario: Scenario) -> ClosedLoop:
     if scenario.mission is not None:
         mission = MissionSupervisor(scenario.mission, scenario.uav[0].name, [s.name for s in scenario.target],
                                     int(round(scenario.duration / scenario.dt_sim)) + 1)
-    n_steps = int(round(scenario.duration / scenario.dt_sim))
     wind = None if scenario.wind is None else WindField(scenario.wind, scenario.dt_sim, n_steps,
                                                          np.random.default_rng(wind_seq))
     return ClosedLoop(pursuers, evaders, duration=scenario.duration, dt_ctrl=scenario.dt_ctrl,
-                      dt_sim=scenario.dt_sim, sensor=sensor, monitor=monitor, mission=mission, wind=wind)
+                      dt_sim=scenario.dt_sim, sensor=sensor, monitor=monitor, mission=mission, wind=wind,
+                      team=shared.get("team"))
 
 
 def run_scenario(scenario: Scenario) -> ClosedLoopResult:

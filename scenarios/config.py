@@ -7,7 +7,8 @@ holds the run settings, ``[arena]``, ``[sensing]``, ``[events]``,
 ``behaviour`` table chosen by ``type`` from :mod:`scenarios.registry`, and for
 UAVs a ``driver`` table (CPU-time cap, reference solver) and the optional
 chapter 5 layers ``[uav.safety]`` and ``[uav.adaptive]``; an optional
-``[wind]`` gust; an optional ``[campaign]`` table, validated here and used by
+``[wind]`` gust; an optional chapter 6 ``[team]`` table
+(:mod:`scenarios.team_spec`); an optional ``[campaign]`` table, validated here and used by
 ``chase mc`` only. Every error is a ``ValueError`` whose one line names the
 key path.
 """
@@ -33,6 +34,7 @@ from .mission import MissionParams
 from .overrides import apply_overrides
 from .schema import build, join, unparse
 from .sensing import SensingParams
+from .team_spec import TeamSpec, check_team
 
 AGENT_LISTS = ("uav", "target")
 
@@ -120,6 +122,7 @@ class Scenario:
     metrics: MetricParams = MetricParams()
     mission: MissionParams | None = None  # chapter 7: target selection and neutralisation by the mission
     wind: GustParams | None = None  # chapter 5: a gust added to every UAV's ground velocity (5.7.3)
+    team: TeamSpec | None = None  # chapter 6: cameras, safety filter, cluster altitude, task assignment
 
     def __post_init__(self) -> None:
         val.positive("duration", self.duration)
@@ -147,6 +150,7 @@ class Scenario:
             for key in ("capture_radius", "engage_radius"):
                 if getattr(self.events, key) is not None:
                     raise ValueError(f"events.{key}: leave it unset with a [mission] (the mission neutralises)")
+        check_team(self)
 
 
 def _component(table_name: str, entries: dict[str, registry.Entry]):

@@ -29,6 +29,7 @@ from .behaviours import Behaviour
 from .events import Event, EventMonitor
 from .mission_loop import MissionLog, MissionSupervisor
 from .sensing import TargetSensor
+from .team import TeamCoordinator, TeamLog
 
 
 class SimulationError(RuntimeError):
@@ -96,6 +97,9 @@ class ClosedLoopResult:
     wind : (T, 3) or None
         Wind velocity (m/s) added to every UAV's ground velocity on
         ``[t_k, t_{k+1})`` (last row NaN), when the scenario has wind.
+    team : TeamLog or None
+        What the chapter 6 team layer did (commands before its safety
+        filter, assignments, cluster geometry), when the scenario has a ``[team]``.
     layer_counts : tuple of dict
         Per UAV, the counters of its controller layers (e.g.
         ``safety_activations``, ``adaptive_updates``); empty dicts without layers.
@@ -125,6 +129,7 @@ class ClosedLoopResult:
     dt_ctrl: float
     mission: MissionLog | None = None
     wind: np.ndarray | None = None
+    team: TeamLog | None = None
     layer_counts: tuple[dict[str, int], ...] = ()
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -145,6 +150,8 @@ class ClosedLoopResult:
         )
         if self.mission is not None:
             out.update(self.mission.arrays())
+        if self.team is not None:
+            out.update(self.team.arrays())
         return out
 
 
@@ -190,12 +197,16 @@ class ClosedLoop:
         ``wind(k) -> w`` (m/s, ``(3,)``), the wind on step ``k``
         (:class:`scenarios.wind_field.WindField`): after its plant step each
         UAV drifts by ``w dt_sim`` (``agent.drift``), thesis 5.7.3.
+    team : TeamCoordinator, optional
+        The chapter 6 team layer: at each update it takes every UAV's
+        command, applies the team's safety filter, logs and broadcasts the
+        commands flown (the cooperative controllers read it).
     """
 
     def __init__(self, pursuers: list[Pursuer], evaders: list[Evader], *, duration: float, dt_ctrl: float,
                  dt_sim: float, sensor: TargetSensor, monitor: EventMonitor,
                  mission: MissionSupervisor | None = None,
-                 wind: Callable[[int], np.ndarray] | None = None) -> None:
+                 wind: Callable[[int], np.ndarray] | None = None, team: TeamCoordinator | None = None) -> None:
         if not pursuers:
             raise ValueError("pursuers: at least one is needed")
         ratio = dt_ctrl / dt_sim
@@ -208,6 +219,7 @@ class ClosedLoop:
         self.sensor, self.monitor = sensor, monitor
         self.mission = mission
         self.wind = wind
+        self.team = team
 
     def _states(self, agents: list[Agent]) -> tuple[np.ndarray, np.ndarray]:
         pos = np.array([a.position for a in agents], dtype=float).reshape(-1, 3)
@@ -249,11 +261,15 @@ class ClosedLoop:
                 log.control_update[k] = True
                 est_p, est_v = self.sensor.observe(t, qp, qv)
                 active = self.monitor.active.copy() if self.mission is None else self.mission.tracked_mask
+                decisions = []
                 for i, pursuer in enumerate(self.pursuers):
                     decision = pursuer.driver.step(Observation(t, i, up, uv, est_p, est_v, active))
                     cmd_u[i] = decision.u
                     log.solve_time[k, i] = decision.cpu_time
                     success[i], source[i] = decision.success, SOURCES.index(decision.source)
+                    decisions.append(decision)
+                if self.team is not None:
+                    cmd_u = self.team.commands(k, t, up, uv, est_p, est_v, active, cmd_u, decisions)
                 for j, evader in enumerate(self.evaders):
                     if self.monitor.active[j]:
                         cmd_q[j] = evader.behaviour.command(Observation(t, j, qp, qv, up, uv, np.ones(nu, bool)))
@@ -291,6 +307,7 @@ class ClosedLoop:
             stats=tuple(p.driver.stats for p in self.pursuers),
             uav_names=tuple(a.name for a in uavs), target_names=tuple(a.name for a in targets),
             dt_sim=self.dt_sim, dt_ctrl=self.dt_ctrl, mission=None if self.mission is None else self.mission.log(T),
+            team=None if self.team is None else self.team.log(T, arrays["control_update"]),
             layer_counts=tuple({k: v for layer in p.layers for k, v in layer.counts().items()}
                                for p in self.pursuers))
 

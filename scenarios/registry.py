@@ -8,7 +8,7 @@ at run time, ``CONTROLLERS["mine"] = Entry(MyParams, build)``).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -18,6 +18,7 @@ from solvers.adaptive import HeuristicAdaptive, HeuristicAdaptiveParams, PDAdapt
 
 from .agents import DoubleIntegratorAgent
 from .behaviours import ConstantVelocity, ConstantVelocityParams
+from .coop_pursuer import CooperativePursuer, CooperativePursuerParams
 from .evaders import ENTRIES as EVADER_ENTRIES
 from .horizon_pursuers import (GradientPursuer, GradientPursuerParams, NMPCPursuer, NMPCPursuerParams,
                                RandomShootingPursuer, RandomShootingPursuerParams)
@@ -26,6 +27,8 @@ from .minmax_pursuer import MinMaxPursuer, MinMaxPursuerParams
 from .pursuit import ProportionalNavigation, ProportionalNavigationParams, PurePursuit, PurePursuitParams
 from .quadrotor_plant import QuadrotorAgent, QuadrotorTarget, QuadrotorTargetParams
 from .smart_evader import SmartEvader, SmartEvaderParams
+from .swarm_behaviour import (ROSTER_KEY, BreakawayMember, BreakawayParams, SwarmBehaviourParams, SwarmMember,
+                              SwarmRoster)
 
 
 @dataclass(frozen=True)
@@ -42,12 +45,17 @@ class BuildContext:
         Control update interval, s.
     rng : numpy.random.Generator
         The component's own seeded stream.
+    shared : dict
+        One per closed loop, the same for every component: what cooperating
+        components share, each under its own key (the team layer under
+        ``"team"`` when the scenario has a ``[team]`` table, the swarm's roster).
     """
 
     index: int
     model: Any
     dt_ctrl: float
     rng: np.random.Generator
+    shared: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -84,6 +92,11 @@ def _reset(behaviour: Any, ctx: BuildContext) -> Any:
     return behaviour
 
 
+def _roster(ctx: BuildContext) -> SwarmRoster:
+    """The closed loop's swarm roster (who belongs to the swarm when), created by the first member."""
+    return ctx.shared.setdefault(ROSTER_KEY, SwarmRoster())
+
+
 UAV_MODELS: dict[str, ModelEntry] = {
     "fixed_wing": ModelEntry(FixedWingParams, FixedWing),
 }
@@ -110,6 +123,8 @@ CONTROLLERS: dict[str, Entry] = {
     "gradient": Entry(GradientPursuerParams, lambda p, ctx: GradientPursuer(p, ctx.model)),
     "random_shooting": Entry(RandomShootingPursuerParams, lambda p, ctx: RandomShootingPursuer(p, ctx.model, ctx.rng)),
     "minmax": Entry(MinMaxPursuerParams, lambda p, ctx: MinMaxPursuer(p, ctx.model, ctx.dt_ctrl)),
+    "cooperative": Entry(CooperativePursuerParams,
+                         lambda p, ctx: CooperativePursuer(p, ctx.model, ctx.index, ctx.shared.get("team"))),
 }
 
 BEHAVIOURS: dict[str, Entry] = {
@@ -117,4 +132,6 @@ BEHAVIOURS: dict[str, Entry] = {
     "intruder": Entry(IntruderParams, lambda p, ctx: Intruder(p)),
     **{name: Entry(*entry) for name, entry in EVADER_ENTRIES.items()},
     "smart_evader": Entry(SmartEvaderParams, lambda p, ctx: _reset(SmartEvader(p, ctx.model.params), ctx)),
+    "swarm": Entry(SwarmBehaviourParams, lambda p, ctx: SwarmMember(p, _roster(ctx))),
+    "breakaway": Entry(BreakawayParams, lambda p, ctx: BreakawayMember(p, _roster(ctx), ctx.index)),
 }
