@@ -15,6 +15,9 @@ Backends (SPEC section 1, ``ocp/``):
 - ``"sqpmethod"``: CasADi's SQP with exact Hessian and a QP solver ``qpsol``
   (``"qrqp"`` active set, ``"hpipm"`` interior point, ``"osqp"`` ADMM). With a
   shifted primal-dual warm start it usually needs one iteration per step.
+- ``"osqp"``: not an nlpsol plugin but the NMPC's own sequential QP on the
+  ``osqp`` package (:mod:`ocp.nmpc_osqp`, built by ``make_nmpc``); the other
+  problems reject it.
 """
 from __future__ import annotations
 
@@ -27,7 +30,7 @@ import casadi as ca
 
 from models._validate import positive
 
-BACKENDS = ("ipopt", "fatrop", "sqpmethod")
+BACKENDS = ("ipopt", "fatrop", "sqpmethod", "osqp")
 QP_SOLVERS = ("qrqp", "hpipm", "osqp")
 
 
@@ -38,7 +41,7 @@ class Backend:
     Attributes
     ----------
     name : str
-        ``"ipopt"``, ``"fatrop"`` or ``"sqpmethod"``.
+        ``"ipopt"``, ``"fatrop"``, ``"sqpmethod"`` or ``"osqp"`` (NMPC only).
     qpsol : str
         QP solver of ``sqpmethod``: ``"qrqp"``, ``"hpipm"`` or ``"osqp"``.
     max_iter : int
@@ -124,6 +127,9 @@ def solver_options(backend: Backend | str, equality: Sequence[bool] | None = Non
         Arguments for ``casadi.nlpsol(name, plugin, nlp, options)``.
     """
     b = as_backend(backend)
+    if b.name == "osqp":
+        raise ValueError("backend.name: 'osqp' is the NMPC's own QP solver (ocp.nmpc_osqp.make_nmpc), "
+                         "not an nlpsol plugin; use ipopt, fatrop or sqpmethod:osqp here")
     common: dict[str, Any] = {"print_time": False, "error_on_fail": False, "expand": True}
     if b.name == "ipopt":
         opts = {**common, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": b.max_iter,
