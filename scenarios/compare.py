@@ -1,0 +1,354 @@
+"""``chase compare NAME --controllers A,B``: two controllers on the same scenario, side by side (SPEC 6).
+
+Each name is either a backend of the scenario's min-max trackers (``opti``,
+``sampling``: every UAV's ``controller.backend`` is set to it) or a
+controller type of :data:`scenarios.registry.CONTROLLERS` (every UAV's
+controller table is replaced by that type with its defaults). Each is run
+``--runs`` times (seeds ``seed, seed + 1, ...``) and the closed-loop metrics
+(the engine's and the chapter extensions') are averaged per controller.
+
+When both names are tracker backends, the first run of ``A`` also solves
+every control update a second time with ``B`` on the same observation (a
+shadow solver that does not fly): per step and UAV the two worst-case costs
+``max_theta J`` at each backend's own control (the same exact function), the
+gap ``J_B - J_A`` and both solve times. Written to ``DIR/steps.csv`` and
+summarised in ``DIR/compare.json`` (with the averaged metrics) and
+``DIR/compare.png``; the folder appears only when complete.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import math
+import shutil
+import sys
+import tempfile
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ocp.solution import Solution
+from solvers.observation import Observation
+
+from . import registry
+from .build import build_loop
+from .config import Scenario, resolve_path, scenario_from_table
+from .engine import SimulationError
+from .extensions import extra_metrics
+from .metrics import compute_metrics
+from .minmax_pursuer import BACKENDS, MinMaxPursuer, build_tracker
+from .output import json_ready
+from .plots import UAV_COLOURS, _colour, _save
+
+COMPARE_FILES = ("compare.json", "steps.csv")
+STEP_FIELDS = ("t", "uav", "cost_a", "cost_b", "gap", "rel_gap", "solve_time_a", "solve_time_b",
+               "success_a", "success_b", "violation_a", "violation_b")
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One control update of one UAV solved by both backends (costs m^2, times s)."""
+
+    t: float
+    uav: int
+    cost_a: float
+    cost_b: float
+    solve_time_a: float
+    solve_time_b: float
+    success_a: bool
+    success_b: bool
+    violation_a: float
+    violation_b: float
+
+    @property
+    def gap(self) -> float:
+        """``J_B - J_A``, m^2: positive when ``B`` found a worse (higher) worst case."""
+        return self.cost_b - self.cost_a
+
+    @property
+    def rel_gap(self) -> float:
+        """``(J_B - J_A) / |J_A|``."""
+        return self.gap / abs(self.cost_a) if self.cost_a else math.nan
+
+    def row(self) -> dict[str, Any]:
+        """The CSV row."""
+        return {k: getattr(self, k) for k in STEP_FIELDS}
+
+
+class ShadowedPursuer:
+    """A min-max pursuer that also solves each update with a second backend, without flying its answer."""
+
+    def __init__(self, primary: MinMaxPursuer, backend: str, uav: int, records: list[StepRecord]) -> None:
+        self.primary = primary
+        self.plan_dt = primary.plan_dt
+        self.uav = uav
+        self.records = records
+        self.shadow = build_tracker(primary.params, primary.model.params, backend)
+
+    def solve(self, obs: Observation, time_limit: float | None = None) -> Solution:
+        """The primary's solution; the shadow's is recorded beside it."""
+        sol = self.primary.solve(obs, time_limit)
+        inputs = self.primary.tracker_inputs(obs)
+        if inputs is not None:
+            other = self.shadow.solve(*inputs[1])
+            self.records.append(StepRecord(
+                obs.t, self.uav, float(sol.cost), float(other.cost),
+                float(sol.extra.get("tracker_solve_time", sol.solve_time)), float(other.solve_time),
+                bool(sol.success), bool(other.success), float(sol.extra.get("violation", math.nan)),
+                float(other.extra.get("violation", math.nan))))
+        return sol
+
+
+def controller_overrides(name: str, scenario: Scenario) -> list[str]:
+    """The ``--set`` items that make every UAV of ``scenario`` use controller ``name``."""
+    if name in BACKENDS:
+        others = sorted({u.controller.type for u in scenario.uav} - {"minmax"})
+        if others:
+            raise ValueError(f"--controllers {name}: a tracker backend, but the scenario's UAVs also use {others}")
+        return [f"uav.controller.backend={name}"]
+    if name in registry.CONTROLLERS:
+        return [f'uav.controller={{type = "{name}"}}']
+    known = ", ".join([*BACKENDS, *sorted(registry.CONTROLLERS)])
+    raise ValueError(f"--controllers: unknown controller {name!r} (known: {known})")
+
+
+def _table(source: str) -> dict[str, Any]:
+    path = resolve_path(source)
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+
+
+def _mean_metrics(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per key: the mean of the numbers over runs (NaN-aware), or the first run's string."""
+    out: dict[str, Any] = {}
+    for key in runs[0]:
+        values = [r.get(key) for r in runs]
+        if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            finite = [float(v) for v in values if math.isfinite(float(v))]
+            out[key] = float(np.mean(finite)) if finite else math.nan
+        else:
+            out[key] = values[0]
+    return out
+
+
+def step_summary(records: list[StepRecord]) -> dict[str, float]:
+    """Statistics of the per-step comparison (empty without records)."""
+    if not records:
+        return {}
+    gap = np.array([r.gap for r in records])
+    rel = np.array([r.rel_gap for r in records])
+    ta, tb = np.array([r.solve_time_a for r in records]), np.array([r.solve_time_b for r in records])
+    both = np.array([r.success_a and r.success_b for r in records])
+    return {
+        "steps": len(records), "both_successful": int(both.sum()),
+        "gap_mean": float(gap.mean()), "gap_median": float(np.median(gap)), "gap_max": float(gap.max()),
+        "gap_min": float(gap.min()), "rel_gap_mean": float(np.nanmean(rel)), "rel_gap_max": float(np.nanmax(rel)),
+        "rel_gap_min": float(np.nanmin(rel)), "frac_b_lower": float(np.mean(rel < -1e-9)),
+        "frac_b_higher": float(np.mean(rel > 1e-9)),
+        "solve_time_a_median": float(np.median(ta)), "solve_time_a_p90": float(np.percentile(ta, 90)),
+        "solve_time_b_median": float(np.median(tb)), "solve_time_b_p90": float(np.percentile(tb, 90)),
+    }
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The outcome of :func:`compare`.
+
+    Attributes
+    ----------
+    names : tuple of str
+        ``(A, B)``.
+    metrics : dict
+        Per name, the closed-loop metrics averaged over the runs.
+    runs : int
+    records : list of StepRecord
+        The per-step comparison (empty unless both names are tracker backends).
+    summary : dict
+        :func:`step_summary` of ``records``.
+    """
+
+    names: tuple[str, str]
+    metrics: dict[str, dict[str, Any]]
+    runs: int
+    records: list[StepRecord]
+    summary: dict[str, float]
+
+
+def compare(source: str, names: tuple[str, str], *, runs: int = 1, seed: int | None = None, quick: bool = False,
+            overrides: tuple[str, ...] = ()) -> Comparison:
+    """Run the scenario ``source`` with controllers ``A`` and ``B`` (see the module docstring).
+
+    Raises
+    ------
+    ValueError
+        A bad scenario, controller name or override (one line).
+    SimulationError
+        A run that cannot continue.
+    """
+    if runs < 1:
+        raise ValueError(f"--runs: must be >= 1, got {runs}")
+    if names[0] == names[1]:
+        raise ValueError(f"--controllers: the two controllers must differ, got {names[0]!r} twice")
+    table = _table(source)
+    base = scenario_from_table(table, list(overrides), seed=seed, quick=quick)
+    scenarios = {n: scenario_from_table(table, [*overrides, *controller_overrides(n, base)], seed=seed, quick=quick)
+                 for n in names}
+    shadow = names[1] if all(n in BACKENDS for n in names) else None
+    metrics, records = {}, []
+    for name in names:
+        per_run = []
+        for r in range(runs):
+            scenario = dataclasses.replace(scenarios[name], seed=scenarios[name].seed + r)
+            loop = build_loop(scenario)
+            if shadow is not None and name == names[0] and r == 0:
+                for i, pursuer in enumerate(loop.pursuers):
+                    pursuer.driver.controller = ShadowedPursuer(pursuer.driver.controller, shadow, i, records)
+            result = loop.run()
+            per_run.append({**compute_metrics(result, scenario.metrics), **extra_metrics(scenario, result)})
+        metrics[name] = _mean_metrics(per_run)
+    return Comparison(names, metrics, runs, records, step_summary(records))
+
+
+def plot_steps(comparison: Comparison, path: Path, title: str) -> Path:
+    """The per-step relative gap and both solve times against time."""
+    a, b = comparison.names
+    fig = Figure(figsize=(8.5, 6.0), layout="constrained")
+    ax_gap, ax_time = fig.subplots(2, 1, sharex=True)
+    uavs = sorted({r.uav for r in comparison.records})
+    for i in uavs:
+        rows = [r for r in comparison.records if r.uav == i]
+        t = np.array([r.t for r in rows])
+        colour = _colour(UAV_COLOURS, i)
+        ax_gap.plot(t, [100 * r.rel_gap for r in rows], color=colour, lw=1.0, label=f"uav{i}")
+        ax_time.plot(t, [1e3 * r.solve_time_a for r in rows], color=colour, lw=0.9, label=f"uav{i} {a}")
+        ax_time.plot(t, [1e3 * r.solve_time_b for r in rows], color=colour, lw=0.9, ls="--", label=f"uav{i} {b}")
+    ax_gap.axhline(0.0, color="k", lw=0.8)
+    ax_gap.set_ylabel(f"worst-case gap ({b} - {a}) / {a} [%]")
+    ax_time.set_ylabel("solve time [ms]")
+    ax_time.set_yscale("log")
+    ax_time.set_xlabel("time [s]")
+    for ax in (ax_gap, ax_time):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, frameon=False, ncols=2)
+    fig.suptitle(f"{title}: {a} flies, {b} solves the same states")
+    return _save(fig, path)
+
+
+def check_compare_out(out: Path) -> None:
+    """Refuse an output folder that exists and is not empty or a previous comparison (``ValueError``)."""
+    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / COMPARE_FILES[0]).exists())):
+        raise ValueError(f"--out {out}: exists and does not hold a chase comparison; choose another folder")
+
+
+def write_comparison(out: Path, comparison: Comparison, title: str) -> None:
+    """Write ``compare.json``, ``steps.csv`` and ``compare.png`` into ``out``, which appears only when complete."""
+    out = Path(out)
+    check_compare_out(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    try:
+        doc = {"scenario": title, "controllers": list(comparison.names), "runs": comparison.runs,
+               "metrics": {n: json_ready(m) for n, m in comparison.metrics.items()},
+               "steps": json_ready(comparison.summary)}
+        (tmp / "compare.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+        with (tmp / "steps.csv").open("w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=STEP_FIELDS)
+            writer.writeheader()
+            writer.writerows(r.row() for r in comparison.records)
+        if comparison.records:
+            plot_steps(comparison, tmp / "compare.png", title)
+        if out.exists():
+            shutil.rmtree(out)
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+TABLE_KEYS = ("dist_mean", "dist_min", "dist_final", "time_in_range", "control_effort", "path_length",
+              "solve_time_median", "solve_time_p90", "solver_failures", "fallbacks")
+CHAPTER_KEYS = ("horiz_dist_mean", "horiz_dist_mean_after_300", "t_first_horiz_300", "bank_max", "turn_rate_max",
+                "t_enter_band", "band_kept", "image_size_err_final")
+
+
+def comparison_table(comparison: Comparison) -> str:
+    """The side-by-side text table: the headline metrics, then the chapter metrics (per UAV)."""
+    a, b = comparison.names
+    ma, mb = comparison.metrics[a], comparison.metrics[b]
+    keys = [k for k in TABLE_KEYS if k in ma] + [k for k in ma if k.split(".")[-1] in CHAPTER_KEYS]
+    width = max([24, *(len(k) for k in keys)])
+
+    def text(v: Any) -> str:
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    lines = [f"{'metric':<{width}} {a:>12} {b:>12}", f"{'-' * width} {'-' * 12} {'-' * 12}"]
+    lines += [f"{k:<{width}} {text(ma[k]):>12} {text(mb.get(k, '')):>12}" for k in keys]
+    return "\n".join(lines)
+
+
+def add_compare_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``compare`` to the ``chase`` subcommands; the handler is ``args.func = cmd_compare``."""
+    p = subparsers.add_parser(
+        "compare", help="run two controllers on one scenario, side by side",
+        description="Run a scenario with controller A and with controller B and print their closed-loop metrics "
+        "side by side. A name is a min-max tracker backend (opti, sampling: every UAV's controller.backend) or a "
+        "controller type (every UAV's controller replaced by it, defaults). For two backends, every control update "
+        "of A's first run is also solved by B: DIR/steps.csv holds both worst-case costs, their gap and both "
+        "solve times per step; DIR/compare.json the averaged metrics and the step summary; DIR/compare.png the gap "
+        "and the solve times.")
+    p.add_argument("name", metavar="NAME", help="a scenario name from `chase list`, or a path to a .toml file")
+    p.add_argument("--controllers", metavar="A,B", required=True, help="two controllers, e.g. opti,sampling")
+    p.add_argument("--runs", metavar="N", type=int, default=1, help="runs per controller (seeds seed .. seed+N-1)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: out/NAME-compare)")
+    p.add_argument("--seed", metavar="N", type=int, help="random seed, replacing the scenario's `seed`")
+    p.add_argument("--quick", action="store_true", help="cap the duration at the scenario's quick_duration")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                   help="override one scenario key for both controllers (as `chase run --set`); repeatable")
+    p.set_defaults(func=cmd_compare)
+    return p
+
+
+def _fail(message: str) -> int:
+    print(f"chase: error: {message}", file=sys.stderr)
+    return 2
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Run ``chase compare``: 0 done, 1 a run that cannot continue, 2 a user mistake."""
+    names = tuple(n.strip() for n in args.controllers.split(","))
+    if len(names) != 2 or not all(names):
+        return _fail(f"--controllers: expected two names A,B, got {args.controllers!r}")
+    try:
+        scenario = scenario_from_table(_table(args.name), list(args.set), seed=args.seed, quick=args.quick)
+        out = Path(args.out) if args.out is not None else Path("out") / f"{scenario.name}-compare"
+        check_compare_out(out)
+        result = compare(args.name, names, runs=args.runs, seed=args.seed, quick=args.quick,
+                         overrides=tuple(args.set))
+    except OSError as exc:
+        return _fail(f"cannot read {exc.filename or args.name}: {exc.strerror or exc}")
+    except ValueError as exc:
+        return _fail(str(exc).splitlines()[0])
+    except SimulationError as exc:
+        print(f"chase: simulation stopped: {exc}", file=sys.stderr)
+        return 1
+    write_comparison(out, result, scenario.name)
+    print(f"{scenario.name}: {names[0]} vs {names[1]}, {args.runs} run(s) each")
+    print(comparison_table(result))
+    if result.summary:
+        s = result.summary
+        print(f"per step ({s['steps']} solves of the same states): worst-case gap ({names[1]} - {names[0]}) "
+              f"mean {s['gap_mean']:.4g} m^2, relative mean {100 * s['rel_gap_mean']:.3g} %, "
+              f"max {100 * s['rel_gap_max']:.3g} %; {names[1]} lower on {100 * s['frac_b_lower']:.0f} % of steps; "
+              f"median solve time {1e3 * s['solve_time_a_median']:.3g} ms ({names[0]}) vs "
+              f"{1e3 * s['solve_time_b_median']:.3g} ms ({names[1]})")
+    print(f"wrote {out}")
+    return 0
