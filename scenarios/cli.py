@@ -16,10 +16,13 @@ from typing import NoReturn
 
 from .build import run_scenario
 from .campaign_cli import add_mc_parser
+from .compare import add_compare_parser
 from .config import load_scenario, scenario_names
 from .engine import SimulationError
+from .extensions import extra_metrics
 from .metrics import compute_metrics, unit
 from .output import check_out, write_run
+from .solve_cli import add_solve_parser
 
 SUMMARY = (
     "dist_mean", "dist_min", "dist_final", "dist_area", "time_in_range", "t_first_in_range", "time_in_fov",
@@ -77,7 +80,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     except SimulationError as exc:
         print(f"chase: simulation stopped: {exc}", file=sys.stderr)
         return 1
-    metrics = compute_metrics(result, scenario.metrics)
+    metrics = {**compute_metrics(result, scenario.metrics), **extra_metrics(scenario, result)}
     try:
         write_run(out, scenario, result, metrics)
     except (ValueError, OSError) as exc:
@@ -118,6 +121,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_run)
 
     add_mc_parser(sub)
+    add_solve_parser(sub)
+    add_compare_parser(sub)
     return parser
 
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from .config import Scenario, scenario_table
 from .engine import ClosedLoopResult
+from .extensions import extra_plots
 from .plots import save_plots
 from .toml_writer import dumps
 
@@ -51,6 +52,7 @@ def write_run(out: Path, scenario: Scenario, result: ClosedLoopResult, metrics: 
         header = f"Resolved configuration of a chase run of {scenario.name!r}; `chase run` accepts this file."
         (tmp / "scenario.toml").write_text(dumps(scenario_table(scenario), header=header))
         save_plots(result, tmp, scenario.name, scenario.metrics)
+        extra_plots(scenario, result, tmp)
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
             out.rename(old / out.name)
