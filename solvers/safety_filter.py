@@ -28,8 +28,13 @@ solvable: whenever the rows can hold, they hold exactly.
 
 Box. The heading-frame box of (3.9b-c), (3.7c), with the normal limit
 narrowed by the curvature, bank and turn-rate limits
-(:meth:`models.FixedWing.normal_accel_limit`): linear in ``u`` at the current
-velocity. The speed band is not enforced here (the plant's saturation keeps it).
+(:meth:`models.FixedWing.normal_accel_limit`), and the tangential limits
+narrowed so that the command held over the look-ahead ``T = steps dt`` keeps
+the planar speed ``s`` in the band to first order, ``(v_min - s)/T <= a_t <=
+(v_max - s)/T`` (the normal component changes the speed only at second
+order): linear in ``u`` at the current velocity. Without the band a UAV at
+``v_min`` would be "allowed" a braking the plant cannot fly, and the rows
+would be kept with a command that is never applied.
 
 OSQP is set up once with a fixed sparsity pattern; each call updates ``q``,
 the values of ``A`` and the bounds, warm starts from the previous primal-dual
@@ -214,14 +219,18 @@ class SafetyFilter:
     def _box(self, vel: np.ndarray) -> tuple[list[float], np.ndarray, np.ndarray]:
         """Values of the box rows in entry order, and their bounds."""
         prm = self.params.uav
+        horizon = self.params.steps * self.params.dt
         values, lo, hi = [], [], []
         for v in vel:
             s = max(float(np.hypot(v[0], v[1])), kin.SPEED_EPS)
             c, sn = v[0] / s, v[1] / s
             values += [c, sn, -sn, c] + ([1.0] if self.dim == 3 else [])
             n_lim = self.model.normal_accel_limit(v)
-            lo += [prm.ux[0], max(prm.uy[0], -n_lim)] + ([prm.uz[0]] if self.dim == 3 else [])
-            hi += [prm.ux[1], min(prm.uy[1], n_lim)] + ([prm.uz[1]] if self.dim == 3 else [])
+            # Outside the band (never after a plant step) the interval shrinks to the bound nearest to it.
+            t_lo = min(max(prm.ux[0], (prm.v_min - s) / horizon), prm.ux[1])
+            t_hi = max(min(prm.ux[1], (prm.v_max - s) / horizon), t_lo)
+            lo += [t_lo, max(prm.uy[0], -n_lim)] + ([prm.uz[0]] if self.dim == 3 else [])
+            hi += [t_hi, min(prm.uy[1], n_lim)] + ([prm.uz[1]] if self.dim == 3 else [])
         return values, np.array(lo), np.array(hi)
 
     def _separation(self, pos: np.ndarray, vel: np.ndarray, u_des: np.ndarray, obstacles: dict[str, tuple],

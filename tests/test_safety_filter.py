@@ -40,9 +40,11 @@ def _scipy(pos, vel, u_des, obstacles, taus):
     A, b = _rows(pos, vel, u_des, obstacles, taus)
     cons = [{"type": "ineq", "fun": lambda u: A @ u - b, "jac": lambda u: A}]
     bounds = []
+    horizon = taus[-1]
     for v in vel:  # the box is axis-aligned when the UAV flies along x
         assert abs(v[1]) < 1e-12 and v[0] > 0
-        bounds += [(-5.0, 5.0), (-5.0, 5.0), (-2.0, 2.0)]
+        # Tangential: the box and the speed band 5-20 m/s held over the look-ahead.
+        bounds += [(max(-5.0, (5.0 - v[0]) / horizon), min(5.0, (20.0 - v[0]) / horizon)), (-5.0, 5.0), (-2.0, 2.0)]
     res = minimize(lambda u: 0.5 * np.sum((u - u_des.ravel()) ** 2), u_des.ravel(), jac=lambda u: u - u_des.ravel(),
                    bounds=bounds, constraints=cons, method="SLSQP", options={"ftol": 1e-14, "maxiter": 500})
     assert res.success
@@ -125,6 +127,15 @@ def test_target_mask_switches_off_exactly_the_masked_pairs():
     assert np.allclose(off.u, u_des, atol=1e-9) and off.active == 0 and off.slack < 1e-9
 
 
+def test_a_uav_at_minimum_speed_is_not_told_to_brake():
+    """At v_min the plant cannot slow down: the filter turns away instead (the band in its box)."""
+    params = SafetyFilterParams(dt=0.5, steps=4, uav=UAV)
+    f = SafetyFilter(1, n_target=1, params=params)
+    res = f.filter([[0.0, 0.0, 50.0]], [[5.0, 0.0, 0.0]], [[0.0, 0.0, 0.0]], [[14.0, 0.5, 50.0]], [[0.0, 0.0, 0.0]])
+    assert res.success and res.active >= 1
+    assert res.u[0, 0] >= -1e-7 and abs(res.u[0, 1]) + abs(res.u[0, 2]) > 1.0
+
+
 def test_safe_commands_unchanged_and_box_projection():
     params = SafetyFilterParams(dt=0.2, uav=UAV)
     f = SafetyFilter(3, n_target=1, params=params)
@@ -172,7 +183,8 @@ def test_solver_failure_falls_back_to_the_clipped_command():
     res = f.filter([[0.0, 0.0, 50.0]], [15.0 * heading], [[9.0, 0.0, 3.0]], [[20.0, 20.0, 50.0]], [[0.0, 0.0, 0.0]])
     assert not res.success
     a_t, a_n = 9.0 * 0.6, -9.0 * 0.8
-    expected = np.clip(a_t, -5, 5) * heading[:2] + np.clip(a_n, -5, 5) * np.array([-0.8, 0.6])
+    # Tangential: the box, narrowed so that 1.5 s at a_t keep the speed (15 m/s) below v_max = 20 m/s.
+    expected = np.clip(a_t, -5, 5 / 1.5) * heading[:2] + np.clip(a_n, -5, 5) * np.array([-0.8, 0.6])
     assert np.allclose(res.u[0], [*expected, 2.0])
 
 
