@@ -5,7 +5,8 @@ the same horizon, from the same observation, so that a comparison between them
 compares solvers and nothing else (SPEC 3.7):
 
 - ``nmpc``: :class:`ocp.nmpc.NMPC` (Opti; backend ``ipopt``, ``fatrop`` or
-  ``sqpmethod[:qrqp|hpipm|osqp]``), warm started from the shifted previous solution;
+  ``sqpmethod[:qrqp|hpipm|osqp]``) or, for backend ``osqp``, the condensed
+  sequential QPs of :mod:`ocp.nmpc_osqp`; warm started from the shifted previous solution;
 - ``gradient``: :class:`solvers.gradient_oc.GradientOC` (Algorithm 6). In
   ``mode = "receding"`` it re-plans at every control update, warm started,
   exactly like the NMPC; in ``mode = "open_loop"`` it plans once per engagement
@@ -43,7 +44,8 @@ import numpy as np
 from models import _validate as val
 from ocp.adaptive_weights import adapt_weights
 from ocp.backend import as_backend
-from ocp.nmpc import NMPC, NMPCParams
+from ocp.nmpc import NMPCParams
+from ocp.nmpc_osqp import make_nmpc
 from ocp.solution import Solution
 from ocp.tracking import TrackingProblem, TrackingWeights
 from solvers.gradient_oc import GradientOC, GradientOCParams
@@ -102,7 +104,7 @@ class HorizonParams:
 class NMPCPursuerParams(HorizonParams):
     """The NMPC pursuer: backend, iteration and time caps, soft terminal constraint."""
 
-    backend: str = "ipopt"  # "ipopt", "fatrop", "sqpmethod" or "sqpmethod:<qrqp|hpipm|osqp>"
+    backend: str = "ipopt"  # "ipopt", "fatrop", "sqpmethod", "sqpmethod:<qrqp|hpipm|osqp>" or "osqp"
     max_iter: int = 200  # solver iterations per solve
     max_cpu_time: float = 1.0  # s per solve (IPOPT only)
     soft_terminal: bool = False  # add the L1 soft terminal constraint (7.8d relaxed)
@@ -113,7 +115,7 @@ class NMPCPursuerParams(HorizonParams):
         try:
             backend = as_backend(self.backend)
         except ValueError:
-            raise ValueError("backend: must be ipopt, fatrop, sqpmethod or sqpmethod:<qrqp|hpipm|osqp>, "
+            raise ValueError("backend: must be ipopt, fatrop, sqpmethod, sqpmethod:<qrqp|hpipm|osqp> or osqp, "
                              f"got {self.backend!r}") from None
         dataclasses.replace(backend, max_iter=self.max_iter, max_cpu_time=self.max_cpu_time)
         if not isinstance(self.soft_terminal, bool):
@@ -201,14 +203,14 @@ class HorizonPursuer(ABC):
 
 
 class NMPCPursuer(HorizonPursuer):
-    """:class:`ocp.nmpc.NMPC` in the receding-horizon loop (SPEC 3.7)."""
+    """The NMPC of its backend (:func:`ocp.nmpc_osqp.make_nmpc`) in the receding-horizon loop (SPEC 3.7)."""
 
     def __init__(self, params: NMPCPursuerParams, model: Any) -> None:
         super().__init__(params, model)
         backend = dataclasses.replace(as_backend(params.backend), max_iter=params.max_iter,
                                       max_cpu_time=params.max_cpu_time)
-        self.nmpc = NMPC(NMPCParams(**self.problem, backend=backend, soft_terminal=params.soft_terminal,
-                                    terminal_penalty=params.terminal_penalty))
+        self.nmpc = make_nmpc(NMPCParams(**self.problem, backend=backend, soft_terminal=params.soft_terminal,
+                                         terminal_penalty=params.terminal_penalty))
 
     def plan(self, t: float, x0: np.ndarray, target: tuple[np.ndarray, np.ndarray], weights: TrackingWeights,
              switched: bool) -> Solution:

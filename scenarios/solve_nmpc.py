@@ -7,7 +7,7 @@ the performance issue, :class:`ocp.nmpc.NMPCParams`)::
      "target": {"pos": [..], "vel": [..]},
      "params": {"N": 20, "dt": 0.1, "u_min": [-5, -5, -5], "u_max": [5, 5, 5], "v_max": 20,
                 "w_pos": 1, "w_u": 0.1, "w_final": 10},
-     "backend": "ipopt" | "fatrop" | "sqpmethod" | "sqpmethod:hpipm" ...}
+     "backend": "ipopt" | "fatrop" | "sqpmethod" | "sqpmethod:hpipm" ... | "osqp"}
 
 The target is predicted at constant velocity. Output: ``u`` (first control,
 m/s^2), ``U`` (N x 3), ``X`` (N + 1 x 6), ``cost`` (eq. 7.10), ``success``,
@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from ocp.nmpc import NMPC, NMPCParams
+from ocp.nmpc import NMPCParams
+from ocp.nmpc_osqp import make_nmpc
 
 TOP_KEYS = ("uav", "target", "params", "backend")
 PARAM_KEYS = ("N", "dt", "u_min", "u_max", "v_max", "w_pos", "w_u", "w_final")
@@ -86,4 +87,4 @@ def nmpc_problem(doc: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, NMPCPara
 def solve_nmpc_json(doc: Any) -> dict[str, Any]:
     """Solve the problem of ``doc`` (module docstring) and return the JSON-ready output."""
     x0, p_q, v_q, params = nmpc_problem(doc)
-    return NMPC(params).solve(x0, (p_q, v_q)).to_json()
+    return make_nmpc(params).solve(x0, (p_q, v_q)).to_json()

@@ -55,6 +55,15 @@ def test_nmpc_pursuer_solves_the_problem_of_its_observation():
     assert np.all(sol.U >= -2.0 - 1e-6) and np.all(sol.U <= 2.0 + 1e-6)
 
 
+@pytest.mark.parametrize("backend", ["fatrop", "sqpmethod", "sqpmethod:hpipm", "osqp"])
+def test_every_backend_gives_the_pursuer_the_same_command(backend):
+    obs = observe(0.0, UAV)
+    ipopt = NMPCPursuer(NMPCPursuerParams(), AIRFRAME).solve(obs)
+    other = NMPCPursuer(NMPCPursuerParams(backend=backend), AIRFRAME).solve(obs)
+    assert other.success and other.extra["backend"] == backend.split(":")[0]
+    np.testing.assert_allclose(other.u, ipopt.u, atol=1e-5)
+
+
 def test_adaptive_weights_follow_the_distance():
     params = NMPCPursuerParams(adaptive=True, e_ref=15.0, adapt_gain=2.0)
     sol = NMPCPursuer(params, AIRFRAME).solve(observe(0.0, UAV))
@@ -118,7 +127,7 @@ def test_no_target_left_coasts():
     ("uav.controller.w_u=-0.1", r"^uav.controller.w_u: must be >= 0, got -0.1$"),
     ("uav.controller.w_final=-10.0", r"^uav.controller.w_final: must be >= 0, got -10.0$"),
     ("uav.controller.u_min=[1.0, -2.0, -2.0]", r"^uav.controller.u_min: give both u_min and u_max"),
-    ("uav.controller.backend=knitro", r"^uav.controller.backend: must be ipopt, fatrop, sqpmethod"),
+    ("uav.controller.backend=knitro", r"^uav.controller.backend: must be ipopt, fatrop, sqpmethod, .* or osqp, got"),
     ("uav.controller.max_iter=0", r"^uav.controller.max_iter: must be an integer >= 1, got 0$"),
     ("uav.controller.e_ref=0.0", r"^uav.controller.e_ref: must be > 0, got 0.0$"),
 ])

@@ -59,7 +59,7 @@ def test_defaults_are_the_canonical_problem():
     assert params.u_min == (-5.0,) * 3 and params.u_max == (5.0,) * 3 and params.backend.name == "ipopt"
 
 
-@pytest.mark.parametrize("backend", ["fatrop", "sqpmethod"])
+@pytest.mark.parametrize("backend", ["fatrop", "sqpmethod", "osqp"])
 def test_backends_agree_on_the_first_control(backend):
     ipopt = solve_nmpc_json(DOC)
     other = solve_nmpc_json({**DOC, "backend": backend})
