@@ -24,7 +24,7 @@ from matplotlib.ticker import MaxNLocator
 
 from ocp.altitude_laws import ImageSizeParams
 
-from .ch34_metrics import IMAGE_TOLERANCE, opponent_track, manoeuvre, nearest_target
+from .ch34_metrics import IMAGE_TOLERANCE, manoeuvre, nearest_target, opponent_track
 from .engine import ClosedLoopResult
 from .plots import TARGET_COLOURS, UAV_COLOURS, _colour, _save
 

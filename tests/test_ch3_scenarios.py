@@ -96,6 +96,13 @@ def test_smart_evader_flies_the_maximisers_answer():
         [2000.0, -2000.0], [-21.0, 21.0], [50.0, -50.0], [5.0, 1.0])
     assert a.shape == (3,) and a[2] == 0.0 and np.allclose(a[:2], ref.u, atol=1e-5)
     assert np.array_equal(evader(0.0, np.zeros(3), np.zeros(3), np.zeros((0, 3)), np.zeros((0, 3))), np.zeros(3))
+    sampled = SmartEvader(SmartEvaderParams(v_amax=40.0, backend="sampling"), target)
+    sampled.reset(np.random.default_rng(0))
+    b = sampled(0.0, np.array([50.0, -50.0, 50.0]), np.array([5.0, 1.0, 0.0]),
+                np.array([[2000.0, -2000.0, 500.0]]), np.array([[-21.0, 21.0, 0.0]]))
+    stage = EvaderMaximiser(EvaderParams(v_amax=40.0, target=target)).stage
+    p = stage.parameters([2000.0, -2000.0], [-21.0, 21.0], [50.0, -50.0], [5.0, 1.0])
+    assert 0.99 * ref.cost <= float(stage.best_response(b[:2], p)[0]) <= ref.cost * (1 + 1e-6)
 
 
 @pytest.mark.parametrize("override, message", [
