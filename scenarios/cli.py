@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
+from .bench import add_bench_parser
 from .build import run_scenario
 from .campaign_cli import add_mc_parser
 from .compare import add_compare_parser
@@ -123,6 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_mc_parser(sub)
     add_solve_parser(sub)
     add_compare_parser(sub)
+    add_bench_parser(sub)
     return parser
 
 
