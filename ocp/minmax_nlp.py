@@ -4,8 +4,11 @@ With ``phi = sign * cost`` (so the outer player always minimises):
 
 - a closed-form inner optimum (``problem.closed_form``): ``min_u phi*(u)``
   directly; where it is split as ``base + k |a|`` (``problem.lift``), as
-  ``min_{u, tau} sign (base + k tau)`` subject to ``tau^2 >= |a|^2``,
-  ``tau >= 0``, which keeps IPOPT's Newton steps well behaved at the kink ``a = 0``;
+  ``min_{u, tau} sign (base + k tau)`` subject to ``|a|^2 / tau <= tau``,
+  ``tau >= 0`` (the second-order cone ``|a| <= tau`` through the convex
+  quadratic-over-linear function, so the Lagrangian stays convex and its
+  multiplier bounded at the kink ``a = 0``, where Newton steps on the smoothed
+  norm overshoot and the form ``|a|^2 <= tau^2`` needs inertia corrections);
 - otherwise the epigraph (SPEC 3.1) ``min_{u, t} t`` subject to
   ``phi(u, w_j) <= t`` on a fixed grid of directions ``w_j`` and on
   ``n_slots`` exchange slots ``mask_k (phi(u, W_k) - t) <= 1 - mask_k``. The
@@ -158,7 +161,7 @@ class MinMaxNLP:
             self.n_slots = 0
             tau = opti.variable()
             base, k, a = problem.lift(u, p)
-            opti.subject_to(ca.sumsqr(a) - tau**2 <= 0)
+            opti.subject_to(ca.sumsqr(a) / tau - tau <= 0)
             opti.subject_to(-tau <= 0)
             opti.minimize(sign * (base + k * tau))
             self._tau = ca.Function("lift_norm", [u, p], [ca.norm_2(a)])
@@ -193,10 +196,12 @@ class MinMaxNLP:
             return pr.sign * np.asarray(value).ravel(), np.asarray(w).T
         return self.search.worst(u, p, polish=polish)
 
-    def screen(self, p: np.ndarray, u: np.ndarray, k: int, min_separation: float) -> list[np.ndarray]:
+    def screen(self, p: np.ndarray, u: np.ndarray, k: int, min_separation: float,
+               below: float = np.inf) -> list[np.ndarray]:
         """The ``k`` best feasible rows of ``u`` by worst case, pairwise at least ``min_separation`` apart.
 
-        Used to pick multi-start points from boundary samples of a non-convex problem.
+        Used to pick multi-start points from boundary samples of a non-convex
+        problem; only rows whose (unpolished) worst case is below ``below`` count.
         """
         u = np.atleast_2d(np.asarray(u, dtype=float))
         u = u[self.problem.violation(u, p) <= self.feas_tol]
@@ -205,6 +210,8 @@ class MinMaxNLP:
         phi, _ = self.worst_case(u, p, polish=False)
         chosen: list[np.ndarray] = []
         for i in np.argsort(phi):
+            if phi[i] >= below:
+                break
             if all(np.linalg.norm(u[i] - c) >= min_separation for c in chosen):
                 chosen.append(u[i])
                 if len(chosen) == k:

@@ -16,8 +16,8 @@ interval ``dt``; the target, anywhere on the circle (sphere in 3D) of radius
 The Opti problem is built once; each :meth:`MinMaxTracker.solve` sets its
 parameters and warm-starts from the previous solution (primal and dual).
 The feasible set is not convex (the lower speed band, the flight-path cone);
-when the solution lies on such a surface, IPOPT is re-run from the best few
-boundary samples and the best answer kept.
+when the solution lies on such a surface and a boundary sample beats it,
+IPOPT is re-run from the best few such samples and the best answer kept.
 """
 from __future__ import annotations
 
@@ -97,10 +97,11 @@ class MinMaxTracker:
         if self.params.n_starts and self.stage.nonconvex_active(res.u, st.p):
             lb, ub = self.problem.bounding_box(st.p)
             starts = self._nlp.screen(st.p, self.problem.boundary(st.p, _SCREEN_PER_EDGE), self.params.n_starts,
-                                      0.05 * float(np.linalg.norm(ub - lb)))
-            again = self._nlp.solve(st.p, starts, warm=True)
-            res = dataclasses.replace(again, iterations=res.iterations + again.iterations,
-                                      solve_time=res.solve_time + again.solve_time)
+                                      0.05 * float(np.linalg.norm(ub - lb)), below=res.phi)
+            if starts:
+                again = self._nlp.solve(st.p, starts, warm=True)
+                res = dataclasses.replace(again, iterations=res.iterations + again.iterations,
+                                          solve_time=res.solve_time + again.solve_time)
         return self.stage.solution(st, res.u, res.w, violation=res.violation, success=res.success,
                                    status=res.status, iterations=res.iterations, solve_time=res.solve_time,
                                    cost=res.phi if self.params.target_model == "flee" else None,
