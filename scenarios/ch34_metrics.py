@@ -17,7 +17,8 @@ keys carry the engine's ``uavN.`` prefix when there are several UAVs.
 - Altitude band (4.4): with ``z_d`` the law's desired altitude at each
   sample and ``h`` its band half-width, ``t_enter_band`` (first sample with
   ``|z_a - z_d| <= h``), ``band_kept`` (1 when no later sample leaves the
-  band, else 0), ``alt_err_max_after_entry`` and ``alt_err_final`` (m).
+  band, else 0), ``alt_err_max_after_entry`` and ``alt_err_final`` (m), and
+  ``t_settle_2m``, the first time after which ``|z_a - z_d| <= 2 m`` holds.
 - Image size (4.18-4.23): ``x_si = x_sw f_c / (z_a - z_g)``: ``image_size_final``,
   ``image_size_des``, ``image_size_err_final`` (relative) and
   ``t_image_settle_5pct``, the first time after which the relative error stays
@@ -37,6 +38,7 @@ from .metrics import tracking_distance
 
 APPROACH_RADIUS = 300.0  # m, first approach of thesis 3.5.2-3.5.3 (SPEC 4)
 IMAGE_TOLERANCE = 0.05  # relative image-size error that counts as settled
+ALTITUDE_SETTLE = 2.0  # m, altitude error that counts as settled on z_d (tells the saturated laws apart)
 SPEED_FLOOR = 1e-9  # m/s, below which a heading frame is undefined
 
 
@@ -95,11 +97,19 @@ def approach_stats(result: ClosedLoopResult, i: int, radius: float = APPROACH_RA
     return out
 
 
+def settle_time(t: np.ndarray, within: np.ndarray) -> float:
+    """The first time after which ``within`` holds at every sample (NaN if it does not hold at the end)."""
+    outside = np.flatnonzero(~within)
+    if outside.size == 0:
+        return float(t[0])
+    return float(t[outside[-1] + 1]) if outside[-1] + 1 < len(t) else math.nan
+
+
 def band_stats(t: np.ndarray, z: np.ndarray, z_d: np.ndarray, h: float) -> dict[str, float]:
     """Entry into and stay in the band ``|z - z_d| <= h`` of altitudes ``z`` against desired ``z_d`` (m)."""
     err = np.abs(z - z_d)
     inside = np.flatnonzero(err <= h)
-    out = {"alt_err_final": float(err[-1])}
+    out = {"alt_err_final": float(err[-1]), f"t_settle_{ALTITUDE_SETTLE:g}m": settle_time(t, err <= ALTITUDE_SETTLE)}
     if inside.size:
         k = int(inside[0])
         out.update(t_enter_band=float(t[k]), band_kept=float(np.all(err[k:] <= h)),
@@ -115,12 +125,7 @@ def image_size_stats(t: np.ndarray, height: np.ndarray, x_sw: float, f_c: float,
     size = x_sw * f_c / np.where(height > 0, height, np.nan)
     desired = x_sw * f_c / h_d
     rel = np.abs(size / desired - 1.0)
-    outside = np.flatnonzero(~(rel <= tolerance))
-    settle = math.nan
-    if outside.size == 0:
-        settle = float(t[0])
-    elif outside[-1] + 1 < len(t):
-        settle = float(t[outside[-1] + 1])
+    settle = settle_time(t, rel <= tolerance)
     return {"image_size_final": float(size[-1]), "image_size_des": desired, "image_size_err_final": float(rel[-1]),
             f"t_image_settle_{tolerance * 100:g}pct": settle}
 

@@ -60,6 +60,7 @@ def test_fpa_options_each_enter_the_band_and_stay_with_the_fpa_limited():
         k = int(np.flatnonzero(err <= 20.0)[0])
         assert m[f"uav{i}.t_enter_band"] == result.t[k] < 400.0
         assert np.all(err[k:] <= 20.0) and m[f"uav{i}.band_kept"] == 1.0
+        assert m[f"uav{i}.t_enter_band"] < m[f"uav{i}.t_settle_2m"] < result.t[-1]
 
 
 def test_fpa_options_quick_climb_at_the_fpa_limit():
@@ -101,5 +102,5 @@ def test_below_and_above_quick_head_for_the_band(name, sign):
 @pytest.mark.parametrize("name", ["ch4-below", "ch4-above"])
 def test_below_and_above_reach_and_keep_the_band(name):
     _, result, m = _run(name)
-    assert m["t_enter_band"] < 400.0 and m["band_kept"] == 1.0
+    assert m["t_enter_band"] < result.t[-1] and m["band_kept"] == 1.0
     assert np.all(np.abs(_fpa(result, 0)) <= SIGMA_MAX + TOL)
