@@ -284,8 +284,11 @@ def nominal_runs(source: str, variants: Sequence[tuple[str, tuple[Override, ...]
 
 
 def is_mission_scenario(source: str) -> bool:
-    """Whether the scenario file ``source`` has a ``[mission]`` (``ValueError``/``OSError`` if unreadable)."""
-    table, _ = read_scenario_file(source)
+    """Whether the scenario file ``source`` has a ``[mission]``; ``False`` when it cannot be read (the caller says why)."""
+    try:
+        table, _ = read_scenario_file(source)
+    except (ValueError, OSError):
+        return False
     return "mission" in table
 
 

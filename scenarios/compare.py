@@ -38,6 +38,7 @@ from solvers.observation import Observation
 
 from . import registry
 from .build import build_loop
+from .ch7_compare import cmd_mission_compare, is_mission_scenario
 from .config import Scenario, resolve_path, scenario_from_table
 from .engine import SimulationError
 from .extensions import extra_metrics
@@ -313,6 +314,8 @@ def add_compare_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="cap the duration at the scenario's quick_duration")
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                    help="override one scenario key for both controllers (as `chase run --set`); repeatable")
+    p.add_argument("--workers", metavar="W", type=int,
+                   help="a [mission] scenario: worker processes of its paired campaign (default: the CPU count)")
     p.set_defaults(func=cmd_compare)
     return p
 
@@ -323,7 +326,13 @@ def _fail(message: str) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    """Run ``chase compare``: 0 done, 1 a run that cannot continue, 2 a user mistake."""
+    """Run ``chase compare``: 0 done, 1 a run that cannot continue, 2 a user mistake.
+
+    A scenario with a ``[mission]`` (chapter 7) is compared over its paired Monte Carlo
+    campaign instead: :func:`scenarios.ch7_compare.cmd_mission_compare` (Table 7.1).
+    """
+    if is_mission_scenario(args.name):
+        return cmd_mission_compare(args)
     names = tuple(n.strip() for n in args.controllers.split(","))
     if len(names) != 2 or not all(names):
         return _fail(f"--controllers: expected two names A,B, got {args.controllers!r}")

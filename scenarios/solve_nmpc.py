@@ -9,9 +9,9 @@ the performance issue, :class:`ocp.nmpc.NMPCParams`)::
                 "w_pos": 1, "w_u": 0.1, "w_final": 10},
      "backend": "ipopt" | "fatrop" | "sqpmethod" | "sqpmethod:hpipm" ... | "osqp"}
 
-The target is predicted at constant velocity. Output: ``u`` (first control,
-m/s^2), ``U`` (N x 3), ``X`` (N + 1 x 6), ``cost`` (eq. 7.10), ``success``,
-``status``, ``iterations``, ``solve_time`` (s) and ``backend``. Every input
+The target is predicted at constant velocity. Output: ``problem`` (``"nmpc"``),
+``u`` (first control, m/s^2), ``U`` (N x 3), ``X`` (N + 1 x 6), ``cost`` (eq.
+7.10), ``success``, ``status``, ``iterations``, ``solve_time`` (s) and ``backend``. Every input
 error is a ``ValueError`` whose one line names the key path.
 """
 from __future__ import annotations
@@ -87,4 +87,4 @@ def nmpc_problem(doc: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, NMPCPara
 def solve_nmpc_json(doc: Any) -> dict[str, Any]:
     """Solve the problem of ``doc`` (module docstring) and return the JSON-ready output."""
     x0, p_q, v_q, params = nmpc_problem(doc)
-    return make_nmpc(params).solve(x0, (p_q, v_q)).to_json()
+    return {"problem": "nmpc", **make_nmpc(params).solve(x0, (p_q, v_q)).to_json()}

@@ -9,7 +9,8 @@ import pytest
 
 from scenarios.ch7_compare import (CONTROLLERS, THESIS, compare_records, controller_variants, paired_verdict,
                                    run_comparison)
-from scenarios.store import RunRecord
+from scenarios.cli import main
+from scenarios.store import RunRecord, RunStore
 
 
 def records(values: dict[str, list[float]], metric: str = "s_utot") -> list[RunRecord]:
@@ -66,18 +67,26 @@ def test_controller_names_are_checked():
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
-    out = tmp_path_factory.mktemp("compare")
-    return out, run_comparison("ch7-compare", ["nmpc", "gradient"], out, runs=4, quick=True, workers=2,
-                               progress=False)
+    out = tmp_path_factory.mktemp("compare") / "out"
+    with pytest.MonkeyPatch.context() as mp:
+        lines = []
+        mp.setattr("builtins.print", lambda *a, **k: lines.append(" ".join(map(str, a))))
+        code = main(["compare", "ch7-compare", "--controllers", "nmpc,gradient", "--runs", "4", "--quick",
+                     "--workers", "2", "--out", str(out)])
+    assert code == 0
+    with RunStore(out / "runs.sqlite") as store:
+        comparison = compare_records(list(store.records()), ["nmpc", "gradient"], scenario="ch7-compare", runs=4)
+    return out, comparison, "\n".join(lines)
 
 
 def test_quick_comparison_writes_the_table_histograms_and_verdict(quick):
-    out, c = quick
+    out, c, printed = quick
+    assert printed.startswith("# ch7-compare: nmpc vs gradient over 4 paired runs") and "## Verdict" in printed
     for name in ("comparison.md", "comparison.json", "summary.json", "runs.csv", "compare_trajectories.png",
                  *(f"hist_{m}.png" for m in ("s_utot", "s_qtot", "eps_f", "d_rel", "t_tot", "p_met"))):
         assert (out / name).stat().st_size > 0, name
     text = (out / "comparison.md").read_text()
-    assert text == c.text
+    assert text == c.text and text.strip() in printed
     for metric in ("s_utot", "s_qtot", "eps_f", "d_rel", "t_tot", "p_met"):
         line = next(x for x in text.splitlines() if x.startswith(f"- {metric} "))
         assert "did better" in line or "neither did clearly better" in line
@@ -87,7 +96,7 @@ def test_quick_comparison_writes_the_table_histograms_and_verdict(quick):
 
 
 def test_quick_comparison_runs_are_paired_and_both_fly_the_same_problem(quick):
-    _, c = quick
+    _, c, _ = quick
     # The same cost solved to optimality by two solvers: paired paths agree to a few percent.
     a, b = (c.stats["s_utot"][n]["mean"] for n in ("nmpc", "gradient"))
     assert abs(a - b) < 0.05 * a
@@ -99,3 +108,14 @@ def test_full_comparison_of_100_runs(tmp_path):
     c = run_comparison("ch7-compare", ["nmpc", "gradient"], tmp_path, runs=100, workers=2, progress=False)
     assert all(c.stats["s_utot"][n]["n"] >= 95 for n in ("nmpc", "gradient"))
     assert np.isfinite(c.stats["p_met"]["nmpc"]["mean"])
+
+
+def test_mission_compare_mistakes_exit_2_with_one_line(tmp_path, capsys):
+    for args, message in ((["--controllers", "nmpc,mpc"], "unknown controller 'mpc'"),
+                          (["--controllers", "nmpc,gradient", "--runs", "0"], "--runs: must be >= 1, got 0"),
+                          (["--controllers", "nmpc,gradient", "--set", "uav.controller.N=0"],
+                           "uav.controller.N: must be an integer >= 1, got 0")):
+        assert main(["compare", "ch7-compare", *args, "--out", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err
+    assert not (tmp_path / "out").exists()

@@ -2,9 +2,12 @@
 an independent KKT solve, the backends agreeing, and one-line errors for bad input."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
+from scenarios.cli import main
 from scenarios.solve_nmpc import nmpc_problem, solve_nmpc_json
 
 from test_nmpc import kkt_solution
@@ -83,3 +86,21 @@ def test_backends_agree_on_the_first_control(backend):
 def test_bad_input_is_one_line_naming_the_key(change, message):
     with pytest.raises(ValueError, match=message):
         solve_nmpc_json({**DOC, **change})
+
+
+def test_chase_solve_nmpc_prints_the_answer(tmp_path, capsys):
+    path = tmp_path / "nmpc.json"
+    path.write_text(json.dumps(DOC))
+    assert main(["solve", "nmpc", "--input", str(path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["problem"] == "nmpc" and out["success"]
+    assert np.array(out["U"]).shape == (15, 3) and np.array(out["X"]).shape == (16, 6)
+    np.testing.assert_allclose(out["u"], solve_nmpc_json(DOC)["u"], atol=1e-9)
+
+
+def test_chase_solve_nmpc_bad_input_exits_2(tmp_path, capsys):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({**DOC, "params": {"dt": -0.1}}))
+    assert main(["solve", "nmpc", "--input", str(path)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err == "chase: error: params.dt: must be > 0, got -0.1\n"
