@@ -29,6 +29,9 @@ SUMMARY = (
     "dist_mean", "dist_min", "dist_final", "dist_area", "time_in_range", "t_first_in_range", "time_in_fov",
     "min_sep_uav_target", "min_sep_uav_uav", "control_effort", "path_length", "solve_time_median",
     "solve_time_p90", "solve_time_max", "solver_solves", "solver_failures", "fallbacks",
+    # chapter 7 missions (mission_report): outcome, order, (7.20), the net
+    "mission_complete", "neutralised_order", "neutralised_by", "t_mission", "s_utot", "s_qtot", "eps_f", "d_rel",
+    "p_met", "net_launches", "net_hits", "net_miss_distance_min",
 )
 
 
