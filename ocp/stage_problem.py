@@ -13,11 +13,12 @@ on the circle (``nw = 2``) or a point of the unit sphere (``nw = 3``);
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from .batch_eval import BatchFunction
 from .layout import Layout
 
 OUTER = ("min", "max")
@@ -78,6 +79,7 @@ class StageProblem:
     lift: ca.Function | None = None
     cost_batch: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
     boundary: Callable[[np.ndarray, int], np.ndarray] | None = None
+    _batch: dict[str, BatchFunction] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.outer not in OUTER:
@@ -101,9 +103,14 @@ class StageProblem:
         return 1.0 if self.outer == "min" else -1.0
 
     def violation(self, u: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """Largest constraint violation ``max(0, max g)`` of each control, ``u`` of shape ``(n, nu)``."""
+        """Largest constraint violation ``max(0, max g)`` of each control, ``u`` of shape ``(n, nu)``.
+
+        Evaluated by numpy over all rows at once (:class:`~ocp.batch_eval.BatchFunction`).
+        """
         u = np.atleast_2d(np.asarray(u, dtype=float))
-        g = np.asarray(self.constraints(u.T, p), dtype=float)
+        if "constraints" not in self._batch:
+            self._batch["constraints"] = BatchFunction(self.constraints)
+        g = self._batch["constraints"](u.T, np.asarray(p, dtype=float))[0]
         return np.maximum(g.max(axis=0), 0.0) if g.size else np.zeros(u.shape[0])
 
     def bounding_box(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
