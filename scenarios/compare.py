@@ -7,9 +7,9 @@ controller table is replaced by that type with its defaults). Each is run
 ``--runs`` times (seeds ``seed, seed + 1, ...``) and the closed-loop metrics
 (the engine's and the chapter extensions') are averaged per controller.
 
-When both names are tracker backends, the first run of ``A`` also solves
-every control update a second time with ``B`` on the same observation (a
-shadow solver that does not fly): per step and UAV the two worst-case costs
+When both names are tracker backends, one more run of ``A`` (its first seed)
+solves every control update a second time with ``B`` on the same observation
+(a shadow solver that does not fly): per step and UAV the two worst-case costs
 ``max_theta J`` at each backend's own control (the same exact function), the
 gap ``J_B - J_A`` and both solve times. Written to ``DIR/steps.csv`` and
 summarised in ``DIR/compare.json`` (with the averaged metrics) and
@@ -203,19 +203,21 @@ def compare(source: str, names: tuple[str, str], *, runs: int = 1, seed: int | N
     base = scenario_from_table(table, list(overrides), seed=seed, quick=quick)
     scenarios = {n: scenario_from_table(table, [*overrides, *controller_overrides(n, base)], seed=seed, quick=quick)
                  for n in names}
-    shadow = names[1] if all(n in BACKENDS for n in names) else None
-    metrics, records = {}, []
+    metrics = {}
     for name in names:
         per_run = []
         for r in range(runs):
             scenario = dataclasses.replace(scenarios[name], seed=scenarios[name].seed + r)
-            loop = build_loop(scenario)
-            if shadow is not None and name == names[0] and r == 0:
-                for i, pursuer in enumerate(loop.pursuers):
-                    pursuer.driver.controller = ShadowedPursuer(pursuer.driver.controller, shadow, i, records)
-            result = loop.run()
+            result = build_loop(scenario).run()
             per_run.append({**compute_metrics(result, scenario.metrics), **extra_metrics(scenario, result)})
         metrics[name] = _mean_metrics(per_run)
+    records: list[StepRecord] = []
+    if all(n in BACKENDS for n in names):
+        # A run of its own: the shadow's solves would otherwise count in A's solve-time metrics.
+        loop = build_loop(scenarios[names[0]])
+        for i, pursuer in enumerate(loop.pursuers):
+            pursuer.driver.controller = ShadowedPursuer(pursuer.driver.controller, names[1], i, records)
+        loop.run()
     return Comparison(names, metrics, runs, records, step_summary(records))
 
 
@@ -303,7 +305,7 @@ def add_compare_parser(subparsers: Any) -> argparse.ArgumentParser:
         description="Run a scenario with controller A and with controller B and print their closed-loop metrics "
         "side by side. A name is a min-max tracker backend (opti, sampling: every UAV's controller.backend) or a "
         "controller type (every UAV's controller replaced by it, defaults). For two backends, every control update "
-        "of A's first run is also solved by B: DIR/steps.csv holds both worst-case costs, their gap and both "
+        "of one more run of A is also solved by B: DIR/steps.csv holds both worst-case costs, their gap and both "
         "solve times per step; DIR/compare.json the averaged metrics and the step summary; DIR/compare.png the gap "
         "and the solve times.")
     p.add_argument("name", metavar="NAME", help="a scenario name from `chase list`, or a path to a .toml file")
