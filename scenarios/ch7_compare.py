@@ -11,6 +11,8 @@ besides the campaign's files (``runs.sqlite``, ``runs.csv``, ``summary.json``,
   deviation beside the thesis' numbers, the better controller per metric, and
   a verdict that says plainly which did better on each metric;
 - ``comparison.json``: the same as data;
+- ``fig7_7_s_utot.png`` (Fig. 7.7): the UAV path length, one histogram per
+  controller (the campaign's ``hist_s_utot.png`` overlays them);
 - ``compare_trajectories.png`` (Fig. 7.6): each controller flown once on the
   scenario's nominal start.
 
@@ -249,7 +251,8 @@ def plot_compare_trajectories(results: Mapping[str, ClosedLoopResult], path: Pat
     ax_u = fig.add_subplot(2, 2, 4, sharex=ax_d)
     for i, (name, r) in enumerate(results.items()):
         colour = UAV_COLOURS[i % len(UAV_COLOURS)]
-        ax3.plot(*r.uav_pos[:, 0].T, color=colour, lw=1.6, label=f"UAV, {name}")
+        style = ("-", "--", ":", "-.")[i % 4]  # the controllers may fly the same path: keep each visible
+        ax3.plot(*r.uav_pos[:, 0].T, color=colour, lw=1.6, ls=style, label=f"UAV, {name}")
         for j, target in enumerate(r.target_names):
             inside = r.target_active[:, j]
             ax3.plot(*r.target_pos[inside, j].T, color=TARGET_COLOURS[j % len(TARGET_COLOURS)], lw=0.9,
@@ -258,9 +261,9 @@ def plot_compare_trajectories(results: Mapping[str, ClosedLoopResult], path: Pat
         rows = np.arange(len(r.t))
         d = np.where(tracked >= 0, np.linalg.norm(r.uav_pos[:, 0] - r.target_pos[rows, np.maximum(tracked, 0)],
                                                    axis=1), np.nan)
-        ax_d.plot(r.t, d, color=colour, lw=1.3, label=name)
-        ax_u.plot(r.t, np.linalg.norm(r.uav_acc[:, 0], axis=1), color=colour, lw=1.0, drawstyle="steps-post",
-                  label=name)
+        ax_d.plot(r.t, d, color=colour, lw=1.3, ls=style, label=name)
+        ax_u.plot(r.t, np.linalg.norm(r.uav_acc[:, 0], axis=1), color=colour, lw=1.0, ls=style,
+                  drawstyle="steps-post", label=name)
     ax3.set_xlabel("East [m]")
     ax3.set_ylabel("North [m]")
     ax3.set_zlabel("Up [m]")
@@ -271,6 +274,28 @@ def plot_compare_trajectories(results: Mapping[str, ClosedLoopResult], path: Pat
     for ax in (ax_d, ax_u):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, frameon=False)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_histogram_panels(records: Sequence[RunRecord], controllers: Sequence[str], metric: str,
+                          path: Path, title: str) -> Path:
+    """Fig. 7.7: one histogram of ``metric`` per controller, side by side on shared bins."""
+    values = {c: list(_values(records, c, metric).values()) for c in controllers}
+    every = np.concatenate([np.asarray(v, dtype=float) for v in values.values()] + [np.zeros(0)])
+    lo, hi = (float(every.min()), float(every.max())) if every.size else (0.0, 1.0)
+    edges = np.linspace(lo, hi if hi > lo else lo + 1.0, 16)
+    fig = Figure(figsize=(4.5 * len(controllers), 3.8), layout="constrained")
+    axes = fig.subplots(1, len(controllers), sharex=True, sharey=True, squeeze=False)[0]
+    for i, (ax, c) in enumerate(zip(axes, controllers)):
+        x = values[c]
+        ax.hist(x, bins=edges, color=UAV_COLOURS[i % len(UAV_COLOURS)], alpha=0.8)
+        if x:
+            ax.axvline(float(np.mean(x)), color="k", ls="--", lw=1.0)
+        ax.set_title(f"({chr(97 + i)}) {c}: mean {_number(float(np.mean(x))) if x else '-'} (n = {len(x)})")
+        ax.set_xlabel(_label(metric))
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("runs")
     fig.suptitle(title)
     return _save(fig, path)
 
@@ -328,11 +353,13 @@ def run_comparison(source: str, controllers: Sequence[str], out: Path, *, runs: 
     check_variants(source, spec, seed, quick)
     out = Path(out)
     run_campaign(source, spec, run_engine, out, runs=runs, seed=seed, executor=executor, workers=workers,
-                 scheduler=scheduler, resume=resume, quick=quick, progress=progress, unit=unit)
+                 scheduler=scheduler, resume=resume, quick=quick, progress=progress, unit=_unit)
     with RunStore(out / "runs.sqlite") as store:
         records = [r for r in store.records() if r.index < (spec.runs if runs is None else runs)]
     comparison = compare_records(records, [name for name, _ in variants], scenario=Path(source).stem,
                                  runs=spec.runs if runs is None else runs)
+    plot_histogram_panels(records, comparison.controllers, "s_utot", out / "fig7_7_s_utot.png",
+                          f"{Path(source).stem}: UAV path length per controller (Fig. 7.7)")
     (out / "comparison.md").write_text(comparison.text)
     (out / "comparison.json").write_text(json.dumps(comparison.as_json(), indent=2, allow_nan=False) + "\n")
     plot_compare_trajectories(nominal_runs(source, variants, quick=quick), out / "compare_trajectories.png",

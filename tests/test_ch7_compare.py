@@ -83,6 +83,7 @@ def test_quick_comparison_writes_the_table_histograms_and_verdict(quick):
     out, c, printed = quick
     assert printed.startswith("# ch7-compare: nmpc vs gradient over 4 paired runs") and "## Verdict" in printed
     for name in ("comparison.md", "comparison.json", "summary.json", "runs.csv", "compare_trajectories.png",
+                 "fig7_7_s_utot.png",
                  *(f"hist_{m}.png" for m in ("s_utot", "s_qtot", "eps_f", "d_rel", "t_tot", "p_met"))):
         assert (out / name).stat().st_size > 0, name
     text = (out / "comparison.md").read_text()
