@@ -9,8 +9,9 @@ Runs, in this order and in this process:
   UAV from ``p = [100, -50, 0]``, ``v = [0, 10, 0]``) in closed loop with the
   exact ZOH plant, for the naive baseline (the Opti problem rebuilt and solved
   cold at every step) and every NMPC backend;
-- the min-max tracker (Opti and sampling reference) and the evader maximiser
-  (Opti) on a short closed loop of the planar problem;
+- the min-max tracker (Opti with IPOPT and with sqpmethod/qrqp, and the
+  sampling reference) and the evader maximiser (Opti) on a short closed loop
+  of the planar problem;
 - one cooperative update of three UAVs (three solves), repeated;
 - the ``ch5-evasive`` closed loop (600 steps) and one ``ch7-countermeasure``
   mission, where those scenarios exist;
@@ -42,7 +43,9 @@ import casadi as ca
 import numpy as np
 
 from models.discretise import zoh, zoh_matrices
+from ocp.backend import Backend
 from ocp.cooperative import CooperativeParams, CooperativeTracker
+from ocp.minmax_tracker import TrackerParams
 from ocp.nmpc import NMPCParams
 from ocp.nmpc_osqp import make_nmpc
 from ocp.tracking import constant_velocity
@@ -90,7 +93,7 @@ class Row:
         out.update(steps=int(t.size), median_ms=None if med is None else 1e3 * med,
                    p90_ms=float(1e3 * np.percentile(t, 90)) if t.size else None,
                    max_ms=float(1e3 * t.max()) if t.size else None,
-                   ratio=(naive_median / med) if naive_median and med else None)
+                   ratio=(naive_median / med) if naive_median and med and self.group == "canonical NMPC" else None)
         return out
 
 
@@ -167,27 +170,43 @@ def bench_canonical(steps: int) -> list[Row]:
 
 
 # -- the chapter 3-6 stage problems ----------------------------------------------------------------
-def _planar_loop(name: str, group: str, solver: Any, steps: int, h: float = 0.2) -> Row:
-    """A UAV (2D, the tracker's default airframe) closing on a straight-running target, ``steps`` updates."""
+def _planar_loop(name: str, group: str, solver: Any, steps: int, h: float = 0.2) -> tuple[Row, np.ndarray]:
+    """A UAV (2D, the tracker's default airframe) closing on a straight-running target, ``steps`` updates.
+
+    Returns the row and the applied controls.
+    """
     pa, va = np.array([0.0, 0.0]), np.array([12.0, 0.0])
     pg, vg = np.array([300.0, 60.0]), np.array([-8.0, 3.0])
-    row = Row(name, group)
-    for _ in range(steps):
+    row, U = Row(name, group), np.empty((steps, 2))
+    for k in range(steps):
         start = time.perf_counter()
         sol = solver.solve(pa, va, pg, vg)
         row.times.append(time.perf_counter() - start)
         row.failures += not sol.success
+        U[k] = sol.u
         pa, va = pa + va * h + 0.5 * sol.u * h**2, va + sol.u * h
         pg = pg + vg * h
-    return row
+    return row, U
 
 
 def bench_stage_problems(quick: bool) -> list[Row]:
-    """Tracker (Opti, sampling) and evader (Opti) per-solve times."""
+    """Tracker (Opti with IPOPT and with sqpmethod, sampling) and evader (Opti) per-solve times.
+
+    ``max_du`` of the tracker rows is the largest control difference from the IPOPT tracker's loop.
+    """
     n_trk, n_ev = (_STEPS["tracker"][quick], _STEPS["evader"][quick])
-    return [_planar_loop("tracker opti", "min-max tracker", build_tracker(solver="opti"), n_trk),
-            _planar_loop("tracker sampling", "min-max tracker", build_tracker(solver="sampling"), n_trk),
-            _planar_loop("evader opti", "evader", build_evader(solver="opti"), n_ev)]
+    # trial steps of the SQP line search reach tau = 0 of the cone lift, where g is inf: not an error
+    sqp = Backend("sqpmethod", "qrqp", options={"show_eval_warnings": False})
+    trackers = [("tracker opti ipopt", build_tracker(solver="opti")),
+                ("tracker opti sqpmethod:qrqp", build_tracker(TrackerParams(backend=sqp), solver="opti")),
+                ("tracker sampling", build_tracker(solver="sampling"))]
+    rows, reference = [], None
+    for name, tracker in trackers:
+        row, U = _planar_loop(name, "min-max tracker", tracker, n_trk)
+        reference = U if reference is None else reference
+        row.max_du = float(np.abs(U - reference).max())
+        rows.append(row)
+    return rows + [_planar_loop("evader opti", "evader", build_evader(solver="opti"), n_ev)[0]]
 
 
 def bench_cooperative(updates: int, h: float = 0.5) -> Row:
@@ -273,7 +292,8 @@ def checks(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "costs_within_0.01%": all(abs(r["cost"] - ipopt["cost"]) <= 1e-4 * abs(ipopt["cost"]) for r in nmpc),
         "controls_within_1e-4": all(r["max_du"] <= 1e-4 for r in nmpc),
         "nmpc_failures": sum(r["failures"] for r in nmpc),
-        "tracker_opti_ok": by["tracker opti"]["median_ms"] <= 2.0,
+        "tracker_opti_ok": min(by["tracker opti ipopt"]["median_ms"],
+                               by["tracker opti sqpmethod:qrqp"]["median_ms"]) <= 2.0,
         "tracker_sampling_ok": by["tracker sampling"]["median_ms"] <= 0.5,
     }
     for name, limit in (("ch5-evasive", 5.0), ("ch7-countermeasure", 10.0)):

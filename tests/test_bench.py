@@ -29,7 +29,8 @@ def test_quick_bench_writes_the_table(quick_bench, capsys):
     assert result["quick"] is True
     assert {"nproc", "cpu", "python", "casadi", "load_avg"} <= set(result["machine"])
     rows = {r["name"]: r for r in result["rows"]}
-    expected = {"naive (Opti rebuilt)", *(f"nmpc {b}" for b in NMPC_BACKENDS), "tracker opti", "tracker sampling",
+    expected = {"naive (Opti rebuilt)", *(f"nmpc {b}" for b in NMPC_BACKENDS), "tracker opti ipopt",
+                "tracker opti sqpmethod:qrqp", "tracker sampling",
                 "evader opti", "cooperative update (3 UAVs)", "ch5-evasive", "ch7-countermeasure",
                 "monte carlo 1 worker", "monte carlo 2 workers"}
     assert expected <= set(rows)
