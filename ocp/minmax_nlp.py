@@ -15,7 +15,10 @@ With ``phi = sign * cost`` (so the outer player always minimises):
   slots are parameters, so adding a direction is setting a value, never a
   rebuild. The exchange loop solves, finds the adversary's true best reply to
   the current ``u`` (:class:`~ocp.adversary.AdversarySearch`), puts it in the
-  next slot and re-solves warm, until ``max_w phi(u, w) - t <= tol max(1, |t|)``.
+  next slot (once all are used, in the one with the smallest multiplier) and
+  re-solves warm, until ``max_w phi(u, w) - t <= tol max(1, |t|)``, for at
+  most ``n_slots`` added directions. A warm solve starts with the previous
+  solve's active directions and its final worst direction in the slots.
 
 Every solve runs from a list of starts (the previous solution, primal and
 dual, and/or given guesses) and keeps the best candidate: feasible ones by
@@ -110,6 +113,8 @@ class _Candidate:
     rounds: int
     x: np.ndarray | None = None
     lam_g: np.ndarray | None = None
+    slots: np.ndarray | None = None  # exchange directions of the final epigraph solve
+    mask: np.ndarray | None = None
 
 
 class MinMaxNLP:
@@ -122,7 +127,7 @@ class MinMaxNLP:
     n_grid : int
         Fixed epigraph directions (ignored with a closed form).
     n_slots : int
-        Exchange slots, the most directions the loop may add per solve.
+        Exchange slots, and the most directions the loop may add per solve.
     n_dense : int
         Grid size of the adversary's global search.
     exchange_tol : float
@@ -294,28 +299,52 @@ class MinMaxNLP:
             raw = self.compiled.solve([p], x0, lam)
             u = raw.outputs[0].ravel()
             return self._evaluate(u, p, raw.success, raw.status, 1, raw.x, raw.lam_g), raw.iterations
-        slots = np.zeros((self.problem.nw, self.n_slots))
-        mask = np.zeros(self.n_slots)
-        k = 0
-        if prev is not None and prev.w is not None:
-            slots[:, 0], mask[0], k = prev.w, 1.0, 1
-        if lam is not None:
-            lam = lam.copy()
-            lam[self._slot_rows] = 0.0
+        slots, mask, lam, k = self._seed(prev)
         x0 = self.compiled.pack([start.u, start.phi]) if prev is None else prev.x
-        iterations = 0
+        iterations = rounds = 0
         while True:
             raw = self.compiled.solve([p, slots, mask], x0, lam)
             iterations += raw.iterations
+            rounds += 1
             u, t = raw.outputs[0].ravel(), raw.outputs[1].item()
-            found = self._evaluate(u, p, raw.success, raw.status, k + 1, raw.x, raw.lam_g)
+            found = self._evaluate(u, p, raw.success, raw.status, rounds, raw.x, raw.lam_g)
+            found.slots, found.mask = slots.copy(), mask.copy()
             gap = found.phi - t
             if not raw.success or gap <= self.exchange_tol * max(1.0, abs(t)):
                 return found, iterations
-            if k == self.n_slots:
-                log.debug("%s: exchange stopped with gap %.3g after %d rounds", self.problem.name, gap, k + 1)
+            if rounds > self.n_slots:
+                log.debug("%s: exchange stopped with gap %.3g after %d rounds", self.problem.name, gap, rounds)
                 found.success, found.status = False, "exchange_not_converged"
                 return found, iterations
-            slots[:, k], mask[k] = found.w, 1.0
+            # The next free slot, else the one whose constraint matters least now.
+            j = k if k < self.n_slots else int(np.argmin(np.abs(raw.lam_g[self._slot_rows])))
+            slots[:, j], mask[j] = found.w, 1.0
+            k = min(k + 1, self.n_slots)
+            x0, lam = raw.x, raw.lam_g.copy()
+            lam[self._slot_rows.start + j] = 0.0
+
+    def _seed(self, prev: _Candidate | None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, int]:
+        """Exchange slots, dual guess and slots used for a solve warm-started from ``prev``.
+
+        The previous solve's active exchange directions (nonzero multipliers;
+        at most half the slots, largest multipliers first) keep their
+        multipliers, and its final worst direction is added: in a receding
+        horizon the worst cases move little, so few new rounds are needed.
+        """
+        slots, mask = np.zeros((self.problem.nw, self.n_slots)), np.zeros(self.n_slots)
+        if prev is None:
+            return slots, mask, None, 0
+        lam = prev.lam_g.copy()
+        old = lam[self._slot_rows].copy()
+        lam[self._slot_rows] = 0.0
+        k = 0
+        if prev.slots is not None:
+            active = (prev.mask > 0) & (np.abs(old) > 1e-8 * max(1.0, float(np.max(np.abs(lam)))))
+            for j in sorted(np.flatnonzero(active), key=lambda i: -abs(old[i]))[: self.n_slots // 2]:
+                slots[:, k], mask[k] = prev.slots[:, j], 1.0
+                lam[self._slot_rows.start + k] = old[j]
+                k += 1
+        if prev.w is not None:
+            slots[:, k], mask[k] = prev.w, 1.0
             k += 1
-            x0, lam = raw.x, raw.lam_g
+        return slots, mask, lam, k
