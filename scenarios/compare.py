@@ -222,18 +222,19 @@ def compare(source: str, names: tuple[str, str], *, runs: int = 1, seed: int | N
 
 
 def plot_steps(comparison: Comparison, path: Path, title: str) -> Path:
-    """The per-step relative gap and both solve times against time."""
+    """The per-step relative gap (one line per UAV) and both backends' solve times (one colour per backend)."""
     a, b = comparison.names
     fig = Figure(figsize=(8.5, 6.0), layout="constrained")
     ax_gap, ax_time = fig.subplots(2, 1, sharex=True)
-    uavs = sorted({r.uav for r in comparison.records})
-    for i in uavs:
+    markers = ("o", "s", "^", "D", "v", "P")
+    for i in sorted({r.uav for r in comparison.records}):
         rows = [r for r in comparison.records if r.uav == i]
         t = np.array([r.t for r in rows])
-        colour = _colour(UAV_COLOURS, i)
-        ax_gap.plot(t, [100 * r.rel_gap for r in rows], color=colour, lw=1.0, label=f"uav{i}")
-        ax_time.plot(t, [1e3 * r.solve_time_a for r in rows], color=colour, lw=0.9, label=f"uav{i} {a}")
-        ax_time.plot(t, [1e3 * r.solve_time_b for r in rows], color=colour, lw=0.9, ls="--", label=f"uav{i} {b}")
+        ax_gap.plot(t, [100 * r.rel_gap for r in rows], color=_colour(UAV_COLOURS, i), lw=1.0, label=f"uav{i}")
+        for name, colour, times in ((a, "#1f4e9c", [r.solve_time_a for r in rows]),
+                                    (b, "#e67e22", [r.solve_time_b for r in rows])):
+            ax_time.scatter(t, 1e3 * np.array(times), s=4, color=colour, marker=markers[i % len(markers)],
+                            alpha=0.6, lw=0, label=f"uav{i} {name}")
     ax_gap.axhline(0.0, color="k", lw=0.8)
     ax_gap.set_ylabel(f"worst-case gap ({b} - {a}) / {a} [%]")
     ax_time.set_ylabel("solve time [ms]")
@@ -241,7 +242,8 @@ def plot_steps(comparison: Comparison, path: Path, title: str) -> Path:
     ax_time.set_xlabel("time [s]")
     for ax in (ax_gap, ax_time):
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, frameon=False, ncols=2)
+    ax_gap.legend(fontsize=8, frameon=False, ncols=2)
+    ax_time.legend(fontsize=8, frameon=False, ncols=2, markerscale=3)
     fig.suptitle(f"{title}: {a} flies, {b} solves the same states")
     return _save(fig, path)
 
