@@ -274,3 +274,14 @@ def test_bad_inputs_rejected(trackers, call, field):
 def test_r_min_override_needs_the_curvature_limit(trackers):
     with pytest.raises(ValueError, match="r_min"):
         trackers[("box", "kim")].solve([0, 0], [15, 0], [100, 0], [0, 0], bounds={"r_min": 50.0})
+
+
+@pytest.mark.parametrize("backend", ["sqpmethod", "sqpmethod:osqp"])
+def test_sqp_backends_agree_with_ipopt(trackers, backend):
+    for model in ("kim", "flee"):
+        sqp = MinMaxTracker(TrackerParams(dt=bf.DT, v_gmax=bf.V_GMAX, target_model=model, backend=backend,
+                                          uav=uav_params(bf.TRACKER_SETS["curvature"]), warm_start=False))
+        for case in bf.tracker_cases(6, seed=9)[1::3]:
+            a = sqp.solve(case.p_a, case.v_a, case.p_g, case.v_g)
+            b = trackers[("curvature", model)].solve(case.p_a, case.v_a, case.p_g, case.v_g)
+            assert a.success and a.cost == pytest.approx(b.cost, rel=1e-6)
