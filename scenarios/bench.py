@@ -79,6 +79,7 @@ class Row:
     name: str
     group: str
     times: list[float] = field(default_factory=list)
+    cpu_times: list[float] = field(default_factory=list)
     failures: int = 0
     cost: float | None = None
     max_du: float | None = None
@@ -89,8 +90,9 @@ class Row:
     def summary(self, naive_median: float | None) -> dict[str, Any]:
         t = np.asarray(self.times, dtype=float)
         med = float(np.median(t)) if t.size else None
-        out = {k: v for k, v in asdict(self).items() if k != "times"}
+        out = {k: v for k, v in asdict(self).items() if k not in ("times", "cpu_times")}
         out.update(steps=int(t.size), median_ms=None if med is None else 1e3 * med,
+                   cpu_median_ms=float(1e3 * np.median(self.cpu_times)) if self.cpu_times else None,
                    p90_ms=float(1e3 * np.percentile(t, 90)) if t.size else None,
                    max_ms=float(1e3 * t.max()) if t.size else None,
                    ratio=(naive_median / med) if naive_median and med and self.group == "canonical NMPC" else None)
@@ -139,9 +141,10 @@ def canonical_loop(name: str, solve: Callable[[np.ndarray, tuple], tuple[np.ndar
     X[0] = X0
     row = Row(name, "canonical NMPC")
     for k in range(steps):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         u, ok = solve(X[k], circle_target(k * params.dt))
         row.times.append(time.perf_counter() - start)
+        row.cpu_times.append(time.thread_time() - cpu)
         row.failures += not ok
         U[k] = u
         X[k + 1] = F @ X[k] + G @ u
@@ -179,9 +182,10 @@ def _planar_loop(name: str, group: str, solver: Any, steps: int, h: float = 0.2)
     pg, vg = np.array([300.0, 60.0]), np.array([-8.0, 3.0])
     row, U = Row(name, group), np.empty((steps, 2))
     for k in range(steps):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         sol = solver.solve(pa, va, pg, vg)
         row.times.append(time.perf_counter() - start)
+        row.cpu_times.append(time.thread_time() - cpu)
         row.failures += not sol.success
         U[k] = sol.u
         pa, va = pa + va * h + 0.5 * sol.u * h**2, va + sol.u * h
@@ -218,9 +222,10 @@ def bench_cooperative(updates: int, h: float = 0.5) -> Row:
     broadcast = pos + vel * trackers[0].params.dt
     row = Row("cooperative update (3 UAVs)", "cooperative")
     for _ in range(updates):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         sols = [t.solve(pos[i], vel[i], g, vg, np.delete(broadcast, i, axis=0)) for i, t in enumerate(trackers)]
         row.times.append(time.perf_counter() - start)
+        row.cpu_times.append(time.thread_time() - cpu)
         row.failures += sum(not s.success for s in sols)
         broadcast = np.array([s.extra["broadcast_pos"] for s in sols])
         u = np.array([s.u for s in sols])
@@ -320,20 +325,21 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     return {"quick": quick, "machine": machine(), "rows": table, "checks": checks(table)}
 
 
-def _num(value: float | None, fmt: str) -> str:
-    return "-" if value is None else format(value, fmt)
+_COLUMNS = (("median", "median_ms", 8, ".3f"), ("p90", "p90_ms", 8, ".3f"), ("max", "max_ms", 8, ".2f"),
+            ("cpu med", "cpu_median_ms", 8, ".3f"), ("x naive", "ratio", 8, ".1f"), ("cost", "cost", 12, ".6g"),
+            ("max|du|", "max_du", 9, ".1e"), ("fail", "failures", 4, "d"), ("wall s", "wall", 7, ".2f"))
 
 
 def format_table(result: dict[str, Any]) -> str:
     """The rows as an aligned text table."""
-    head = (f"{'benchmark':<28} {'median':>8} {'p90':>8} {'max':>8} {'x naive':>8} {'cost':>12} {'max|du|':>9} "
-            f"{'fail':>4} {'wall s':>7}  note")
+    head = f"{'benchmark':<28}" + "".join(f" {title:>{width}}" for title, _, width, _ in _COLUMNS) + "  note"
     lines = [head, "-" * len(head)]
     for r in result["rows"]:
-        lines.append(f"{r['name']:<28} {_num(r['median_ms'], '8.3f')} {_num(r['p90_ms'], '8.3f')} "
-                     f"{_num(r['max_ms'], '8.2f')} {_num(r['ratio'], '8.1f')} {_num(r['cost'], '12.6g')} "
-                     f"{_num(r['max_du'], '9.1e')} {r['failures']:>4} {_num(r['wall'], '7.2f')}  {r['note']}")
-    lines.append("times in ms per step (scenario rows: the slowest solver of each step)")
+        cells = "".join(f" {'-' if r[key] is None else format(r[key], spec):>{width}}"
+                        for _, key, width, spec in _COLUMNS)
+        lines.append(f"{r['name']:<28}{cells}  {r['note']}")
+    lines.append("ms per step, wall clock; cpu med: this thread's CPU time per step (less sensitive to load); "
+                 "scenario rows: the slowest solver of each step")
     m = result["machine"]
     lines.append(f"machine: {m['nproc']} x {m['cpu']}, load {m['load_avg']}, python {m['python']}, "
                  f"casadi {m['casadi']}")
