@@ -281,7 +281,8 @@ class Case:
     v_g: np.ndarray
 
 
-def _unit(angle: float) -> np.ndarray:
+def unit(angle: float) -> np.ndarray:
+    """``(cos, sin)`` of an angle."""
     return np.array([math.cos(angle), math.sin(angle)])
 
 
@@ -296,9 +297,9 @@ def tracker_cases(n: int, seed: int = 4) -> list[Case]:
         speed = rng.uniform(lim.v_min, lim.v_max)
         if name == "speed":
             speed = lim.v_min + 0.3 if rng.uniform() < 0.5 else lim.v_max - 0.3
-        v_a = speed * _unit(rng.uniform(-math.pi, math.pi))
-        p_g = rng.uniform(10.0, 300.0) * _unit(rng.uniform(-math.pi, math.pi))
-        v_g = rng.uniform(0.0, V_GMAX) * _unit(rng.uniform(-math.pi, math.pi))
+        v_a = speed * unit(rng.uniform(-math.pi, math.pi))
+        p_g = rng.uniform(10.0, 300.0) * unit(rng.uniform(-math.pi, math.pi))
+        v_g = rng.uniform(0.0, V_GMAX) * unit(rng.uniform(-math.pi, math.pi))
         cases.append(Case(name, np.zeros(2), v_a, p_g, v_g))
     return cases
 
@@ -312,9 +313,9 @@ def evader_cases(n: int, seed: int = 5) -> list[Case]:
         name = names[i % len(names)]
         lim = EVADER_SETS[name]
         speed = lim.v_gmax - rng.uniform(0.0, 1.0) if name == "speed" else rng.uniform(0.5, lim.v_gmax)
-        v_g = speed * _unit(rng.uniform(-math.pi, math.pi))
-        p_a = rng.uniform(20.0, 300.0) * _unit(rng.uniform(-math.pi, math.pi))
-        v_a = V_AMAX * _unit(rng.uniform(-math.pi, math.pi))
+        v_g = speed * unit(rng.uniform(-math.pi, math.pi))
+        p_a = rng.uniform(20.0, 300.0) * unit(rng.uniform(-math.pi, math.pi))
+        v_a = V_AMAX * unit(rng.uniform(-math.pi, math.pi))
         cases.append(Case(name, p_a, v_a, np.zeros(2), v_g))
     return cases
 

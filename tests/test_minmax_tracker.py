@@ -175,7 +175,7 @@ def test_native3d_respects_the_3d_envelope(rng):
     tracker = MinMaxTracker(TrackerParams(mode="native3d", v_gmax=16.7, uav=uav, warm_start=False))
     lim = bf.UavLimits(v_min=20.0, v_max=40.0, ux=(-10.0, 8.0), uy=(-4.0, 4.0), r_min=400.0)
     for _ in range(10):
-        v_a = np.append(rng.uniform(22, 38) * bf._unit(rng.uniform(-np.pi, np.pi)), rng.uniform(-1, 1))
+        v_a = np.append(rng.uniform(22, 38) * bf.unit(rng.uniform(-np.pi, np.pi)), rng.uniform(-1, 1))
         p_g = np.append(rng.normal(0, 300, 2), rng.uniform(0, 100))
         sol = tracker.solve([0, 0, 500.0], v_a, p_g, np.zeros(3))
         assert sol.success

@@ -68,7 +68,7 @@ def test_native3d_sampling_is_feasible_and_close_to_opti(rng):
     sampling, opti = build_tracker(params, "sampling"), build_tracker(params, "opti")
     assert isinstance(sampling, SamplingTracker) and isinstance(opti, MinMaxTracker)
     for _ in range(6):
-        v_a = np.append(rng.uniform(22, 38) * bf._unit(rng.uniform(-np.pi, np.pi)), rng.uniform(-1, 1))
+        v_a = np.append(rng.uniform(22, 38) * bf.unit(rng.uniform(-np.pi, np.pi)), rng.uniform(-1, 1))
         state = ([0, 0, 500.0], v_a, np.append(rng.normal(0, 300, 2), rng.uniform(0, 100)), np.zeros(3))
         s, o = sampling.solve(*state), opti.solve(*state)
         assert s.success and o.success and s.extra["violation"] <= 1e-8
