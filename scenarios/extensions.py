@@ -12,13 +12,17 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from .ch5_metrics import chapter5_metrics
+from .ch5_plots import chapter5_plots
 from .ch34_metrics import chapter_metrics
 from .ch34_plots import chapter_plots
 from .engine import ClosedLoopResult
 from .mission_plots import mission_outputs
 
-METRICS: tuple[Callable[[Any, ClosedLoopResult], dict[str, float | int | str]], ...] = (chapter_metrics,)
-PLOTS: tuple[Callable[[Any, ClosedLoopResult, Path], list[Path]], ...] = (chapter_plots, mission_outputs)
+METRICS: tuple[Callable[[Any, ClosedLoopResult], dict[str, float | int | str]], ...] = (
+    chapter_metrics, chapter5_metrics)
+PLOTS: tuple[Callable[[Any, ClosedLoopResult, Path], list[Path]], ...] = (
+    chapter_plots, chapter5_plots, mission_outputs)
 
 
 def extra_metrics(scenario: Any, result: ClosedLoopResult) -> dict[str, float | int | str]:

@@ -39,6 +39,7 @@ class MetricParams:
 UNITS = {
     "duration": "s", "dist_area": "m s", "dist": "m", "time": "s", "t_first": "s", "min_sep": "m",
     "control_effort": "m^2/s^3", "path_length": "m", "solve_time": "s",
+    "thesis_energy": "J/kg", "wind_score": "s", "path_rms_error": "m", "path_max_error": "m",
 }
 
 
