@@ -24,6 +24,7 @@ from .campaign_report import format_number
 from .campaign_spec import CampaignSpec, Override
 from .config import data_dir, resolve_path, scenario_from_table
 from .executors import EXECUTORS, check_loopback
+from .extensions import extra_metrics
 from .metrics import compute_metrics, unit
 
 
@@ -56,9 +57,10 @@ def _scenario(source: str, overrides: tuple[Override, ...], seed: int, quick: bo
 
 
 def run_engine(source: str, overrides: tuple[Override, ...], seed: int, quick: bool) -> dict[str, float | str]:
-    """One campaign run: the scenario with ``overrides`` and ``seed``, closed loop, metrics."""
+    """One campaign run: the scenario with ``overrides`` and ``seed``, closed loop, metrics (as ``chase run``'s)."""
     scenario = _scenario(source, overrides, seed, quick)
-    return compute_metrics(run_scenario(scenario), scenario.metrics)
+    result = run_scenario(scenario)
+    return {**compute_metrics(result, scenario.metrics), **extra_metrics(scenario, result)}
 
 
 def check_variants(source: str, spec: CampaignSpec, seed: int, quick: bool) -> None:
