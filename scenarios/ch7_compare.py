@@ -309,7 +309,7 @@ def nominal_runs(source: str, variants: Sequence[tuple[str, tuple[Override, ...]
 
 
 def is_mission_scenario(source: str) -> bool:
-    """Whether the scenario file ``source`` has a ``[mission]``; ``False`` if it cannot be read (the caller says why)."""
+    """Whether the scenario file ``source`` has a ``[mission]``; ``False`` if unreadable (the caller says why)."""
     try:
         table, _ = read_scenario_file(source)
     except (ValueError, OSError):
