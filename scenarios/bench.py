@@ -297,8 +297,8 @@ def checks(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "costs_within_0.01%": all(abs(r["cost"] - ipopt["cost"]) <= 1e-4 * abs(ipopt["cost"]) for r in nmpc),
         "controls_within_1e-4": all(r["max_du"] <= 1e-4 for r in nmpc),
         "nmpc_failures": sum(r["failures"] for r in nmpc),
-        "tracker_opti_ok": min(by["tracker opti ipopt"]["median_ms"],
-                               by["tracker opti sqpmethod:qrqp"]["median_ms"]) <= 2.0,
+        "tracker_opti_ok": any(r["median_ms"] <= 2.0 and r["failures"] == 0 for r in rows
+                               if r["name"].startswith("tracker opti")),
         "tracker_sampling_ok": by["tracker sampling"]["median_ms"] <= 0.5,
     }
     for name, limit in (("ch5-evasive", 5.0), ("ch7-countermeasure", 10.0)):
