@@ -24,7 +24,7 @@ from .campaign_report import format_number
 from .campaign_spec import CampaignSpec, Override
 from .config import data_dir, resolve_path, scenario_from_table
 from .executors import EXECUTORS, check_loopback
-from .extensions import extra_metrics
+from .extensions import campaign_reports, extra_metrics
 from .metrics import compute_metrics, unit
 
 
@@ -158,4 +158,6 @@ def cmd_mc(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 130
     _print_summary(summary, out, MAIN_METRICS)
+    for path in campaign_reports(out, summary):
+        print(f"wrote {path}")
     return 0
