@@ -99,3 +99,17 @@ def test_invalid_parameters_name_the_field(field, kwargs):
 def test_invalid_noise_request_names_the_argument(dt, n_steps, field):
     with pytest.raises(ValueError, match=f"^{field}:"):
         coloured_noise(GustParams(noise_std=1.0), dt, n_steps, np.random.default_rng(0))
+
+
+def test_gust_in_a_small_opti_problem():
+    """Find when the ramp-up reaches half the gust: the cosine ramp gives mid-ramp exactly."""
+    params = GustParams(velocity=(4.0, 0.0, 0.0), t_start=10.0, duration=5.0, ramp_time=1.0)
+    wind = gust_velocity(params)
+    opti = ca.Opti()
+    t = opti.variable()
+    opti.subject_to(opti.bounded(10.0, t, 11.0))
+    opti.minimize((wind(t)[0] - 2.0) ** 2)
+    opti.set_initial(t, 10.2)
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"})
+    assert opti.solve().value(t) == pytest.approx(10.5, abs=1e-6)
+    assert wind.name_in(0) == "t"
