@@ -6,6 +6,12 @@ view of every target against image quality (6.29):
 
 ``min_{a_z}  J_h = (J_x + J_rho) / 2``   s.t. ``h_min <= h <= h_max`` (6.17), ``uz_lo <= a_z <= uz_hi``
 
+With ``band_checks = n > 1`` the band also holds at ``tau = T/n, 2T/n, ...``
+along the look-ahead (each point with its own slack) (the held ``a_z`` traces a parabola that may leave the
+band between now and ``T``): a UAV climbing into the band then brakes in
+time instead of overshooting it, which a weak vertical box (a small
+``uz``) otherwise makes it do by tens of metres.
+
 - Verticality (6.21): ``J_rho = tan^2(rho) / tan^2(rho_lim)`` with ``rho`` the
   largest off-vertical angle from the UAV to any target, ``tan^2(rho_k) =
   l_k^2 / dz_k^2`` (``l_k`` horizontal distance, ``dz_k = h - z_k``). The max
@@ -79,6 +85,8 @@ class MultiTargetAltitudeParams:
     w_band : float
         Exact penalty on the band slack, per m and per m^2 (far above the
         band's multiplier, ``|dJ_h/dh|``, of order 1e-3..1 per m).
+    band_checks : int
+        Points along the look-ahead at which the band holds (1: at ``T`` only, as printed).
     dz_floor : float
         Smoothing of ``dz`` in ``tan^2 = l^2 / (dz^2 + dz_floor^2)``, m.
     backend : Backend or str
@@ -93,6 +101,7 @@ class MultiTargetAltitudeParams:
     lookahead: float = 2.0  # s
     uz: tuple[float, float] = (-2.0, 2.0)  # m/s^2
     w_band: float = 100.0  # 1/m, 1/m^2 (J_h is dimensionless)
+    band_checks: int = 1
     dz_floor: float = 0.01  # m
     backend: Backend | str = field(default_factory=lambda: Backend(tol=1e-10))
 
@@ -111,6 +120,9 @@ class MultiTargetAltitudeParams:
         val.positive("lookahead", self.lookahead)
         object.__setattr__(self, "uz", val.interval("uz", self.uz, contains_zero=True))
         val.positive("w_band", self.w_band)
+        if isinstance(self.band_checks, bool) or not isinstance(self.band_checks, (int, np.integer)) \
+                or self.band_checks < 1:
+            raise ValueError(f"band_checks: must be an integer >= 1, got {self.band_checks!r}")
         val.positive("dz_floor", self.dz_floor)
         object.__setattr__(self, "backend", as_backend(self.backend))
 
@@ -132,23 +144,25 @@ class MultiTargetAltitude:
         targets, mask = opti.parameter(3, n), opti.parameter(n)
         centre, h_min, h_max, p_rlim = opti.parameter(3), opti.parameter(), opti.parameter(), opti.parameter()
         self._parameters = [z, v_z, xy, targets, mask, centre, h_min, h_max, p_rlim]
-        a_z, t, s = opti.variable(), opti.variable(), opti.variable()
+        a_z, t, s = opti.variable(), opti.variable(), opti.variable(p.band_checks)
         h = z + v_z * T + 0.5 * a_z * T**2
         l2 = ca.sum1((ca.repmat(xy, 1, n) - targets[:2, :]) ** 2).T
         dz2 = (h - targets[2, :].T) ** 2 + p.dz_floor**2
         opti.subject_to(opti.bounded(p.uz[0], a_z, p.uz[1]))
         opti.subject_to(mask * l2 / dz2 <= t)
         opti.subject_to(t >= 0)
-        opti.subject_to(h - h_max - s <= 0)
-        opti.subject_to(h_min - h - s <= 0)
+        taus = T * np.arange(1, p.band_checks + 1) / p.band_checks
+        h_along = z + v_z * ca.DM(taus) + 0.5 * a_z * ca.DM(taus**2)
+        opti.subject_to(h_along - h_max - s <= 0)
+        opti.subject_to(h_min - h_along - s <= 0)
         opti.subject_to(s >= 0)
         height = h_min - centre[2]
         d = ca.sqrt(ca.sumsqr(ca.vertcat(xy, h) - centre))
         j_rho = t / math.tan(p.rho_lim) ** 2
         j_x = p_rlim**2 * (d - height) ** 2 / (p.f_c - p_rlim * height) ** 2
         j_h = 0.5 * (j_x + j_rho)
-        opti.minimize(_OBJ_SCALE * (j_h + p.w_band * (s + s**2)))
-        self._compiled = CompiledOpti(opti, self._parameters, [a_z, t, s], [a_z, h, j_h, j_x, j_rho, s, t],
+        opti.minimize(_OBJ_SCALE * (j_h + p.w_band * ca.sum1(s + s**2)))
+        self._compiled = CompiledOpti(opti, self._parameters, [a_z, t, s], [a_z, h, j_h, j_x, j_rho, ca.mmax(s), t],
                                       p.backend)
         self._previous: Raw | None = None
 
@@ -226,8 +240,10 @@ class MultiTargetAltitude:
 
     def _cold_guess(self, z: float, v_z: float, xy: np.ndarray, q: np.ndarray, lo: float, hi: float) -> np.ndarray:
         """Coasting, with the slack and the epigraph variable that make it feasible."""
-        h = z + v_z * self.params.lookahead
+        p = self.params
+        h = z + v_z * p.lookahead
         l2 = np.sum((q[:, :2] - xy) ** 2, axis=1)
-        t = float(np.max(l2 / ((h - q[:, 2]) ** 2 + self.params.dz_floor**2)))
-        s = max(0.0, lo - h, h - hi)
+        t = float(np.max(l2 / ((h - q[:, 2]) ** 2 + p.dz_floor**2)))
+        along = z + v_z * p.lookahead * np.arange(1, p.band_checks + 1) / p.band_checks
+        s = np.maximum(0.0, np.maximum(lo - along, along - hi))
         return self._compiled.pack([0.0, t, s])

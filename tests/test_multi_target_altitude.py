@@ -72,6 +72,20 @@ def test_outside_the_band_recovers_as_fast_as_the_box_allows():
     assert sol.u[0] == pytest.approx(2.0, abs=1e-6) and sol.extra["band_slack"] > 0
 
 
+def test_band_checks_along_the_look_ahead_stop_the_overshoot():
+    """Climbing at 5 m/s inside the band with a weak box: the printed end-point band lets the held a_z
+    carry the UAV over h_max before T; checking the band along the look-ahead keeps the parabola in it."""
+    pos, vel, band = np.array([0.0, 0.0, 72.0]), np.array([0.0, 0.0, 5.0]), dict(h_min=70.0, h_max=90.0)
+    tau = np.linspace(0.0, 10.0, 1001)
+    peaks = []
+    for checks in (1, 5):
+        alt = MultiTargetAltitude(MultiTargetAltitudeParams(lookahead=10.0, uz=(-0.7, 0.7), band_checks=checks))
+        sol = alt.solve(pos, vel, _cluster(10.0), centre=[0.0, 0.0, 20.0], **band)
+        assert sol.success and sol.extra["band_slack"] < 1e-6
+        peaks.append(float(np.max(pos[2] + vel[2] * tau + 0.5 * sol.u[0] * tau**2)))
+    assert peaks[0] > 90.5 and peaks[1] <= 90.0 + 0.2
+
+
 def test_focal_length_cancels_as_printed_but_not_with_a_fixed_calibration():
     q, kw = _cluster(3.0), dict(h_min=70.0, h_max=110.0, centre=[0.0, 0.0, 20.0])
     pos, vel = np.array([0.0, 0.0, 80.0]), np.zeros(3)
@@ -108,7 +122,8 @@ def test_bad_band_rejected(kwargs, match):
 
 
 @pytest.mark.parametrize("kwargs, match", [(dict(f_c=0.0), "f_c"), (dict(rho_lim=2.0), "rho_lim"),
-                                           (dict(n_targets=0), "n_targets"), (dict(pr_ratio=1.0), "pr_ratio")])
+                                           (dict(n_targets=0), "n_targets"), (dict(pr_ratio=1.0), "pr_ratio"),
+                                           (dict(band_checks=0), "band_checks")])
 def test_bad_params_rejected(kwargs, match):
     with pytest.raises(ValueError, match=match):
         MultiTargetAltitudeParams(**kwargs)
