@@ -11,10 +11,17 @@ once and warm started, against one of two aims decided by the team layer
   altitude problem (6.20-6.29) of this UAV's camera, whose ``a_z`` replaces
   the tracker's ``u_z`` and whose end altitude is the tracker's ``z_d``;
 - a **break-away target**, when the task assignment gives it to this UAV:
-  a second tracker, built once with the same costs but aimed
-  ``pursue_z_offset`` above the target and without the UAV-target
-  separation, since intercepting it is the point (the team's safety filter
-  likewise releases that one pair).
+  a second tracker, built once with the same costs but without the
+  UAV-target separation and the angular spread, since intercepting it is
+  the point (the team's safety filter likewise releases that one pair). It
+  centres the min-max circle on the target's constant-velocity prediction
+  ``p_g + 1.5 v_g dt``: the two-step cost is smallest with the target midway
+  between the UAV's two predicted positions, ``p_a + 1.5 v dt`` for a UAV
+  matching its speed, so centred on the current position (the tracker's
+  target model) the UAV would trail the target by ``|v_g| dt / 2``. Its
+  height band is ``pursue_band`` above the target: with ``[team.altitude]``
+  the multi-target altitude problem flies it (one target), otherwise ``J_alt``
+  aims at its middle.
 
 Teammates enter as their broadcast plans of the previous update (the team
 layer predicts them to ``t + dt``). When the aim switches, the tracker
@@ -41,6 +48,8 @@ from .team import TeamCoordinator
 # The pursuit tracker's UAV-target term and constraint are switched off by
 # shrinking them to this (m); CooperativeParams needs them positive.
 _NO_SEPARATION = 0.1
+# Lead of the pursuit aim, in prediction intervals (see the module docstring).
+_LEAD = 1.5
 
 
 @dataclass(frozen=True)
@@ -67,7 +76,7 @@ class CooperativePursuerParams:
     h_band: float = 20.0  # m, altitude error at which J_alt's first term is 1
     lambda_a: float = 1e4  # m^2, FPA term weight of (6.16)
     lambda_v: float = 1.0  # s^2, vertical-speed weight of (6.16)
-    pursue_z_offset: float = 5.0  # m, height above a break-away target while intercepting it
+    pursue_band: tuple[float, float] = (2.0, 6.0)  # m above a break-away target while intercepting it
     pursue_w1: float = 0.6  # weights while intercepting (w2 = 1 - w1 - w3)
     pursue_w3: float = 0.3
 
@@ -76,6 +85,9 @@ class CooperativePursuerParams:
         self.tracker_params(1, 0, (0.05,), airframe)
         self.pursuit_params(1, 0, (0.05,), airframe)
         val.finite("spread_phase", self.spread_phase)
+        lo, _ = val.interval("pursue_band", self.pursue_band)
+        if lo <= 0:
+            raise ValueError(f"pursue_band: must lie above the target (0 < lo < hi), got {list(self.pursue_band)}")
 
     def tracker_params(self, n_uav: int, index: int, focal_lengths: tuple[float, ...],
                        airframe: FixedWingParams) -> CooperativeParams:
@@ -96,9 +108,9 @@ class CooperativePursuerParams:
         if min(self.pursue_w1, self.pursue_w3, w2) < 0 or max(self.pursue_w1, self.pursue_w3) > 1:
             raise ValueError(f"pursue_w1: pursue_w1 and pursue_w3 must be >= 0 with a sum <= 1, "
                              f"got {self.pursue_w1!r} and {self.pursue_w3!r}")
-        val.finite("pursue_z_offset", self.pursue_z_offset)
         base = self.tracker_params(n_uav, index, focal_lengths, airframe)
-        return dataclasses.replace(base, w1=self.pursue_w1, w2=w2, w3=self.pursue_w3, z_offset=self.pursue_z_offset,
+        return dataclasses.replace(base, w1=self.pursue_w1, w2=w2, w3=self.pursue_w3,
+                                   z_offset=0.5 * (self.pursue_band[0] + self.pursue_band[1]), k_spread=0.0,
                                    d_min_target=_NO_SEPARATION, d_warn_target=2 * _NO_SEPARATION)
 
 
@@ -138,7 +150,8 @@ class CooperativePursuer:
         ``time_limit`` is not passed on (IPOPT bounds its own iterations; the
         driver discards a solve that overruns its cap). ``extra`` holds the
         tracker's, plus ``mode`` (``"cluster"``/``"pursue"``), ``aim`` (m) and,
-        with the multi-target altitude, ``J_h``, ``J_x``, ``J_rho``, ``h_alt``.
+        with the multi-target altitude, ``J_x``, ``J_rho``, ``h_alt`` and (for
+        the cluster) ``J_h``.
         """
         p, v = np.array(obs.position), np.array(obs.velocity)
         assigned = self.team.assignment(obs)
@@ -148,22 +161,26 @@ class CooperativePursuer:
         if mode != self._mode:
             tracker.reset()
             self._mode = mode
-        alt = None
         if pursuing:
-            aim, aim_vel = np.array(obs.opponent_pos[assigned.target]), np.array(obs.opponent_vel[assigned.target])
-            z_d = None
+            target = assigned.target
+            aim_vel = np.array(obs.opponent_vel[target])
+            aim = np.array(obs.opponent_pos[target]) + _LEAD * aim_vel * self.params.dt
+            seen, centre = obs.opponent_pos[[target]], np.array(obs.opponent_pos[target])
+            lo, hi = self.params.pursue_band
         else:
             cluster = self.team.cluster(obs)
             if cluster is None:
                 return Solution(u=np.array([0.0, 0.0, -0.5 * v[2]]), cost=math.nan, success=True, status="no_target",
                                 iterations=0, solve_time=0.0, extra={"mode": "idle"})
             aim, aim_vel = cluster.centre, cluster.velocity
-            z_d = None
+            seen, centre = obs.opponent_pos[cluster.members], cluster.centre
             if self.altitude is not None:
                 band = self.team.spec.altitude
-                alt = self.altitude.solve(p, v, obs.opponent_pos[cluster.members], h_min=aim[2] + band.h_min_offset,
-                                          h_max=aim[2] + band.h_max_offset, centre=aim)
-                z_d = alt.extra["h"]
+                lo, hi = band.h_min_offset + band.margin, band.h_max_offset - band.margin
+        alt, z_d = None, None
+        if self.altitude is not None:
+            alt = self.altitude.solve(p, v, seen, h_min=centre[2] + lo, h_max=centre[2] + hi, centre=centre)
+            z_d = alt.extra["h"]
         mates_p, mates_v = self.team.teammates(obs, self.params.dt)
         sol = tracker.solve(p, v, aim, aim_vel, mates_p, mates_v, z_d=z_d, spread_phase=self.params.spread_phase)
         u = np.array(sol.u, dtype=float)
@@ -171,7 +188,9 @@ class CooperativePursuer:
         if alt is None:
             return sol.replace(u=u, extra=extra)
         u[2] = alt.u[0]
-        extra.update(J_h=alt.cost, J_x=alt.extra["J_x"], J_rho=alt.extra["J_rho"], h_alt=alt.extra["h"])
+        extra.update(J_x=alt.extra["J_x"], J_rho=alt.extra["J_rho"], h_alt=alt.extra["h"])
+        if not pursuing:  # J_h of the cluster, the altitude cost of Fig. 6.9
+            extra["J_h"] = alt.cost
         return sol.replace(u=u, success=sol.success and alt.success,
                            status=sol.status if alt.success else f"altitude:{alt.status}",
                            iterations=sol.iterations + alt.iterations, solve_time=sol.solve_time + alt.solve_time,

@@ -93,6 +93,8 @@ class TeamLog:
         ``|u - u_des|`` of the filter, m/s^2.
     filter_slack : (T,)
         Largest separation slack, m/s^2 (> 0: a separation could not be restored in time).
+    filter_active : (T,) int
+        Separation rows the filter held with equality or could not satisfy (-1 between updates).
     filter_time : (T,)
         Wall time of the filter, s.
     pursuer, pursued : (T,) int
@@ -116,6 +118,7 @@ class TeamLog:
     u_des: np.ndarray
     filter_change: np.ndarray
     filter_slack: np.ndarray
+    filter_active: np.ndarray
     filter_time: np.ndarray
     pursuer: np.ndarray
     pursued: np.ndarray
@@ -166,7 +169,8 @@ class TeamCoordinator:
         T, nu = int(n_samples), self.n_uav
         self._log = {
             "u_des": np.full((T, nu, 3), np.nan), "filter_change": np.full((T, nu), np.nan),
-            "filter_slack": np.full(T, np.nan), "filter_time": np.full(T, np.nan),
+            "filter_slack": np.full(T, np.nan), "filter_active": np.full(T, -1, dtype=np.int32),
+            "filter_time": np.full(T, np.nan),
             "pursuer": np.full(T, -1, dtype=np.int16), "pursued": np.full(T, -1, dtype=np.int16),
             "alt_cost": np.full((T, nu), np.nan), "cluster_centre": np.full((T, 3), np.nan),
             "cluster_perimeter": np.full(T, np.nan), "cluster_area": np.full(T, np.nan),
@@ -245,6 +249,7 @@ class TeamCoordinator:
             res = self.filter.filter(uav_pos, uav_vel, u, *targets, target_mask=mask)
             log["filter_time"][k] = time.perf_counter() - start
             log["filter_change"][k], log["filter_slack"][k] = res.changed, res.slack
+            log["filter_active"][k] = res.active
             u = res.u
         for i, decision in enumerate(decisions):
             if decision.source == "controller" and "J_h" in decision.solution.extra:

@@ -66,7 +66,9 @@ class ClusterAltitudeSpec:
     """Table ``[team.altitude]``: each UAV's :class:`ocp.multi_target_altitude.MultiTargetAltitude`.
 
     The band is ``h_c + h_min_offset <= h <= h_c + h_max_offset`` with ``h_c``
-    the cluster's altitude (its mean target altitude), thesis 6.6.2.
+    the cluster's altitude (its mean target altitude), thesis 6.6.2. The
+    UAVs aim inside it by ``margin`` on each side: ``J_h`` (6.20) is often
+    smallest on the band's edge, where a UAV would otherwise sit on the line.
     """
 
     h_min_offset: float = 50.0  # m above the cluster
@@ -76,18 +78,22 @@ class ClusterAltitudeSpec:
     p_rlim: float | None = None  # a fixed calibration constant instead (brings f_c back into J_x)
     lookahead: float = 2.0  # s
     w_band: float = 100.0  # exact penalty on leaving the band
+    band_checks: int = 1  # points along the look-ahead where the band holds (1: at its end, as printed)
+    margin: float = 0.0  # m, the UAVs aim this far inside the band
 
     def __post_init__(self) -> None:
         lo = val.positive("h_min_offset", self.h_min_offset)
         if val.finite("h_max_offset", self.h_max_offset) <= lo:
             raise ValueError(f"h_max_offset: must be > h_min_offset ({lo:g}), got {self.h_max_offset!r}")
+        if not 0 <= val.finite("margin", self.margin) < (self.h_max_offset - lo) / 2:
+            raise ValueError(f"margin: must be in [0, {(self.h_max_offset - lo) / 2:g}), got {self.margin!r}")
         self.params(1, DEFAULT_FOCAL_LENGTH, (-1.0, 1.0))
 
     def params(self, n_targets: int, f_c: float, uz: tuple[float, float]) -> MultiTargetAltitudeParams:
         """One UAV's problem settings: ``n_targets`` slots, focal length ``f_c`` (m), vertical box ``uz``."""
         return MultiTargetAltitudeParams(n_targets=n_targets, f_c=f_c, rho_lim=self.rho_lim,
                                          pr_ratio=self.pr_ratio, p_rlim=self.p_rlim, lookahead=self.lookahead,
-                                         uz=uz, w_band=self.w_band)
+                                         uz=uz, w_band=self.w_band, band_checks=self.band_checks)
 
 
 @dataclass(frozen=True)
