@@ -35,8 +35,10 @@ def test_opti_against_sampling_on_the_evasive_scenario(tmp_path, capsys, quick):
     ok = np.array([r["success_a"] == "True" and r["success_b"] == "True" for r in rows])
     assert ok.mean() > 0.95
     rel = (cost_b - cost_a) / cost_a
-    assert np.all(rel[ok] > -1e-6)  # the same exact worst case: sampling never beats IPOPT on this convex problem
-    assert np.all(rel[ok] < 0.01)  # SPEC 3.1: the sampling reference within 1 %
+    # The same exact worst case for both: IPOPT is within 0.1 % of the optimum (SPEC 3.1; the lower speed
+    # band makes the set non-convex, so sampling may win by a hair), the sampling reference within 1 %.
+    assert np.all(rel[ok] > -1e-3) and np.all(rel[ok] < 0.01)
+    assert doc["steps"]["rel_gap_min"] == pytest.approx(rel.min())
     assert doc["steps"]["rel_gap_max"] == pytest.approx(rel.max())
     assert all(float(r["solve_time_a"]) > 0 and float(r["solve_time_b"]) > 0 for r in rows)
     assert (out / "compare.png").read_bytes()[:4] == b"\x89PNG"
