@@ -119,7 +119,8 @@ class NaiveNMPC:
             opti.subject_to(ca.sumsqr(X[3:, k + 1]) <= p.v_max**2)
             cost += (p.w_pos * ca.sumsqr(X[:3, k] - R[k]) + p.w_u * ca.sumsqr(U[:, k])) * p.dt
         opti.minimize(cost + p.w_final * ca.sumsqr(X[:3, p.N] - R[p.N]))
-        opti.solver("ipopt", {"print_time": False, "error_on_fail": False},
+        # the built-once backends' own plugin options (expanded to SX, quiet, tol 1e-8), nothing reused
+        opti.solver("ipopt", {"print_time": False, "error_on_fail": False, "expand": True},
                     {"print_level": 0, "sb": "yes", "tol": 1e-8})
         sol = opti.solve()
         return np.asarray(sol.value(U[:, 0]), dtype=float).ravel(), bool(opti.stats()["success"])
