@@ -361,18 +361,20 @@ def add_bench_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    """Run ``chase bench``; the JSON appears only when complete."""
-    result = run_bench(quick=args.quick)
-    print(format_table(result))
-    print(json.dumps(result["checks"], indent=1))
+    """Run ``chase bench``; the JSON appears only when complete (a bad ``--out`` fails before the run)."""
     out: Path = args.out
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile("w", dir=out.parent, suffix=".tmp", delete=False) as fh:
-            json.dump(result, fh, indent=1)
-        os.replace(fh.name, out)
+        if out.is_dir() or not os.access(out.parent, os.W_OK):
+            raise PermissionError(13, "not a writable file path")
     except OSError as exc:
         print(f"chase: error: cannot write {out}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    result = run_bench(quick=args.quick)
+    print(format_table(result))
+    print(json.dumps(result["checks"], indent=1))
+    with tempfile.NamedTemporaryFile("w", dir=out.parent, suffix=".tmp", delete=False) as fh:
+        json.dump(result, fh, indent=1)
+    os.replace(fh.name, out)
     print(f"wrote {out}")
     return 0

@@ -76,3 +76,9 @@ def test_naive_baseline_and_closed_loop_cost():
     r0 = circle_target(0.0)[0]
     expected = (np.sum((x0[:3] - r0) ** 2) + 0.1 * np.sum(u**2)) * 0.1
     assert closed_loop_cost(X, U, params) == pytest.approx(expected)
+
+
+def test_unwritable_out_fails_before_running(tmp_path, capsys):
+    assert main(["bench", "--quick", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("chase: error: cannot write") and err.count("\n") == 1
