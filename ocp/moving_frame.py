@@ -13,6 +13,12 @@ Two choices beyond the thesis:
 - (3.24) divides by zero when the velocities are parallel or ``v_g = 0``.
   Then the frame falls back to the horizontal plane: ``z_m = e_z``, ``x_m``
   along the horizontal part of ``v_g`` (else of ``v_a``, else ``e_x``).
+  The same fallback is taken when the moving plane would tilt more than
+  ``MAX_TILT`` from the horizontal: that happens when the two planar headings
+  nearly coincide while the climb rates differ, where ``z_m`` is almost
+  horizontal and the upward flip would reverse its horizontal part from one
+  update to the next (a lateral command chattering at +-2.6 m/s^2 was seen in
+  ``ch3-evasive-3d``); a fixed wing does not track in a near-vertical plane.
 """
 from __future__ import annotations
 
@@ -20,6 +26,8 @@ import numpy as np
 
 # Relative size of |v_a x v_g| (to |v_a||v_g|) and of |v_g| (m/s) below which (3.24) is ill-conditioned.
 PARALLEL_TOL = 1e-6
+# Largest tilt (rad) of the moving plane from the horizontal before the horizontal fallback is used.
+MAX_TILT = np.pi / 3
 
 
 def moving_frame(v_a: np.ndarray, v_g: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -43,7 +51,8 @@ def moving_frame(v_a: np.ndarray, v_g: np.ndarray) -> tuple[np.ndarray, bool]:
         z_m = cross / np.linalg.norm(cross)
         if z_m[2] < 0:
             z_m = -z_m
-        return np.column_stack([x_m, np.cross(z_m, x_m), z_m]), False
+        if z_m[2] >= np.cos(MAX_TILT):
+            return np.column_stack([x_m, np.cross(z_m, x_m), z_m]), False
     x_m = np.array([1.0, 0.0, 0.0])
     for v in (v_g, v_a):
         horizontal = np.array([v[0], v[1], 0.0])

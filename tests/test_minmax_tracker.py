@@ -141,13 +141,19 @@ def test_moving_frame_follows_algorithm_2(rng):
     """Non-planar: the control is D_Rm [u_m, 0] with u_m the planar answer in the frame of (3.24)."""
     frame = MinMaxTracker(TrackerParams(mode="moving_frame", v_gmax=bf.V_GMAX))
     planar = MinMaxTracker(TrackerParams(v_gmax=bf.V_GMAX))
-    for _ in range(5):
+    from ocp.moving_frame import MAX_TILT
+
+    checked = 0
+    while checked < 5:
         p_a, p_g = np.array([0.0, 0.0, 500.0]), rng.normal(0, 150, 3) + [0, 0, 50.0]
         v_a = np.array([15.0, 0.0, 0.0]) + rng.normal(0, 1, 3)
         v_g = rng.normal(0, 6, 3)
         x_m = v_g / np.linalg.norm(v_g)
         z_m = np.cross(v_a, v_g) / np.linalg.norm(np.cross(v_a, v_g))
         z_m *= np.sign(z_m[2])
+        if z_m[2] < np.cos(MAX_TILT):
+            continue  # a near-vertical plane: the horizontal fallback applies (tested separately)
+        checked += 1
         d = np.column_stack([x_m, np.cross(z_m, x_m), z_m])
         ref = planar.solve([0, 0], (d.T @ v_a)[:2], (d.T @ (p_g - p_a))[:2], (d.T @ v_g)[:2])
         sol = frame.solve(p_a, v_a, p_g, v_g)
@@ -285,3 +291,22 @@ def test_sqp_backends_agree_with_ipopt(trackers, backend):
             a = sqp.solve(case.p_a, case.v_a, case.p_g, case.v_g)
             b = trackers[("curvature", model)].solve(case.p_a, case.v_a, case.p_g, case.v_g)
             assert a.success and a.cost == pytest.approx(b.cost, rel=1e-6)
+
+
+def test_moving_frame_falls_back_when_the_plane_would_tilt_past_the_limit():
+    """Equal planar headings, different climb rates: (3.24)'s plane is near vertical.
+
+    Without the tilt limit the upward flip of ``z_m`` reverses the frame's lateral
+    axis between two nearly equal states; with it both use the horizontal plane.
+    """
+    from ocp.moving_frame import MAX_TILT, moving_frame
+
+    v_g = np.array([10.0, 0.0, 0.0])
+    frames = [moving_frame(np.array([20.0, side * 1e-3, 1.0]), v_g) for side in (1.0, -1.0)]
+    for rotation, fell_back in frames:
+        assert fell_back
+        np.testing.assert_allclose(rotation[:, 2], [0.0, 0.0, 1.0])
+    np.testing.assert_allclose(frames[0][0], frames[1][0])
+    # A moderately tilted engagement keeps the thesis' frame.
+    rotation, fell_back = moving_frame(np.array([20.0, 5.0, 1.0]), np.array([10.0, 0.0, 0.5]))
+    assert not fell_back and rotation[2, 2] >= np.cos(MAX_TILT)
