@@ -31,8 +31,9 @@ warm started from the previous solution (primal and dual), and the same
 description serves the sampling reference. The worst case is convex in
 ``u`` and the envelope is convex apart from the lower speed band; the
 separations (outsides of balls) are not. When the solution lies on one of
-these, or the solve failed, it is solved again from the best feasible
-boundary samples, as the min-max tracker does on the speed band.
+these, it is solved again from the best feasible boundary samples whose
+worst case already beats it (from the best ones at all after a failed
+solve), as the min-max tracker does on the speed band.
 """
 from __future__ import annotations
 
@@ -326,11 +327,15 @@ class CooperativeTracker:
         res = self._nlp.solve(p, warm=warm_start)
         if not res.success or self._nonconvex_active(res.u, p):
             box_lb, box_ub = self.problem.bounding_box(p)
+            # As the min-max tracker: after a successful solve, only boundary samples
+            # already better than it are worth a start.
             starts = self._nlp.screen(p, self.problem.boundary(p, _SCREEN_PER_EDGE), _N_STARTS,
-                                      0.05 * float(np.linalg.norm(box_ub - box_lb)))
-            again = self._nlp.solve(p, starts, warm=True)
-            res = dataclasses.replace(again, iterations=res.iterations + again.iterations,
-                                      solve_time=res.solve_time + again.solve_time)
+                                      0.05 * float(np.linalg.norm(box_ub - box_lb)),
+                                      below=res.phi if res.success else np.inf)
+            if starts or not res.success:
+                again = self._nlp.solve(p, starts, warm=True)
+                res = dataclasses.replace(again, iterations=res.iterations + again.iterations,
+                                          solve_time=res.solve_time + again.solve_time)
         j_tr, j_avd, j_alt, j_uu, j_ut, j_sp, p_n, v_n, seps, sep_t = (
             np.asarray(x, dtype=float).ravel() for x in self._report(res.u, p))
         extra: dict[str, Any] = {
