@@ -315,6 +315,7 @@ def checks(rows: list[dict[str, Any]]) -> dict[str, Any]:
 def run_bench(quick: bool = False) -> dict[str, Any]:
     """Every benchmark row, the machine and the checks, as written to ``bench.json``."""
     q = int(quick)
+    before = machine()["load_avg"]
     rows = bench_canonical(_STEPS["canonical"][q])
     rows += bench_stage_problems(quick)
     rows.append(bench_cooperative(_STEPS["cooperative"][q]))
@@ -323,7 +324,8 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     rows += [bench_campaign(_STEPS["mc_runs"][q], w) for w in (1, 2)]
     naive = float(np.median(rows[0].times))
     table = [r.summary(naive) for r in rows]
-    return {"quick": quick, "machine": machine(), "rows": table, "checks": checks(table)}
+    return {"quick": quick, "machine": {**machine(), "load_avg_start": before}, "rows": table,
+            "checks": checks(table)}
 
 
 _COLUMNS = (("median", "median_ms", 8, ".3f"), ("p90", "p90_ms", 8, ".3f"), ("max", "max_ms", 8, ".2f"),
@@ -342,8 +344,8 @@ def format_table(result: dict[str, Any]) -> str:
     lines.append("ms per step, wall clock; cpu med: this thread's CPU time per step (less sensitive to load); "
                  "scenario rows: the slowest solver of each step")
     m = result["machine"]
-    lines.append(f"machine: {m['nproc']} x {m['cpu']}, load {m['load_avg']}, python {m['python']}, "
-                 f"casadi {m['casadi']}")
+    lines.append(f"machine: {m['nproc']} x {m['cpu']}, load {m['load_avg_start']} -> {m['load_avg']}, "
+                 f"python {m['python']}, casadi {m['casadi']}")
     return "\n".join(lines)
 
 

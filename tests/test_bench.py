@@ -27,7 +27,7 @@ def quick_bench(tmp_path_factory):
 def test_quick_bench_writes_the_table(quick_bench, capsys):
     result = quick_bench
     assert result["quick"] is True
-    assert {"nproc", "cpu", "python", "casadi", "load_avg"} <= set(result["machine"])
+    assert {"nproc", "cpu", "python", "casadi", "load_avg", "load_avg_start"} <= set(result["machine"])
     rows = {r["name"]: r for r in result["rows"]}
     expected = {"naive (Opti rebuilt)", *(f"nmpc {b}" for b in NMPC_BACKENDS), "tracker opti ipopt",
                 "tracker opti sqpmethod:qrqp", "tracker sampling",
