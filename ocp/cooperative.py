@@ -223,6 +223,63 @@ def cooperative_problem(params: CooperativeParams) -> StageProblem:
                         boundary=boundary)
 
 
+class CooperativeReport:
+    """The terms of a solution, for :class:`~ocp.solution.Solution`'s ``extra`` (whichever solver found it).
+
+    ``extra(u, p, w)`` gives ``broadcast_pos``/``broadcast_vel`` (the UAV's
+    predicted ``p_n``, ``v_n`` for its teammates), the terms ``J_tr``,
+    ``J_avd``, ``J_alt``, ``J_uu``, ``J_ut``, ``J_spread``, the predicted
+    separations ``separation_uav`` (m, per teammate) and ``separation_target``
+    (m) and, given the adversary's direction ``w``, ``theta`` (rad).
+    """
+
+    def __init__(self, params: CooperativeParams, layout: Layout) -> None:
+        u, p = ca.SX.sym("u", 3), ca.SX.sym("p", layout.size)
+        t = _terms(params, u, p, layout)
+        seps = ca.vertcat(*t["sep_uav"]) if t["sep_uav"] else ca.DM.zeros(0, 1)
+        self._report = ca.Function("coop_report", [u, p], [
+            cc.tracking(t["r"], t["s"], t["c"], params.eps), t["j_avd"], t["j_alt"], t["j_uu"], t["j_ut"],
+            t["j_spread"], t["p_n"], t["v_n"], seps, t["sep_target"]])
+
+    def extra(self, u: np.ndarray, p: np.ndarray, w: np.ndarray | None) -> dict[str, Any]:
+        """The ``extra`` entries of the class docstring at control ``u`` and parameters ``p``."""
+        j_tr, j_avd, j_alt, j_uu, j_ut, j_sp, p_n, v_n, seps, sep_t = (
+            np.asarray(x, dtype=float).ravel() for x in self._report(u, p))
+        out: dict[str, Any] = {
+            "broadcast_pos": p_n, "broadcast_vel": v_n, "J_tr": float(j_tr[0]), "J_avd": float(j_avd[0]),
+            "J_alt": float(j_alt[0]), "J_uu": float(j_uu[0]), "J_ut": float(j_ut[0]), "J_spread": float(j_sp[0]),
+            "separation_uav": seps, "separation_target": float(sep_t[0])}
+        if w is not None:
+            out["theta"] = float(math.atan2(w[1], w[0]))
+        return out
+
+
+def cooperative_parameters(params: CooperativeParams, layout: Layout, own_pos: ArrayLike, own_vel: ArrayLike,
+                           target_pos: ArrayLike, target_vel: ArrayLike, teammates_pos_pred: ArrayLike,
+                           teammates_vel_pred: ArrayLike | None = None, *, z_d: float | None = None,
+                           weights: ArrayLike | None = None, spread_phase: float = 0.0,
+                           bounds: Mapping[str, Any] | None = None) -> np.ndarray:
+    """The parameter vector of :func:`cooperative_problem` (arguments as for :meth:`CooperativeTracker.solve`)."""
+    prm = params
+    n_mates = prm.n_uav - 1
+    q = np.asarray(teammates_pos_pred, dtype=float).reshape(-1, 3) if n_mates else np.zeros((0, 3))
+    if q.shape != (n_mates, 3) or not np.all(np.isfinite(q)):
+        raise ValueError(f"teammates_pos_pred: must be a finite ({n_mates}, 3) array, "
+                         f"got shape {np.shape(teammates_pos_pred)}")
+    w = np.zeros_like(q) if teammates_vel_pred is None else np.asarray(teammates_vel_pred, dtype=float)
+    if w.shape != q.shape or not np.all(np.isfinite(w)):
+        raise ValueError(f"teammates_vel_pred: must be a finite ({n_mates}, 3) array, got shape {w.shape}")
+    p_g = val.vector("target_pos", target_pos, 3)
+    values = {"p_a": val.vector("own_pos", own_pos, 3), "v_a": val.vector("own_vel", own_vel, 3),
+              "p_g": p_g, "v_g": val.vector("target_vel", target_vel, 3),
+              "mates_p": q.ravel(), "mates_v": w.ravel(),
+              "z_d": p_g[2] + prm.z_offset if z_d is None else val.finite("z_d", z_d),
+              "weights": prm.weights if weights is None else _weights("weights", weights),
+              "phase": val.finite("spread_phase", spread_phase)}
+    b = resolve_bounds(prm.uav, prm.v_gmax, bounds)
+    return layout.pack({**values, **{k: v for k, v in b.items() if k in layout.names}})
+
+
 class CooperativeTracker:
     """UAV ``params.index``'s cooperative tracker, built once, solved at every update.
 
@@ -240,12 +297,7 @@ class CooperativeTracker:
         self.params = params = params or CooperativeParams()
         self.problem = cooperative_problem(params)
         self._nlp = MinMaxNLP(self.problem, params.backend)
-        u, p = ca.SX.sym("u", 3), ca.SX.sym("p", self.problem.layout.size)
-        t = _terms(params, u, p, self.problem.layout)
-        seps = ca.vertcat(*t["sep_uav"]) if t["sep_uav"] else ca.DM.zeros(0, 1)
-        self._report = ca.Function("coop_report", [u, p], [
-            cc.tracking(t["r"], t["s"], t["c"], params.eps), t["j_avd"], t["j_alt"], t["j_uu"], t["j_ut"],
-            t["j_spread"], t["p_n"], t["v_n"], seps, t["sep_target"]])
+        self._report = CooperativeReport(params, self.problem.layout)
 
     def reset(self) -> None:
         """Forget the previous solution: the next solve starts cold."""
@@ -265,25 +317,9 @@ class CooperativeTracker:
                    z_d: float | None = None, weights: ArrayLike | None = None, spread_phase: float = 0.0,
                    bounds: Mapping[str, Any] | None = None) -> np.ndarray:
         """The parameter vector of :attr:`problem` (arguments as for :meth:`solve`)."""
-        prm = self.params
-        n_mates = prm.n_uav - 1
-        q = np.asarray(teammates_pos_pred, dtype=float).reshape(-1, 3) if n_mates else np.zeros((0, 3))
-        if q.shape != (n_mates, 3) or not np.all(np.isfinite(q)):
-            raise ValueError(f"teammates_pos_pred: must be a finite ({n_mates}, 3) array, "
-                             f"got shape {np.shape(teammates_pos_pred)}")
-        w = np.zeros_like(q) if teammates_vel_pred is None else np.asarray(teammates_vel_pred, dtype=float)
-        if w.shape != q.shape or not np.all(np.isfinite(w)):
-            raise ValueError(f"teammates_vel_pred: must be a finite ({n_mates}, 3) array, got shape {w.shape}")
-        p_g = val.vector("target_pos", target_pos, 3)
-        values = {"p_a": val.vector("own_pos", own_pos, 3), "v_a": val.vector("own_vel", own_vel, 3),
-                  "p_g": p_g, "v_g": val.vector("target_vel", target_vel, 3),
-                  "mates_p": q.ravel(), "mates_v": w.ravel(),
-                  "z_d": p_g[2] + prm.z_offset if z_d is None else val.finite("z_d", z_d),
-                  "weights": prm.weights if weights is None else _weights("weights", weights),
-                  "phase": val.finite("spread_phase", spread_phase)}
-        b = resolve_bounds(prm.uav, prm.v_gmax, bounds)
-        names = self.problem.layout.names
-        return self.problem.layout.pack({**values, **{k: v for k, v in b.items() if k in names}})
+        return cooperative_parameters(self.params, self.problem.layout, own_pos, own_vel, target_pos, target_vel,
+                                      teammates_pos_pred, teammates_vel_pred, z_d=z_d, weights=weights,
+                                      spread_phase=spread_phase, bounds=bounds)
 
     def solve(self, own_pos: ArrayLike, own_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
               teammates_pos_pred: ArrayLike, teammates_vel_pred: ArrayLike | None = None, *,
@@ -324,6 +360,11 @@ class CooperativeTracker:
         """
         p = self.parameters(own_pos, own_vel, target_pos, target_vel, teammates_pos_pred, teammates_vel_pred,
                             z_d=z_d, weights=weights, spread_phase=spread_phase, bounds=bounds)
+        return self.solve_parameters(p, warm_start=warm_start)
+
+    def solve_parameters(self, p: np.ndarray, *, warm_start: bool = True) -> Solution:
+        """:meth:`solve` at a packed parameter vector ``p`` (:meth:`parameters`)."""
+        p = np.asarray(p, dtype=float).ravel()
         res = self._nlp.solve(p, warm=warm_start)
         if not res.success or self._nonconvex_active(res.u, p):
             box_lb, box_ub = self.problem.bounding_box(p)
@@ -336,13 +377,6 @@ class CooperativeTracker:
                 again = self._nlp.solve(p, starts, warm=True)
                 res = dataclasses.replace(again, iterations=res.iterations + again.iterations,
                                           solve_time=res.solve_time + again.solve_time)
-        j_tr, j_avd, j_alt, j_uu, j_ut, j_sp, p_n, v_n, seps, sep_t = (
-            np.asarray(x, dtype=float).ravel() for x in self._report(res.u, p))
-        extra: dict[str, Any] = {
-            "broadcast_pos": p_n, "broadcast_vel": v_n, "J_tr": float(j_tr[0]), "J_avd": float(j_avd[0]),
-            "J_alt": float(j_alt[0]), "J_uu": float(j_uu[0]), "J_ut": float(j_ut[0]), "J_spread": float(j_sp[0]),
-            "separation_uav": seps, "separation_target": float(sep_t[0]), "violation": res.violation}
-        if res.w is not None:
-            extra["theta"] = float(math.atan2(res.w[1], res.w[0]))
+        extra = {**self._report.extra(res.u, p, res.w), "violation": res.violation}
         return Solution(u=res.u, cost=res.phi, success=res.success, status=res.status, iterations=res.iterations,
                         solve_time=res.solve_time, extra=extra)

@@ -26,22 +26,30 @@ once and warm started, against one of two aims decided by the team layer
 Teammates enter as their broadcast plans of the previous update (the team
 layer predicts them to ``t + dt``). When the aim switches, the tracker
 taking over starts cold: its last solution was for another geometry.
+
+Backends: ``"opti"`` (:class:`ocp.cooperative.CooperativeTracker`, IPOPT) or
+``"sampling"`` (:class:`solvers.coop_sampling.SamplingCooperative`, the
+thesis' Algorithm 1 on the same combined cost). :meth:`CooperativePursuer.resolve`
+solves the last update's problem again with the other backend, for
+``chase compare``'s per-step comparison.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from models import _validate as val
 from models.fixed_wing import FixedWingParams
-from ocp.cooperative import CooperativeParams, CooperativeTracker
+from ocp.cooperative import CooperativeParams
 from ocp.multi_target_altitude import MultiTargetAltitude
 from ocp.solution import Solution
+from solvers.coop_sampling import build_cooperative
 from solvers.observation import Observation
+from solvers.sampling import SamplingParams
 
 from .team import TeamCoordinator
 
@@ -79,8 +87,12 @@ class CooperativePursuerParams:
     pursue_band: tuple[float, float] = (2.0, 6.0)  # m above a break-away target while intercepting it
     pursue_w1: float = 0.6  # weights while intercepting (w2 = 1 - w1 - w3)
     pursue_w3: float = 0.3
+    backend: Literal["opti", "sampling"] = "opti"
+    n_sam: int = 1000  # sampling backend: interior samples (the thesis' n_sam)
+    n_edge: int | None = None  # sampling backend: samples per edge or arc; None: n_sam // 10
 
     def __post_init__(self) -> None:
+        self.sampling()
         airframe = FixedWingParams(dim=3)
         self.tracker_params(1, 0, (0.05,), airframe)
         self.pursuit_params(1, 0, (0.05,), airframe)
@@ -89,11 +101,16 @@ class CooperativePursuerParams:
         if lo <= 0:
             raise ValueError(f"pursue_band: must lie above the target (0 < lo < hi), got {list(self.pursue_band)}")
 
+    def sampling(self) -> SamplingParams:
+        """The sampling backend's settings (validated by :class:`solvers.sampling.SamplingParams`)."""
+        return SamplingParams(n_sam=self.n_sam, n_edge=self.n_edge)
+
     def tracker_params(self, n_uav: int, index: int, focal_lengths: tuple[float, ...],
                        airframe: FixedWingParams) -> CooperativeParams:
         """The cluster tracker's :class:`~ocp.cooperative.CooperativeParams`."""
+        # ``backend`` here picks opti or sampling; CooperativeParams' is the NLP backend (its default).
         own = {f.name: getattr(self, f.name) for f in dataclasses.fields(CooperativeParams)
-               if f.name in {g.name for g in dataclasses.fields(self)}}
+               if f.name in {g.name for g in dataclasses.fields(self)} - {"backend"}}
         try:
             return CooperativeParams(n_uav=n_uav, index=index, focal_lengths=focal_lengths, uav=airframe, **own)
         except ValueError as exc:
@@ -134,15 +151,32 @@ class CooperativePursuer:
         self.params, self.team, self.index = params, team, int(index)
         airframe: FixedWingParams = model.params
         cams = team.focal_lengths
-        self.tracker = CooperativeTracker(params.tracker_params(team.n_uav, index, cams, airframe))
-        self.pursuit = None
+        self._problems = {"cluster": params.tracker_params(team.n_uav, index, cams, airframe)}
         if team.spec.assignment is not None:
-            self.pursuit = CooperativeTracker(params.pursuit_params(team.n_uav, index, cams, airframe))
+            self._problems["pursue"] = params.pursuit_params(team.n_uav, index, cams, airframe)
+        self._trackers: dict[tuple[str, str], Any] = {}
+        self.tracker = self._tracker("cluster", params.backend)
+        self.pursuit = self._tracker("pursue", params.backend) if "pursue" in self._problems else None
         self.altitude = None
         if team.spec.altitude is not None:
             self.altitude = MultiTargetAltitude(team.spec.altitude.params(team.n_target, cams[index], airframe.uz))
         self.plan_dt = params.dt
         self._mode = "cluster"
+        self._last: tuple[str, np.ndarray] | None = None
+
+    def _tracker(self, mode: str, backend: str) -> Any:
+        """The tracker of ``mode`` (``"cluster"``, ``"pursue"``) on ``backend``, built once."""
+        key = (mode, backend)
+        if key not in self._trackers:
+            self._trackers[key] = build_cooperative(self._problems[mode], backend, self.params.sampling())
+        return self._trackers[key]
+
+    def resolve(self, backend: str) -> Solution | None:
+        """The last update's cooperative problem (same parameters) solved by ``backend``; ``None`` before one."""
+        if self._last is None:
+            return None
+        mode, p = self._last
+        return self._tracker(mode, backend).solve_parameters(p)
 
     def solve(self, obs: Observation, time_limit: float | None = None) -> Solution:
         """The command for ``obs``, world-frame acceleration (m/s^2, ``(3,)``).
@@ -182,7 +216,10 @@ class CooperativePursuer:
             alt = self.altitude.solve(p, v, seen, h_min=centre[2] + lo, h_max=centre[2] + hi, centre=centre)
             z_d = alt.extra["h"]
         mates_p, mates_v = self.team.teammates(obs, self.params.dt)
-        sol = tracker.solve(p, v, aim, aim_vel, mates_p, mates_v, z_d=z_d, spread_phase=self.params.spread_phase)
+        values = tracker.parameters(p, v, aim, aim_vel, mates_p, mates_v, z_d=z_d,
+                                    spread_phase=self.params.spread_phase)
+        self._last = (mode, values)
+        sol = tracker.solve_parameters(values)
         u = np.array(sol.u, dtype=float)
         extra: dict[str, Any] = {**sol.extra, "mode": mode, "aim": aim}
         if alt is None:
