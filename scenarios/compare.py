@@ -40,6 +40,7 @@ from . import registry
 from .build import build_loop
 from .ch7_compare import cmd_mission_compare, is_mission_scenario
 from .config import Scenario, resolve_path, scenario_from_table
+from .coop_pursuer import CooperativePursuer
 from .engine import SimulationError
 from .extensions import extra_metrics
 from .metrics import compute_metrics
@@ -48,6 +49,8 @@ from .output import json_ready
 from .plots import UAV_COLOURS, _colour, _save
 
 COMPARE_FILES = ("compare.json", "steps.csv")
+BACKEND_CONTROLLERS = frozenset({"minmax", "cooperative"})
+"""Controller types whose ``backend`` key picks the tracker backend (``opti`` or ``sampling``)."""
 STEP_FIELDS = ("t", "uav", "cost_a", "cost_b", "gap", "rel_gap", "solve_time_a", "solve_time_b",
                "success_a", "success_b", "violation_a", "violation_b")
 
@@ -106,10 +109,32 @@ class ShadowedPursuer:
         return sol
 
 
+class ShadowedCooperative:
+    """A cooperative pursuer whose every update is solved again by a second backend on the same parameters.
+
+    Both costs are the closed-form worst case of the same ``J_comb`` (dimensionless, thesis 6.3).
+    """
+
+    def __init__(self, primary: CooperativePursuer, backend: str, uav: int, records: list[StepRecord]) -> None:
+        self.primary, self.backend, self.uav, self.records = primary, backend, uav, records
+        self.plan_dt = primary.plan_dt
+
+    def solve(self, obs: Observation, time_limit: float | None = None) -> Solution:
+        """The primary's solution; the shadow's is recorded beside it."""
+        sol = self.primary.solve(obs, time_limit)
+        other = self.primary.resolve(self.backend)
+        if other is not None:
+            self.records.append(StepRecord(
+                obs.t, self.uav, float(sol.cost), float(other.cost), float(sol.solve_time), float(other.solve_time),
+                bool(sol.success), bool(other.success), float(sol.extra.get("violation", math.nan)),
+                float(other.extra.get("violation", math.nan))))
+        return sol
+
+
 def controller_overrides(name: str, scenario: Scenario) -> list[str]:
     """The ``--set`` items that make every UAV of ``scenario`` use controller ``name``."""
     if name in BACKENDS:
-        others = sorted({u.controller.type for u in scenario.uav} - {"minmax"})
+        others = sorted({u.controller.type for u in scenario.uav} - BACKEND_CONTROLLERS)
         if others:
             raise ValueError(f"--controllers {name}: a tracker backend, but the scenario's UAVs also use {others}")
         return [f"uav.controller.backend={name}"]
@@ -216,7 +241,9 @@ def compare(source: str, names: tuple[str, str], *, runs: int = 1, seed: int | N
         # A run of its own: the shadow's solves would otherwise count in A's solve-time metrics.
         loop = build_loop(scenarios[names[0]])
         for i, pursuer in enumerate(loop.pursuers):
-            pursuer.driver.controller = ShadowedPursuer(pursuer.driver.controller, names[1], i, records)
+            primary = pursuer.driver.controller
+            shadow = ShadowedCooperative if isinstance(primary, CooperativePursuer) else ShadowedPursuer
+            pursuer.driver.controller = shadow(primary, names[1], i, records)
         loop.run()
     return Comparison(names, metrics, runs, records, step_summary(records))
 

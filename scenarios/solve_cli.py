@@ -29,6 +29,7 @@ from ocp.solution import Solution
 from solvers.sampling import SamplingParams, SamplingSolver, build_evader, build_tracker
 
 from .contour import plot_cost_contours
+from .solve_coop import solve_coop_json
 from .solve_input import PROBLEMS, ProblemInput, parse_problem, read_json
 from .solve_nmpc import solve_nmpc_json
 
@@ -60,7 +61,8 @@ def solve_input(inp: ProblemInput) -> Solution:
     return sol.replace(extra={**sol.extra, "theta": sol.extra.get("theta_a")})
 
 
-JSON_PROBLEMS: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {"nmpc": solve_nmpc_json}
+JSON_PROBLEMS: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {"nmpc": solve_nmpc_json,
+                                                                       "coop": solve_coop_json}
 """Problems of other chapters: ``name -> solve(doc) -> answer`` (each validates its own input,
 raising a one-line ``ValueError``); a chapter adds its problem here with one line."""
 
