@@ -29,6 +29,16 @@ of the body-frame box (``ux``, ``uy``), so the box holds in the body frame for
 every heading along the axes, ``u_z`` in ``uz``; the speed limit is ``v_max``.
 The plant projects every command onto the full envelope (speed band,
 curvature) anyway; the horizon problem is the thesis' point-mass model.
+
+That model has no stall speed: to reach a target behind it, the optimal plan of
+a point mass is to brake and reverse. A fixed wing at its minimum speed cannot
+brake, and the plant's projection of a pure braking command is no acceleration
+at all, so the UAV would fly on, away from the target, for good (seen in the
+ch7-compare campaign). Hence the turn-around rule: when the first control
+would take the planar speed below ``v_min`` over one stage and the target lies
+behind (``r . v < 0`` in the horizontal plane), the horizontal command becomes
+the airframe's largest normal acceleration toward the target's side, holding
+the speed; the vertical command is kept. ``extra["turn_around"]`` marks it.
 """
 from __future__ import annotations
 
@@ -167,6 +177,7 @@ class HorizonPursuer(ABC):
 
     def __init__(self, params: HorizonParams, model: Any) -> None:
         self.params = params
+        self.model = model
         self.problem = params.problem(model)
         self.plan_dt = params.dt
         self._base = TrackingWeights(params.w_pos, params.w_u, params.w_final)
@@ -199,7 +210,33 @@ class HorizonPursuer(ABC):
         target = (np.array(obs.opponent_pos[j]), np.array(obs.opponent_vel[j]))
         w = self.weights(float(np.linalg.norm(target[0] - obs.position)))
         sol = self.plan(obs.t, x0, target, w, switched)
-        return sol.replace(extra={**sol.extra, "target": j, "weights": w.as_array()})
+        u = self.turn_around(np.array(obs.velocity), sol.u, target[0] - obs.position)
+        extra = {**sol.extra, "target": j, "weights": w.as_array(), "turn_around": u is not None}
+        return sol.replace(u=sol.u if u is None else u, extra=extra)
+
+    def turn_around(self, v: np.ndarray, u: np.ndarray, r: np.ndarray) -> np.ndarray | None:
+        """The turn that replaces a braking command below the stall speed with the target behind, or ``None``.
+
+        Parameters
+        ----------
+        v : (3,) m/s
+            UAV velocity.
+        u : (3,) m/s^2
+            The plan's first control.
+        r : (3,) m
+            Line of sight to the target.
+        """
+        p = self.model.params
+        speed = float(np.hypot(v[0], v[1]))
+        if speed < 1e-9 or not hasattr(p, "v_min"):
+            return None
+        t = np.array([v[0], v[1]]) / speed
+        left = np.array([-t[1], t[0]])
+        if speed + float(u[:2] @ t) * self.plan_dt >= p.v_min or float(r[:2] @ t) >= 0.0:
+            return None
+        limit = self.model.normal_accel_limit(v)
+        a_n = min(p.uy[1], limit) if float(r[:2] @ left) >= 0.0 else max(p.uy[0], -limit)
+        return np.array([*(a_n * left), u[2]])
 
 
 class NMPCPursuer(HorizonPursuer):

@@ -13,7 +13,7 @@ from ocp.tracking import TrackingWeights, constant_velocity, tracking_cost
 from scenarios import registry
 from scenarios.build import run_scenario
 from scenarios.cli import main
-from scenarios.config import load_scenario
+from scenarios.config import load_scenario, scenario_from_table
 from scenarios.horizon_pursuers import (GradientPursuer, GradientPursuerParams, NMPCPursuer, NMPCPursuerParams,
                                         RandomShootingPursuer, RandomShootingPursuerParams)
 from scenarios.metrics import compute_metrics
@@ -112,6 +112,45 @@ def test_open_loop_gradient_flies_its_plan_until_a_switch():
     assert replanned.iterations > 0
     switched = pursuer.solve(observe(4.2, moved, (False, True)))
     assert switched.iterations > 0 and switched.extra["target"] == 1
+
+
+TURN = {"name": "turn", "description": "stall-speed turn-around", "duration": 40.0, "dt_ctrl": 0.2, "dt_sim": 0.05,
+        "uav": {"name": "uav", "pos": [0.0, 0.0, 30.0], "vel": [-5.0, 0.0, 0.0], "v_min": 5.0, "v_max": 15.0,
+                "ux": [-5.0, 5.0], "uy": [-2.0, 5.0], "uz": [-2.0, 2.0], "r_min": 10.0,
+                "controller": {"type": "nmpc"}},
+        "target": {"name": "q", "model": "agile", "pos": [100.0, 0.0, 30.0], "vel": [0.0, 0.0, 0.0],
+                   "behaviour": {"type": "constant_velocity"}}}
+
+
+def test_braking_at_the_stall_speed_becomes_a_turn_toward_the_target():
+    pursuer = NMPCPursuer(NMPCPursuerParams(), AIRFRAME)
+    x = np.array([0.0, 0.0, 30.0, -5.0, 0.0, 0.0])
+    behind = Observation(0.0, 0, [x[:3]], [x[3:]], [[100.0, -1.0, 30.0]], [[0.0, 0.0, 0.0]], np.array([True]))
+    plan = pursuer.nmpc.solve(x, (np.array([100.0, -1.0, 30.0]), np.zeros(3)))
+    assert plan.u[0] > 1.9  # the point mass brakes to reverse, which the plant cannot fly at v_min
+    sol = pursuer.solve(behind)
+    # Flying -x, the left normal is -y and the target (at y = -1) lies to the left: a left turn at the
+    # curvature limit v^2 / r_min = 2.5 m/s^2, inside the box's 5 m/s^2 to the left.
+    limit = AIRFRAME.normal_accel_limit(x[3:])
+    assert sol.extra["turn_around"] and limit == pytest.approx(2.5)
+    np.testing.assert_allclose(sol.u, [0.0, -limit, plan.u[2]], atol=1e-12)
+
+
+def test_no_turn_around_with_the_target_ahead_or_speed_to_spare():
+    pursuer = NMPCPursuer(NMPCPursuerParams(), AIRFRAME)
+    v = np.array([-5.0, 0.0, 0.0])
+    assert pursuer.turn_around(v, np.array([-2.0, 0.0, 0.0]), np.array([-50.0, 0.0, 0.0])) is None  # ahead
+    assert pursuer.turn_around(np.array([-9.0, 0.0, 0.0]), np.array([2.0, 0.0, 0.0]),
+                               np.array([50.0, 0.0, 0.0])) is None  # 9 m/s - 0.4 m/s stays above v_min
+
+
+def test_at_the_stall_speed_a_target_behind_is_reached_by_turning():
+    result = run_scenario(scenario_from_table(TURN))
+    d = np.linalg.norm(result.uav_pos[:, 0] - result.target_pos[:, 0], axis=1)
+    assert d[int(10 / 0.05)] < 100.0  # without the rule it flies away at v_min: 150 m after 10 s
+    assert d[int(20 / 0.05):].max() < 40.0 and d.min() < 5.0
+    speed = np.hypot(result.uav_vel[:, 0, 0], result.uav_vel[:, 0, 1])
+    assert speed.min() >= 5.0 - 1e-9
 
 
 def test_no_target_left_coasts():
