@@ -8,7 +8,7 @@ uncontrolled UAV (teammates filtering themselves, at their broadcast
 velocities) and ``d_min_target`` from each target (at constant velocity), and
 each command inside the UAV's acceleration box:
 
-``min_{u, s}  1/2 sum_i |u_i - u_des_i|^2 + rho sum_r s_r``
+``min_{u, s}  1/2 sum_i |u_i - u_des_i|^2 + sum_r (rho s_r + s_r^2 / 2)``
 ``s.t.  n_r . (u_i - u_j) + s_r >= b_r``, ``s_r >= 0``  (one row per pair and check time)
 ``      ux_lo <= a_t(u_i) <= ux_hi``, ``an_lo <= a_n(u_i) <= an_hi``, ``uz_lo <= u_iz <= uz_hi``
 
@@ -36,6 +36,11 @@ order): linear in ``u`` at the current velocity. Without the band a UAV at
 ``v_min`` would be "allowed" a braking the plant cannot fly, and the rows
 would be kept with a command that is never applied.
 
+Shortcut. When the desired commands clipped to the box (the projection onto
+it, per UAV in its heading frame) already satisfy every separation row, they
+are the QP's solution (the projection onto the box, with zero slack, minimises
+every term), and OSQP is not called.
+
 OSQP is set up once with a fixed sparsity pattern; each call updates ``q``,
 the values of ``A`` and the bounds, warm starts from the previous primal-dual
 solution and solves. Never raises on solver failure: the result then carries
@@ -60,6 +65,10 @@ log = logging.getLogger(__name__)
 
 # A separation shorter than this (m) has no direction; the row then pushes along x.
 _EPS = 1e-9
+# Curvature of the slack penalty, 1/(m/s^2): rho s + s^2 / 2 keeps the penalty
+# exact (its slope at s = 0 is rho) and makes the QP strongly convex, which cuts
+# OSQP's iterations several-fold against a purely linear slack cost.
+_SLACK_CURVATURE = 1.0
 
 
 @dataclass(frozen=True)
@@ -202,7 +211,7 @@ class SafetyFilter:
         self._order = ids.data.astype(int) - 1
         self._A = sp.csc_matrix((np.ones(self._nnz), ids.indices.copy(), ids.indptr.copy()),
                                 shape=(self.n_rows, self.nx))
-        P = sp.diags(np.r_[np.ones(nu), np.zeros(self.n_sep)], format="csc")
+        P = sp.diags(np.r_[np.ones(nu), np.full(self.n_sep, _SLACK_CURVATURE)], format="csc")
         self._q = np.r_[np.zeros(nu), np.full(self.n_sep, p.penalty)]
         self._l = np.r_[np.full(self.n_box, -1.0), np.zeros(2 * self.n_sep)]
         self._u = np.r_[np.full(self.n_box, 1.0), np.full(2 * self.n_sep, np.inf)]
@@ -297,6 +306,14 @@ class SafetyFilter:
         box_values, box_lo, box_hi = self._box(vel)
         sep_values, sep_lo = self._separation(pos, vel, ud, obstacles, mask)
         values = np.array(box_values + sep_values)
+        rows = self._A.copy()
+        rows.data = values[self._order]
+        clipped = self._clip(ud, vel)
+        if np.all(self._residual(rows, clipped, np.zeros(self.n_sep), sep_lo) >= 0.0):
+            self._previous = None
+            return FilterResult(u=clipped, changed=np.linalg.norm(clipped - ud, axis=1), slack=0.0, active=0,
+                                success=True, status="box projection safe", iterations=0,
+                                solve_time=time.perf_counter() - start)
         self._q[:N * d] = -ud.ravel()
         self._l[:self.n_box], self._u[:self.n_box] = box_lo, box_hi
         self._l[self.n_box:self.n_box + self.n_sep] = sep_lo
@@ -317,20 +334,19 @@ class SafetyFilter:
                         res.info.status, res.info.iter)
             self._previous = None
             success = False
-            u = self._clip(ud, vel)
+            u = clipped
             slack = np.zeros(self.n_sep)
-        if self.n_sep:
-            rows = self._A.copy()
-            rows.data = values[self._order]
-            residual = (rows @ np.r_[u.ravel(), slack])[self.n_box:self.n_box + self.n_sep] - slack - sep_lo
-            on = np.isfinite(sep_lo)
-            active = int(np.sum(on & (residual <= 1e-6 * (1.0 + np.abs(np.where(on, sep_lo, 0.0))))))
-        else:
-            active = 0
+        residual = self._residual(rows, u, slack, sep_lo)
+        on = np.isfinite(sep_lo)
+        active = int(np.sum(on & (residual <= 1e-6 * (1.0 + np.abs(np.where(on, sep_lo, 0.0))))))
         return FilterResult(u=u, changed=np.linalg.norm(u - ud, axis=1),
                             slack=float(slack.max()) if slack.size else 0.0, active=active, success=success,
                             status=str(res.info.status), iterations=int(res.info.iter),
                             solve_time=time.perf_counter() - start)
+
+    def _residual(self, rows: sp.csc_matrix, u: np.ndarray, slack: np.ndarray, sep_lo: np.ndarray) -> np.ndarray:
+        """``n . (u_i - u_j) - b`` of every separation row (the slack's share excluded), m/s^2."""
+        return (rows @ np.r_[u.ravel(), slack])[self.n_box:self.n_box + self.n_sep] - slack - sep_lo
 
     def _clip(self, u_des: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """The desired commands clipped to each UAV's heading-frame box (the fallback)."""

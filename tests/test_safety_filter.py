@@ -149,6 +149,7 @@ def test_safe_commands_unchanged_and_box_projection():
     # Outside the box: the closest command in the box (axis-aligned for the first UAV).
     res = f.filter(pos, vel, u_des * [6.0, 1.0, 10.0], target, np.zeros((1, 3)))
     assert np.allclose(res.u[0], [5.0, -2.0, 2.0], atol=1e-7)
+    assert res.iterations == 0  # the box projection keeps every separation: no QP needed
 
 
 def test_warm_start_across_updates():
