@@ -309,7 +309,8 @@ def write_comparison(out: Path, comparison: Comparison, title: str) -> None:
 TABLE_KEYS = ("dist_mean", "dist_min", "dist_final", "time_in_range", "control_effort", "path_length",
               "solve_time_median", "solve_time_p90", "solver_failures", "fallbacks")
 CHAPTER_KEYS = ("horiz_dist_mean", "horiz_dist_mean_after_300", "t_first_horiz_300", "bank_max", "turn_rate_max",
-                "t_enter_band", "band_kept", "image_size_err_final")
+                "t_enter_band", "band_kept", "image_size_err_final",
+                "min_sep_uav_uav", "min_sep_uav_target", "frac_tracked", "update_time_median", "update_time_p90")
 
 
 def comparison_table(comparison: Comparison) -> str:
