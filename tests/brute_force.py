@@ -239,12 +239,15 @@ def minmax(cost, limits, v, dt, sign: float, feas_tol: float = 1e-12) -> tuple[n
     def from_polar(x: np.ndarray) -> np.ndarray:
         return (centre + x[:, :1] * np.column_stack([np.cos(x[:, 1]), np.sin(x[:, 1])])) @ axes
 
-    body, v_body = outer_grid(lambda x: value_world(x @ axes), *limits.body_box())
-    polar, v_polar = outer_grid(lambda x: value_world(from_polar(x)), np.array([rho_lo, -math.pi]),
-                                np.array([rho_hi, math.pi]))
-    if v_body <= v_polar:
-        return body @ axes, sign * v_body
-    return from_polar(polar[None])[0], sign * v_polar
+    body, _ = outer_grid(lambda x: value_world(x @ axes), *limits.body_box())
+    polar, _ = outer_grid(lambda x: value_world(from_polar(x)), np.array([rho_lo, -math.pi]),
+                          np.array([rho_hi, math.pi]))
+    # The searches rank controls with a coarse inner extreme, which is biased (a coarse
+    # minimum over theta lies above the true one); the answer is valued finely.
+    candidates = [body @ axes, from_polar(polar[None])[0]]
+    values = [worst_case(cost, u, sign) for u in candidates]
+    best = int(np.argmin([sign * v for v in values]))
+    return candidates[best], values[best]
 
 
 def worst_case(cost, u: np.ndarray, sign: float) -> float:

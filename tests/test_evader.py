@@ -8,7 +8,7 @@ import brute_force as bf
 from models.ground_target import GroundTargetParams
 from ocp.evader import EvaderMaximiser, EvaderParams, solve_evader
 
-N_KIM, N_FLEE = 200, 45  # flee: each state runs the exchange loop from three starts
+N_KIM, N_FLEE = 200, 45  # flee: 45 states in the default suite (three starts each), all 200 in the slow run
 REL_TOL = 1e-3
 FEAS_TOL = 1e-6
 
@@ -25,7 +25,8 @@ def evaders() -> dict[tuple[str, str], EvaderMaximiser]:
             for name, lim in bf.EVADER_SETS.items() for model in ("kim", "flee")}
 
 
-@pytest.mark.parametrize("model, n", [("kim", N_KIM), ("flee", N_FLEE)])
+@pytest.mark.parametrize("model, n", [("kim", N_KIM), ("flee", N_FLEE),
+                                      pytest.param("flee", N_KIM, marks=pytest.mark.slow)])
 def test_optimal_against_brute_force(evaders, model, n):
     failures, active = [], {name: [] for name in bf.EVADER_SETS}
     for i, case in enumerate(bf.evader_cases(n)):

@@ -12,7 +12,7 @@ from models.fixed_wing import FixedWingParams
 from ocp.backend import Backend
 from ocp.minmax_tracker import MinMaxTracker, TrackerParams, solve_minmax
 
-N_KIM, N_FLEE = 200, 100  # flee: 100 states keep the file well inside its time budget
+N_KIM, N_FLEE = 200, 100  # flee: 100 states in the default suite, all 200 in the slow run
 REL_TOL = 1e-3  # 0.1 % of the brute-force optimum
 FEAS_TOL = 1e-6  # m/s, m/s^2
 
@@ -29,7 +29,8 @@ def trackers() -> dict[tuple[str, str], MinMaxTracker]:
             for name, lim in bf.TRACKER_SETS.items() for model in ("kim", "flee")}
 
 
-@pytest.mark.parametrize("model, n", [("kim", N_KIM), ("flee", N_FLEE)])
+@pytest.mark.parametrize("model, n", [("kim", N_KIM), ("flee", N_FLEE),
+                                      pytest.param("flee", N_KIM, marks=pytest.mark.slow)])
 def test_optimal_against_brute_force(trackers, model, n):
     failures, active = [], {name: [] for name in bf.TRACKER_SETS}
     for i, case in enumerate(bf.tracker_cases(n)):
