@@ -23,6 +23,7 @@ from .engine import SimulationError
 from .extensions import extra_metrics
 from .metrics import compute_metrics, unit
 from .output import check_out, write_run
+from .report import add_report_parser
 from .solve_cli import add_solve_parser
 
 SUMMARY = (
@@ -128,6 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_solve_parser(sub)
     add_compare_parser(sub)
     add_bench_parser(sub)
+    add_report_parser(sub)
     return parser
 
 
