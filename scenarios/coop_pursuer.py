@@ -87,7 +87,7 @@ class CooperativePursuerParams:
     pursue_band: tuple[float, float] = (2.0, 6.0)  # m above a break-away target while intercepting it
     pursue_w1: float = 0.6  # weights while intercepting (w2 = 1 - w1 - w3)
     pursue_w3: float = 0.3
-    backend: Literal["opti", "sampling"] = "opti"
+    backend: Literal["opti", "sampling"] = "opti"  # IPOPT, or the sampling reference on the same J_comb
     n_sam: int = 1000  # sampling backend: interior samples (the thesis' n_sam)
     n_edge: int | None = None  # sampling backend: samples per edge or arc; None: n_sam // 10
 
