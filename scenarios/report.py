@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import math
 import os
 import re
 import shutil
@@ -41,7 +42,7 @@ from .ch7_compare import CONTROLLERS
 from .config import scenario_names
 from .report_doc import Entry, render_markdown
 from .report_html import html_page
-from .report_jobs import Job, JobRunner
+from .report_jobs import Job, JobResult, JobRunner
 
 QUICK_RUNS = 4
 FULL_RUNS = 100
@@ -56,14 +57,23 @@ def compared_controllers(spec: CampaignSpec) -> tuple[str, ...]:
     return tuple(v for v, _ in spec.variants) if chosen else ()
 
 
+def is_file(source: str) -> bool:
+    """Whether ``source`` names a scenario file rather than a bundled scenario (as ``resolve_path`` decides)."""
+    return source.endswith(".toml") or "/" in source or "\\" in source
+
+
 def describe(source: str) -> Entry:
-    """What the report needs to know of a scenario before running it (never raises)."""
-    name = Path(source).stem if source.endswith(".toml") else source
+    """What the report needs to know of a scenario before running it.
+
+    Never raises: a file that cannot be read gives an entry without description or campaign, and its
+    ``chase run`` job then fails with the reason.
+    """
+    name = Path(source).stem if is_file(source) else source
     try:
         table, campaign = read_scenario_file(source)
         spec = CampaignSpec.from_table(campaign) if campaign is not None else None
-    except (ValueError, OSError) as exc:
-        return Entry(source, name, "", "", problem=str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    except (ValueError, OSError):
+        return Entry(source, name, "", "")
     description = str(table.get("description", "")).strip()
     match = _THESIS.match(description)
     duration = float(table.get("duration", 0.0))
@@ -113,6 +123,12 @@ def _replace(tmp: Path, out: Path) -> None:
         tmp.rename(out)
 
 
+def _job_json(result: JobResult) -> dict[str, Any]:
+    r = result
+    return {"kind": r.job.kind, "name": r.job.name, "ok": r.ok, "error": r.error, "out": r.job.out,
+            "wall_time": r.wall_time, "cpu_time": r.cpu_time if math.isfinite(r.cpu_time) else None}
+
+
 @dataclass(frozen=True)
 class Report:
     """What :func:`write_report` produced: the folder and every job's outcome."""
@@ -160,7 +176,9 @@ def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = F
     if sources is not None and not sources:
         raise ValueError("--only: names no scenario")
     check_report_out(out)
-    entries = [describe(s) for s in (sources if sources is not None else [n for n, _ in scenario_names()])]
+    # Files by absolute path: the jobs run inside the report folder.
+    chosen = sources if sources is not None else [n for n, _ in scenario_names()]
+    entries = [describe(str(Path(s).resolve()) if is_file(s) else s) for s in chosen]
     run_jobs, campaign_jobs = plan(entries, quick=quick, runs=runs, jobs=jobs)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
@@ -177,10 +195,8 @@ def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = F
         markdown = render_markdown(tmp, entries, results, settings)
         (tmp / "report.md").write_text(markdown)
         (tmp / "index.html").write_text(html_page("chase reproduction report", markdown))
-        (tmp / "report.json").write_text(json.dumps(
-            {**settings, "jobs_run": [{"kind": r.job.kind, "name": r.job.name, "ok": r.ok, "error": r.error,
-                                       "wall_time": r.wall_time, "out": r.job.out} for r in results]},
-            indent=2) + "\n")
+        (tmp / "report.json").write_text(json.dumps({**settings, "jobs_run": [_job_json(r) for r in results]},
+                                                    indent=2, allow_nan=False) + "\n")
         _replace(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -26,7 +26,8 @@ from .campaign_cli import MAIN_METRICS
 from .campaign_report import format_number
 from .ch5_report import THESIS as TABLE_5_1
 from .ch7_compare import THESIS as TABLE_7_1
-from .metrics import unit
+from .ch7_compare import UNITS as MISSION_UNITS
+from .metrics import unit as engine_unit
 from .report_html import slug
 from .report_jobs import JobResult
 from .report_machine import machine, versions
@@ -53,6 +54,8 @@ THESIS_SECTIONS = {
 THESIS_TABLES = {"5.6-5.7": ("Table 5.1", TABLE_5_1), "7.6.2": ("Table 7.1", TABLE_7_1)}
 """The thesis' own numbers, shown when the campaign that reproduces them did not complete."""
 FIGURE_ORDER = ("trajectories", "distance", "states", "solve_time")
+CAMPAIGN_SOLVER = ("solver_failures", "fallbacks")
+"""Solver statistics shown for every campaign beside its own metrics (with the solve times of ``timing.json``)."""
 SOLVER_KEYS = re.compile(r"^(solve_time_|solver_|failures_|fallback)")
 _UAV_KEY = re.compile(r"^(uav\d+)\.(.+)$")
 
@@ -81,8 +84,6 @@ class Entry:
         The campaign's histogram metrics (its table rows).
     duration, quick_duration : float
         s, the closed loop's length in a full and in a ``--quick`` report.
-    problem : str or None
-        Why the file could not be read (its jobs then fail with the same line).
     """
 
     source: str
@@ -95,7 +96,11 @@ class Entry:
     histograms: tuple[str, ...] = ()
     duration: float = 0.0
     quick_duration: float = 0.0
-    problem: str | None = None
+
+
+def unit(metric: str) -> str:
+    """The unit of a metric: the engine's, else the chapter 7 mission's (7.20)."""
+    return engine_unit(metric) or MISSION_UNITS.get(metric.split(".")[-1], "")
 
 
 def _section_key(section: str) -> tuple[int, ...]:
@@ -230,16 +235,18 @@ def _mean_cell(stats: Mapping[str, Any] | None) -> str:
 
 def campaign_table(summary: Mapping[str, Any], timing: Mapping[str, Any] | None,
                    metrics: Sequence[str]) -> list[str]:
-    """Per variant: runs completed and failed, mean ± std of ``metrics``, the wall time per run."""
+    """Per variant: runs completed and failed, mean ± std of ``metrics`` and of the solver statistics."""
     variants = list(summary.get("variants", {}))
     stats = {v: summary["variants"][v].get("metrics", {}) for v in variants}
     rows: list[list[Any]] = [["runs ok / failed", "",
                               *[f"{summary['variants'][v]['ok']} / {summary['variants'][v]['failed']}"
                                 for v in variants]]]
-    rows += [[m, unit(m), *[_mean_cell(stats[v].get(m)) for v in variants]] for m in metrics
+    rows += [[m, unit(m), *[_mean_cell(stats[v].get(m)) for v in variants]] for m in (*metrics, *CAMPAIGN_SOLVER)
              if any(stats[v].get(m) for v in variants)]
-    if timing:
-        rows.append(["wall time per run", "s", *[_mean_cell(timing.get(v, {}).get("wall_time")) for v in variants]])
+    for key, label in (("solve_time_median", "solve_time_median (of a run)"),
+                       ("solve_time_p90", "solve_time_p90 (of a run)"), ("wall_time", "wall time of a run")):
+        if timing and any(timing.get(v, {}).get(key) for v in variants):
+            rows.append([label, "s", *[_mean_cell(timing.get(v, {}).get(key)) for v in variants]])
     return table(["metric", "unit", *variants], rows)
 
 
@@ -297,23 +304,33 @@ def deviations() -> list[str]:
 
 def estimate_full(entries: Sequence[Entry], results: Sequence[JobResult], root: Path, jobs: int,
                   full_runs: int) -> float:
-    """Seconds a full report would take, from a quick one: each job scaled by simulated time and run count.
+    """Wall seconds a full report would take on ``jobs`` idle cores, from the CPU times of a quick one.
 
-    Closed loops share ``jobs`` processes; a campaign's runs are scaled from its mean wall time per run.
+    A closed loop's CPU time is scaled by its simulated time. A campaign's cost per run is its runs' mean
+    wall time (``timing.json``) times the share of a core each of its ``jobs`` workers got (the job's CPU
+    time over its wall time), scaled by simulated time and run count. The work is spread evenly over the
+    cores, so the estimate does not depend on what else loaded the machine; it is an upper one for
+    missions, which may end before their duration.
     """
     by_name = {e.name: e for e in entries}
-    loops, campaigns = 0.0, 0.0
+    cpu = 0.0
     for r in results:
         e = by_name[r.job.name]
         scale = e.duration / e.quick_duration if e.quick_duration > 0 else 1.0
+        spent = r.cpu_time if math.isfinite(r.cpu_time) else r.wall_time
         if r.job.kind == "run":
-            loops += r.wall_time * scale
+            cpu += spent * scale
             continue
         timing = _read_json(root / r.job.out / "timing.json") or {}
-        per_run = [v["wall_time"]["mean"] for v in timing.values() if v.get("wall_time", {}).get("mean")]
-        mean = sum(per_run) / len(per_run) if per_run else r.wall_time / max(r.job.units, 1)
-        campaigns += mean * scale * full_runs * max(e.variants, 1) / jobs
-    return loops / jobs + campaigns
+        walls = [v["wall_time"]["mean"] for v in timing.values() if v.get("wall_time", {}).get("mean")]
+        share = min(1.0, spent / (r.wall_time * jobs)) if r.wall_time > 0 else 1.0
+        per_run = share * sum(walls) / len(walls) if walls else spent / max(r.job.units, 1)
+        cpu += per_run * scale * full_runs * max(e.variants, 1)
+    return cpu / jobs
+
+
+def _outcome(result: JobResult | None) -> str:
+    return "-" if result is None else "ok" if result.ok else "**failed**"
 
 
 def render_markdown(root: Path, entries: Sequence[Entry], results: Sequence[JobResult],
@@ -337,9 +354,9 @@ def render_markdown(root: Path, entries: Sequence[Entry], results: Sequence[JobR
              f"{len(campaigns)} Monte Carlo campaigns, {len(failed)} failed. This is {mode}.", "",
              "## Contents", "", *[f"- [{t}](#{slug(t)})" for t in [fixed[0], *titles, *fixed[1:]]], "",
              "## Summary", ""]
-    lines += table(["scenario", "thesis", "closed loop", "campaign"], [
-        [e.name, e.section or "-", "ok" if runs.get(e.name) and runs[e.name].ok else "**failed**",
-         ("ok" if campaigns[e.name].ok else "**failed**") if e.name in campaigns else "-"] for e in entries])
+    lines += table(["scenario", "thesis", "closed loop", "campaign"],
+                   [[f"[{e.name}](#{slug(e.name)})", e.section or "-", _outcome(runs.get(e.name)),
+                     _outcome(campaigns.get(e.name))] for e in entries])
     lines.append("")
     for section, members in sections.items():
         lines += [f"## {section_title(section)}", ""]
@@ -352,11 +369,17 @@ def render_markdown(root: Path, entries: Sequence[Entry], results: Sequence[JobR
               "## Deviations from the thesis", "", *deviations(), "",
               "## Versions and machine", "", *table(["item", "value"], [*versions().items(), *machine().items()]),
               "", "## Run times", ""]
-    lines += table(["job", "status", "wall time [s]"],
-                   [[f"chase {' '.join(r.job.argv)}", "ok" if r.ok else "failed", r.wall_time] for r in results])
+    lines += table(["job", "status", "wall time [s]", "CPU time [s]"],
+                   [[f"chase {' '.join(r.job.argv)}", "ok" if r.ok else "failed", r.wall_time, r.cpu_time]
+                    for r in results])
+    spent = sum(r.cpu_time for r in results if math.isfinite(r.cpu_time))
+    lines += ["", f"In all {spent / 60:.1f} CPU minutes in {settings['wall_time'] / 60:.1f} wall minutes on "
+              f"{settings['jobs']} jobs (CPU time includes each job's worker processes; the wall time depends on "
+              "what else the machine ran)."]
     if settings["quick"]:
         estimate = estimate_full(entries, results, root, settings["jobs"], settings["full_runs"])
         lines += ["", f"Estimated wall time of the full report (`chase report`, {settings['full_runs']} runs per "
-                  f"variant) on this machine: {estimate / 60:.0f} min, each job scaled by its simulated time and run "
-                  "count (an upper estimate: missions may end before their duration)."]
+                  f"variant) on {settings['jobs']} idle cores of this machine: {estimate / 60:.0f} min, from the CPU "
+                  "times above, each job scaled by its simulated time and run count (an upper estimate: missions "
+                  "may end before their duration)."]
     return "\n".join(lines) + "\n"

@@ -12,6 +12,7 @@ parallel jobs do not oversubscribe the cores.
 """
 from __future__ import annotations
 
+import math
 import os
 import sqlite3
 import subprocess
@@ -61,12 +62,17 @@ class Job:
 
 @dataclass(frozen=True)
 class JobResult:
-    """How a job ended: ``ok`` (exit status 0), the error line otherwise, and its wall time (s)."""
+    """How a job ended: ``ok`` (exit status 0), the error line otherwise, its wall and CPU time (s).
+
+    The CPU time is the process's user and system time with its worker processes' (NaN where the
+    platform cannot tell): unlike the wall time it hardly depends on what else the machine runs.
+    """
 
     job: Job
     ok: bool
     error: str | None
     wall_time: float
+    cpu_time: float = math.nan
 
 
 def error_line(text: str, returncode: int) -> str:
@@ -86,6 +92,21 @@ def _stored_runs(path: Path) -> int:
             return int(db.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
     except sqlite3.Error:
         return 0
+
+
+def _reap(proc: subprocess.Popen) -> float | None:
+    """``None`` while ``proc`` runs; once it has ended, its CPU seconds, descendants it reaped included."""
+    if not hasattr(os, "wait4"):
+        return None if proc.poll() is None else math.nan
+    try:
+        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+    except ChildProcessError:  # already reaped (by stop()): no usage to tell
+        proc.poll()
+        return math.nan
+    if pid == 0:
+        return None
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _settle(path: Path) -> None:
@@ -147,23 +168,21 @@ class JobRunner:
                 self._children.add(proc)
                 if self._stopping:
                     proc.terminate()
-            try:
-                while proc.poll() is None:
-                    time.sleep(_POLL)
-                    if job.kind != "run":
-                        now = min(_stored_runs(store), job.units - 1)
-                        self._advance(now - done)
-                        done = max(done, now)
-            finally:
-                with self._lock:
-                    self._children.discard(proc)
+            while (cpu := _reap(proc)) is None:
+                time.sleep(_POLL)
+                if job.kind != "run":
+                    now = min(_stored_runs(store), job.units - 1)
+                    self._advance(now - done)
+                    done = max(done, now)
+            with self._lock:  # left in the set when interrupted, for stop() to end
+                self._children.discard(proc)
         self._advance(job.units - done)
         wall = time.perf_counter() - start
         if job.kind != "run":
             _settle(store)
         if proc.returncode == 0:
-            return JobResult(job, True, None, wall)
-        return JobResult(job, False, error_line(log.read_text(errors="replace"), proc.returncode), wall)
+            return JobResult(job, True, None, wall, cpu)
+        return JobResult(job, False, error_line(log.read_text(errors="replace"), proc.returncode), wall, cpu)
 
     def run_all(self, runs: Sequence[Job], campaigns: Sequence[Job]) -> list[JobResult]:
         """The closed loops ``jobs`` at a time, then the campaigns in turn; results in the given order.
@@ -195,8 +214,10 @@ class JobRunner:
             children = list(self._children)
         for proc in children:
             proc.terminate()
+        deadline = time.monotonic() + 5.0
         for proc in children:
             try:
-                proc.wait(timeout=5)
+                proc.wait(timeout=max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 proc.kill()
+                proc.wait()

@@ -17,7 +17,7 @@ import pytest
 from scenarios.cli import main
 from scenarios.config import data_dir
 from scenarios.report import check_report_out, describe, plan
-from scenarios.report_doc import demote, metric_rows, section_title, solver_line
+from scenarios.report_doc import Entry, demote, metric_rows, section_title, solver_line
 from scenarios.report_html import html_page, inline, markdown_to_html, slug
 from scenarios.report_jobs import error_line
 
@@ -82,7 +82,8 @@ def test_describe_finds_the_thesis_section_and_the_campaign():
     assert describe("ch7-projectile").controllers == ()  # a mission campaign of its own: chase mc
     assert e.quick_duration < e.duration
     assert describe("demo-pursuit").section == ""
-    assert describe("no-such-scenario").problem.startswith("unknown scenario")
+    assert describe("no-such-scenario") == Entry("no-such-scenario", "no-such-scenario", "", "")
+    assert describe("../elsewhere/mine.toml").name == "mine"
     assert section_title("7.6.2") == "Thesis 7.6.2: NMPC versus optimal control (Table 7.1)"
 
 
@@ -186,12 +187,14 @@ def test_sections_hold_the_tables(small_report):
     assert md.count("\n## ") == len(sections) and "![trajectories](runs/demo/trajectories.png)" in md
 
 
-def test_a_second_report_replaces_the_first(tmp_path):
-    out = tmp_path / "report"
+def test_a_second_report_replaces_the_first(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # relative file names are the caller's, though the jobs run in the report folder
     for name in ("first", "second"):
-        assert main(["report", "--quick", "--out", str(out), "--only", str(tmp_path / f"{name}.toml")]) == 1
-    names = [j["name"] for j in json.loads((out / "report.json").read_text())["jobs_run"]]
-    assert names == ["second"] and "### second" in (out / "report.md").read_text()
+        Path(f"{name}.toml").write_text(f'name = "{name}"\n')
+        assert main(["report", "--quick", "--out", "report", "--only", f"{name}.toml"]) == 1
+    jobs = json.loads(Path("report/report.json").read_text())["jobs_run"]
+    assert [j["name"] for j in jobs] == ["second"] and "### second" in Path("report/report.md").read_text()
+    assert jobs[0]["error"] == "chase: error: description: required key missing"
 
 
 @pytest.mark.slow
