@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import sqlite3
 import subprocess
 import sys
@@ -191,8 +192,10 @@ class JobRunner:
         """
         total = sum(j.units for j in (*runs, *campaigns))
         pool = ThreadPoolExecutor(max_workers=self.jobs)
+        # shutil falls back to 80 x 24 where a pseudo-terminal reports 0 x 0 (tqdm would draw nothing)
+        size = shutil.get_terminal_size()
         with tqdm(total=total, disable=not self.progress, unit="run", desc="chase report", file=sys.stderr,
-                  dynamic_ncols=True) as bar:
+                  ncols=size.columns, nrows=size.lines) as bar:
             self._bar = bar
             try:
                 futures = [pool.submit(self.run_one, job) for job in runs]
