@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import os
 import platform
 import sys
@@ -57,8 +56,6 @@ from .campaign_cli import run_engine
 from .campaign_spec import CampaignSpec
 from .config import load_scenario, scenario_names
 from .executors import run_tasks
-
-log = logging.getLogger(__name__)
 
 X0 = np.array([100.0, -50.0, 0.0, 0.0, 10.0, 0.0])  # canonical UAV start: p (m), v (m/s)
 NMPC_BACKENDS = ("ipopt", "fatrop", "sqpmethod:qrqp", "sqpmethod:hpipm", "sqpmethod:osqp", "osqp")
