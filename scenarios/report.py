@@ -190,7 +190,7 @@ def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = F
         wall = time.perf_counter() - clock
         command = " ".join(["chase report", *(["--quick"] if quick else []), f"--runs {runs}",
                                        f"--jobs {jobs}", *([f"--only {','.join(sources)}"] if sources else [])])
-        settings = {"command": command, "quick": quick, "runs": runs, "full_runs": FULL_RUNS, "jobs": jobs,
+        settings = {"command": command, "quick": quick, "runs": runs, "jobs": jobs,
                     "started": started.isoformat(timespec="seconds"), "wall_time": wall}
         markdown = render_markdown(tmp, entries, results, settings)
         (tmp / "report.md").write_text(markdown)

@@ -7,8 +7,8 @@ statistics and its figures, and its Monte Carlo campaign when it has one:
 the campaign's own tables (``table_5_1.md``, ``comparison.md``: Tables 5.1
 and 7.1 beside the thesis' numbers) and histograms. Then the solver
 statistics of every run, the deviations from the thesis (``docs/deviations.md``),
-the versions and the machine, and the run times with an estimate of the full
-report's. Every path in the document is relative to the report folder.
+the versions and the machine, and every job's wall and CPU time. Every path
+in the document is relative to the report folder.
 """
 from __future__ import annotations
 
@@ -302,33 +302,6 @@ def deviations() -> list[str]:
     return [demote(body.strip(), 1)]
 
 
-def estimate_full(entries: Sequence[Entry], results: Sequence[JobResult], root: Path, jobs: int,
-                  full_runs: int) -> float:
-    """Wall seconds a full report would take on ``jobs`` idle cores, from the CPU times of a quick one.
-
-    A closed loop's CPU time is scaled by its simulated time. A campaign's cost per run is its runs' mean
-    wall time (``timing.json``) times the share of a core each of its ``jobs`` workers got (the job's CPU
-    time over its wall time), scaled by simulated time and run count. The work is spread evenly over the
-    cores, so the estimate does not depend on what else loaded the machine; it is an upper one for
-    missions, which may end before their duration.
-    """
-    by_name = {e.name: e for e in entries}
-    cpu = 0.0
-    for r in results:
-        e = by_name[r.job.name]
-        scale = e.duration / e.quick_duration if e.quick_duration > 0 else 1.0
-        spent = r.cpu_time if math.isfinite(r.cpu_time) else r.wall_time
-        if r.job.kind == "run":
-            cpu += spent * scale
-            continue
-        timing = _read_json(root / r.job.out / "timing.json") or {}
-        walls = [v["wall_time"]["mean"] for v in timing.values() if v.get("wall_time", {}).get("mean")]
-        share = min(1.0, spent / (r.wall_time * jobs)) if r.wall_time > 0 else 1.0
-        per_run = share * sum(walls) / len(walls) if walls else spent / max(r.job.units, 1)
-        cpu += per_run * scale * full_runs * max(e.variants, 1)
-    return cpu / jobs
-
-
 def _outcome(result: JobResult | None) -> str:
     return "-" if result is None else "ok" if result.ok else "**failed**"
 
@@ -376,10 +349,4 @@ def render_markdown(root: Path, entries: Sequence[Entry], results: Sequence[JobR
     lines += ["", f"In all {spent / 60:.1f} CPU minutes in {settings['wall_time'] / 60:.1f} wall minutes on "
               f"{settings['jobs']} jobs (CPU time includes each job's worker processes; the wall time depends on "
               "what else the machine ran)."]
-    if settings["quick"]:
-        estimate = estimate_full(entries, results, root, settings["jobs"], settings["full_runs"])
-        lines += ["", f"Estimated wall time of the full report (`chase report`, {settings['full_runs']} runs per "
-                  f"variant) on {settings['jobs']} idle cores of this machine: {estimate / 60:.0f} min, from the CPU "
-                  "times above, each job scaled by its simulated time and run count (an upper estimate: missions "
-                  "may end before their duration)."]
     return "\n".join(lines) + "\n"
