@@ -19,9 +19,11 @@ once and warm started, against one of two aims decided by the team layer
   between the UAV's two predicted positions, ``p_a + 1.5 v dt`` for a UAV
   matching its speed, so centred on the current position (the tracker's
   target model) the UAV would trail the target by ``|v_g| dt / 2``. Its
-  height band is ``pursue_band`` above the target: with ``[team.altitude]``
-  the multi-target altitude problem flies it (one target), otherwise ``J_alt``
-  aims at its middle.
+  height band is ``pursue_band`` above the target, raised by ``pursue_glide``
+  times the horizontal distance to it (a glide slope: the pursuer comes down
+  as it closes, instead of crossing the cluster at the targets' height): with
+  ``[team.altitude]`` the multi-target altitude problem flies it (one
+  target), otherwise ``J_alt`` aims at its middle.
 
 Teammates enter as their broadcast plans of the previous update (the team
 layer predicts them to ``t + dt``). When the aim switches, the tracker
@@ -85,6 +87,7 @@ class CooperativePursuerParams:
     lambda_a: float = 1e4  # m^2, FPA term weight of (6.16)
     lambda_v: float = 1.0  # s^2, vertical-speed weight of (6.16)
     pursue_band: tuple[float, float] = (2.0, 6.0)  # m above a break-away target while intercepting it
+    pursue_glide: float = 0.0  # m/m, the band's rise per metre of horizontal distance to the target
     pursue_w1: float = 0.6  # weights while intercepting (w2 = 1 - w1 - w3)
     pursue_w3: float = 0.3
     backend: Literal["opti", "sampling"] = "opti"  # IPOPT, or the sampling reference on the same J_comb
@@ -97,6 +100,7 @@ class CooperativePursuerParams:
         self.tracker_params(1, 0, (0.05,), airframe)
         self.pursuit_params(1, 0, (0.05,), airframe)
         val.finite("spread_phase", self.spread_phase)
+        val.nonnegative("pursue_glide", self.pursue_glide)
         lo, _ = val.interval("pursue_band", self.pursue_band)
         if lo <= 0:
             raise ValueError(f"pursue_band: must lie above the target (0 < lo < hi), got {list(self.pursue_band)}")
@@ -200,7 +204,8 @@ class CooperativePursuer:
             aim_vel = np.array(obs.opponent_vel[target])
             aim = np.array(obs.opponent_pos[target]) + _LEAD * aim_vel * self.params.dt
             seen, centre = obs.opponent_pos[[target]], np.array(obs.opponent_pos[target])
-            lo, hi = self.params.pursue_band
+            rise = self.params.pursue_glide * float(np.linalg.norm(centre[:2] - p[:2]))
+            lo, hi = self.params.pursue_band[0] + rise, self.params.pursue_band[1] + rise
         else:
             cluster = self.team.cluster(obs)
             if cluster is None:
