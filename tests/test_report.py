@@ -17,9 +17,9 @@ import pytest
 from scenarios.cli import main
 from scenarios.config import data_dir
 from scenarios.report import check_report_out, describe, plan
-from scenarios.report_doc import Entry, demote, metric_rows, section_title, solver_line
+from scenarios.report_doc import Entry, campaign_block, demote, metric_rows, section_title, solver_line
 from scenarios.report_html import html_page, inline, markdown_to_html, slug
-from scenarios.report_jobs import error_line
+from scenarios.report_jobs import JobResult, error_line
 
 CAMPAIGN = """
 [campaign]
@@ -106,6 +106,15 @@ def test_metric_rows_put_each_uav_in_its_column():
                     ["target0.path_length", "m", 5.0, "", ""]]
     assert "2 failed" in solver_line({"solver_solves": 10, "solver_failures": 2, "fallbacks": 1,
                                       "fallback_safe_hold": 1, "solve_time_median": 0.002})
+
+
+def test_a_failed_thesis_campaign_still_shows_the_thesis_table(tmp_path):
+    entry = describe("ch5-adaptive")
+    _, (job,) = plan([entry], quick=True, runs=4, jobs=1)
+    lines = campaign_block(tmp_path, entry, JobResult(job, False, "chase: error: boom", 1.0, 0.5))
+    text = "\n".join(lines)
+    assert "**failed**" in text and "`chase: error: boom`" in text
+    assert "| original | 10.5 | 0.78 | 150 |" in text and "| adaptive | 8.9 | 0.92 | 175 |" in text
 
 
 def test_demote_headings():
