@@ -176,6 +176,9 @@ class SafetyFilter:
         pairs += [(i, k, "other") for i in range(N) for k in range(self.n_other)]
         pairs += [(i, k, "target") for i in range(N) for k in range(self.n_target)]
         self._pairs = pairs
+        self._pair_i = np.array([a for a, _, _ in pairs], dtype=int)
+        self._pair_j = np.array([b for _, b, _ in pairs], dtype=int)
+        self._pair_kind = np.array([("uav", "other", "target").index(k) for _, _, k in pairs], dtype=int)
         self.taus = p.dt * np.arange(1, p.steps + 1)
         self.n_sep = len(pairs) * p.steps
         self.n_box = N * d
@@ -243,27 +246,43 @@ class SafetyFilter:
         return values, np.array(lo), np.array(hi)
 
     def _separation(self, pos: np.ndarray, vel: np.ndarray, u_des: np.ndarray, obstacles: dict[str, tuple],
-                    target_mask: np.ndarray) -> tuple[list[float], np.ndarray]:
-        """Values of the separation rows in entry order, and their lower bounds (``-inf``: row off)."""
-        p = self.params
-        values, lower = [], []
-        for r in range(self.n_sep):
-            i, j, kind = self._pairs[r % len(self._pairs)]
-            tau = self.taus[r // len(self._pairs)]
-            half = 0.5 * tau**2
-            if kind == "uav":
-                dp, dv, du, d_min = pos[i] - pos[j], vel[i] - vel[j], u_des[i] - u_des[j], p.d_min_uav
-            else:
-                q, w, d_min = obstacles[kind]
-                dp, dv, du = pos[i] - q[j], vel[i] - w[j], u_des[i]
-            delta = dp + dv * tau + half * du
-            dist = float(np.linalg.norm(delta))
-            n = delta / dist if dist > _EPS else np.eye(self.dim)[0]
-            values += n.tolist() + ((-n).tolist() if kind == "uav" else []) + [1.0]
-            on = kind != "target" or target_mask[i, j]
-            lower.append((d_min - dist) / half + float(n @ du) if on else -np.inf)
-        values += [1.0] * self.n_sep
-        return values, np.array(lower)
+                    target_mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Values of the separation rows in entry order, and their lower bounds (``-inf``: row off).
+
+        Vectorised over pairs and check times; rows run check time by check time, pairs within.
+        """
+        p, d = self.params, self.dim
+        i, j, kind = self._pair_i, self._pair_j, self._pair_kind
+        uav = kind == 0
+        # Per pair: relative position, velocity and desired command, and the distance to keep.
+        q = np.zeros((len(i), d))
+        w = np.zeros((len(i), d))
+        d_min = np.full(len(i), p.d_min_uav)
+        for code, name in ((1, "other"), (2, "target")):
+            rows = kind == code
+            if rows.any():
+                q_all, w_all, dist_min = obstacles[name]
+                q[rows], w[rows], d_min[rows] = q_all[j[rows]], w_all[j[rows]], dist_min
+        q[uav], w[uav] = pos[j[uav]], vel[j[uav]]
+        du = u_des[i].copy()
+        du[uav] -= u_des[j[uav]]
+        dp, dv = pos[i] - q, vel[i] - w
+        tau = self.taus[:, None, None]
+        half = 0.5 * self.taus[:, None] ** 2
+        delta = dp[None] + dv[None] * tau + 0.5 * tau**2 * du[None]
+        dist = np.linalg.norm(delta, axis=2)
+        n = np.where(dist[..., None] > _EPS, delta / np.where(dist > _EPS, dist, 1.0)[..., None],
+                     np.eye(d)[0])
+        lower = (d_min[None] - dist) / half + np.einsum("spk,pk->sp", n, du)
+        on = np.ones(len(i), dtype=bool)
+        targets = kind == 2
+        on[targets] = target_mask[i[targets], j[targets]]
+        lower = np.where(on[None], lower, -np.inf)
+        entries = np.concatenate([n, -n, np.ones(dist.shape + (1,))], axis=2)
+        keep = np.ones(entries.shape[1:], dtype=bool)
+        keep[~uav, d:2 * d] = False  # an obstacle row has no second UAV
+        values = entries[:, keep].ravel() if entries.size else np.zeros(0)
+        return np.r_[values, np.ones(self.n_sep)], lower.ravel()
 
     # ------------------------------------------------------------------ solve
     def filter(self, uav_pos: ArrayLike, uav_vel: ArrayLike, u_des: ArrayLike,
@@ -305,7 +324,7 @@ class SafetyFilter:
             raise ValueError(f"target_mask: must have shape ({N}, {self.n_target}), got {mask.shape}")
         box_values, box_lo, box_hi = self._box(vel)
         sep_values, sep_lo = self._separation(pos, vel, ud, obstacles, mask)
-        values = np.array(box_values + sep_values)
+        values = np.r_[box_values, sep_values]
         rows = self._A.copy()
         rows.data = values[self._order]
         clipped = self._clip(ud, vel)
