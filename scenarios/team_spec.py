@@ -50,7 +50,7 @@ class SafetyFilterSpec:
     steps: int = 10  # separations checked at dt_ctrl, 2 dt_ctrl, ..., steps dt_ctrl
     d_min_uav: float = 6.0  # m, UAV-UAV separation
     d_min_target: float = 10.0  # m, UAV-target separation
-    penalty: float = 1e3  # m/s^2, exact penalty on a separation that cannot be restored in time
+    penalty: float = 1e2  # m/s^2, exact penalty on a separation that cannot be restored in time
 
     def __post_init__(self) -> None:
         self.params(1.0, FixedWingParams())

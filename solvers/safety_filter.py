@@ -82,9 +82,9 @@ class SafetyFilterParams:
     steps: int = 1  # separations checked at dt, 2 dt, ..., steps dt
     d_min_uav: float = 6.0  # m, UAV-UAV separation
     d_min_target: float = 10.0  # m, UAV-target separation
-    penalty: float = 1e3  # m/s^2, exact penalty rho on a violated separation row
+    penalty: float = 1e2  # m/s^2, exact penalty rho on a violated separation row (20 x the box)
     uav: FixedWingParams = field(default_factory=FixedWingParams)  # box and normal limits
-    eps: float = 1e-8  # OSQP absolute and relative tolerance
+    eps: float = 1e-6  # OSQP absolute and relative tolerance (the polished solution is exact)
     max_iter: int = 20000  # OSQP iterations
 
     def __post_init__(self) -> None:
@@ -219,7 +219,9 @@ class SafetyFilter:
         self._l = np.r_[np.full(self.n_box, -1.0), np.zeros(2 * self.n_sep)]
         self._u = np.r_[np.full(self.n_box, 1.0), np.full(2 * self.n_sep, np.inf)]
         self._solver = osqp.OSQP()
-        self._solver.setup(P, self._q, self._A, self._l, self._u, verbose=False, polishing=True,
+        # rho = 10 (OSQP's default 0.1) and the moderate penalty: a quarter of the ADMM iterations
+        # on the closed loops of chapter 6, with the same polished solutions.
+        self._solver.setup(P, self._q, self._A, self._l, self._u, verbose=False, polishing=True, rho=10.0,
                            eps_abs=p.eps, eps_rel=p.eps, max_iter=p.max_iter, warm_starting=True)
         self._previous: tuple[np.ndarray, np.ndarray] | None = None
 
