@@ -22,6 +22,7 @@ import threading
 import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -89,7 +90,7 @@ def _stored_runs(path: Path) -> int:
     if not path.exists():
         return 0
     try:
-        with sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=0.2) as db:
+        with closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=0.2)) as db:
             return int(db.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
     except sqlite3.Error:
         return 0
@@ -114,9 +115,8 @@ def _settle(path: Path) -> None:
     """Checkpoint a finished campaign's store, so no ``-wal``/``-shm`` file outlives our read-only looks at it."""
     if path.exists():
         try:
-            with sqlite3.connect(path, timeout=5.0) as db:
+            with closing(sqlite3.connect(path, timeout=5.0)) as db:
                 db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
-            db.close()
         except sqlite3.Error:
             pass
 

@@ -166,6 +166,7 @@ def test_small_report_completes_with_the_failure_reported(small_report):
                                                     ("compare", "mission"): True}
     assert jobs["run", "broken"]["error"] == "chase: error: uav.r_min: must be > 0, got -3.0"
     assert not list(out.parent.glob(".out.*"))  # the temporary folder was renamed
+    assert not list(out.glob("campaigns/*/runs.sqlite-*"))  # our looks at the stores left no WAL behind
 
 
 def test_every_image_exists_and_every_section_has_content(small_report):
