@@ -5,10 +5,11 @@ held acceleration, so it is at least as accurate as any controller's
 prediction; the rigid-body quadrotor target sub-steps its attitude cascade
 and RK4 inside, :mod:`scenarios.quadrotor_plant`), decisions are made every
 ``dt_ctrl`` (an integer multiple of ``dt_sim``), and each controller predicts
-with its own interval inside its problem. At a control update every agent decides on the same snapshot:
-the sensor turns the targets' true states into the pursuers' estimates, each
-pursuer's receding-horizon driver returns a command, each active target's
-behaviour another; the commands are held until the next update.
+with its own interval inside its problem. At a control update every agent
+decides on the same snapshot: the sensor turns the targets' true states into
+the pursuers' estimates, each pursuer's receding-horizon driver returns a
+command, each active target's behaviour another; the commands are held until
+the next update.
 
 Sample ``k`` is time ``t_k = k dt_sim``. ``uav_acc[k]`` is the acceleration
 applied on ``[t_k, t_{k+1})``, so the last row is NaN (no step follows it);
