@@ -17,9 +17,9 @@ import pytest
 from scenarios.cli import main
 from scenarios.config import data_dir
 from scenarios.report import check_report_out, describe, plan
-from scenarios.report_doc import Entry, demote, metric_rows, section_title, solver_line
+from scenarios.report_doc import Entry, campaign_block, demote, metric_rows, section_title, solver_line
 from scenarios.report_html import html_page, inline, markdown_to_html, slug
-from scenarios.report_jobs import error_line
+from scenarios.report_jobs import JobResult, error_line
 
 CAMPAIGN = """
 [campaign]
@@ -108,6 +108,15 @@ def test_metric_rows_put_each_uav_in_its_column():
                                       "fallback_safe_hold": 1, "solve_time_median": 0.002})
 
 
+def test_a_failed_thesis_campaign_still_shows_the_thesis_table(tmp_path):
+    entry = describe("ch5-adaptive")
+    _, (job,) = plan([entry], quick=True, runs=4, jobs=1)
+    lines = campaign_block(tmp_path, entry, JobResult(job, False, "chase: error: boom", 1.0, 0.5))
+    text = "\n".join(lines)
+    assert "**failed**" in text and "`chase: error: boom`" in text
+    assert "| original | 10.5 | 0.78 | 150 |" in text and "| adaptive | 8.9 | 0.92 | 175 |" in text
+
+
 def test_demote_headings():
     assert demote("# A\ntext #1\n## B", 2) == "### A\ntext #1\n#### B"
 
@@ -157,6 +166,7 @@ def test_small_report_completes_with_the_failure_reported(small_report):
                                                     ("compare", "mission"): True}
     assert jobs["run", "broken"]["error"] == "chase: error: uav.r_min: must be > 0, got -3.0"
     assert not list(out.parent.glob(".out.*"))  # the temporary folder was renamed
+    assert not list(out.glob("campaigns/*/runs.sqlite-*"))  # our looks at the stores left no WAL behind
 
 
 def test_every_image_exists_and_every_section_has_content(small_report):
