@@ -12,7 +12,7 @@ Runs, in this order and in this process:
 - the min-max tracker (Opti with IPOPT and with sqpmethod/qrqp, and the
   sampling reference) and the evader maximiser (Opti) on a short closed loop
   of the planar problem;
-- one cooperative update of three UAVs (three solves), repeated;
+- one cooperative update of three UAVs (three solves) and of one UAV alone, repeated;
 - the ``ch5-evasive`` closed loop (600 steps) and one ``ch7-countermeasure``
   mission, where those scenarios exist;
 - Monte Carlo throughput of a small campaign of ``demo-pursuit`` with 1 and 2 workers.
@@ -211,14 +211,19 @@ def bench_stage_problems(quick: bool) -> list[Row]:
     return rows + [_planar_loop("evader opti", "evader", build_evader(solver="opti"), n_ev)[0]]
 
 
-def bench_cooperative(updates: int, h: float = 0.5) -> Row:
-    """Three cooperative UAVs (thesis 6.6.1) around a moving target; one row entry per team update."""
-    trackers = [CooperativeTracker(CooperativeParams(index=i)) for i in range(3)]
-    pos = np.array([[300.0, 0.0, 200.0], [310.0, 20.0, 205.0], [290.0, -20.0, 195.0]])
-    vel = np.tile([-15.0, 0.0, 0.0], (3, 1))
+def bench_cooperative(updates: int, n_uav: int = 3, h: float = 0.5) -> Row:
+    """``n_uav`` (1 to 3) cooperative UAVs (thesis 6.6.1) around a moving target; one row entry per team update.
+
+    With one UAV the same problem has no teammates: the reference for the cost of one member's update.
+    """
+    focal = (0.05, 0.06, 0.07)[:n_uav]
+    trackers = [CooperativeTracker(CooperativeParams(n_uav=n_uav, index=i, focal_lengths=focal))
+                for i in range(n_uav)]
+    pos = np.array([[300.0, 0.0, 200.0], [310.0, 20.0, 205.0], [290.0, -20.0, 195.0]])[:n_uav]
+    vel = np.tile([-15.0, 0.0, 0.0], (n_uav, 1))
     g, vg = np.zeros(3), np.array([3.0, 1.0, 0.0])
     broadcast = pos + vel * trackers[0].params.dt
-    row = Row("cooperative update (3 UAVs)", "cooperative")
+    row = Row(f"cooperative update ({n_uav} UAV{'s' if n_uav > 1 else ''})", "cooperative")
     for _ in range(updates):
         start, cpu = time.perf_counter(), time.thread_time()
         sols = [t.solve(pos[i], vel[i], g, vg, np.delete(broadcast, i, axis=0)) for i, t in enumerate(trackers)]
@@ -303,6 +308,10 @@ def checks(rows: list[dict[str, Any]]) -> dict[str, Any]:
         wall = by.get(name, {}).get("wall")
         out[f"{name}_wall_s"] = wall
         out[f"{name}_ok"] = None if wall is None else wall <= limit
+    # thesis 6: one control update of three UAVs at most three single-UAV updates (CPU time, load-insensitive)
+    coop3, coop1 = by["cooperative update (3 UAVs)"], by["cooperative update (1 UAV)"]
+    out["coop_ratio"] = coop3["cpu_median_ms"] / coop1["cpu_median_ms"]
+    out["coop_ratio_ok"] = out["coop_ratio"] <= 3.0
     one, two = by["monte carlo 1 worker"], by["monte carlo 2 workers"]
     out["mc_speedup"] = two["rate"] / one["rate"]
     out["mc_speedup_ok"] = out["mc_speedup"] >= 1.7
@@ -315,7 +324,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     before = machine()["load_avg"]
     rows = bench_canonical(_STEPS["canonical"][q])
     rows += bench_stage_problems(quick)
-    rows.append(bench_cooperative(_STEPS["cooperative"][q]))
+    rows += [bench_cooperative(_STEPS["cooperative"][q], n) for n in (3, 1)]
     rows.append(bench_scenario("ch5-evasive", "scenario", quick))
     rows.append(bench_scenario("ch7-countermeasure", "scenario", quick))
     rows += [bench_campaign(_STEPS["mc_runs"][q], w) for w in (1, 2)]
