@@ -11,6 +11,8 @@ import json
 import math
 import shutil
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -25,14 +27,40 @@ from .toml_writer import dumps
 RUN_FILES = ("metrics.json", "log.npz", "scenario.toml")
 
 
-def check_out(out: Path) -> None:
-    """Refuse an output folder that exists and is not a previous run (``ValueError``)."""
+def check_out(out: Path, files: tuple[str, ...] = RUN_FILES, what: str = "a chase run") -> None:
+    """Refuse an output folder that exists and is neither empty nor holds ``files`` (``ValueError``).
+
+    ``what`` names the kind of folder ``files`` make, for the message.
+    """
     if out.exists():
         if not out.is_dir():
             raise ValueError(f"--out {out}: exists and is not a folder")
         names = {p.name for p in out.iterdir()}
-        if names and not set(RUN_FILES) <= names:
-            raise ValueError(f"--out {out}: exists and does not hold a chase run; choose another folder")
+        if names and not set(files) <= names:
+            raise ValueError(f"--out {out}: exists and does not hold {what}; choose another folder")
+
+
+@contextmanager
+def staged_folder(out: Path) -> Iterator[Path]:
+    """A hidden temporary sibling of ``out`` to write into, renamed to ``out`` when the block ends.
+
+    An existing ``out`` is replaced only after the new folder is complete; on any exception (an
+    interrupt included) the temporary folder is removed and ``out`` is left as it was.
+    """
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    try:
+        yield tmp
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
+            out.rename(old / out.name)
+            tmp.rename(out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
 
 
 def json_ready(metrics: dict[str, Any]) -> dict[str, Any]:
@@ -44,23 +72,11 @@ def write_run(out: Path, scenario: Scenario, result: ClosedLoopResult, metrics: 
     """Write metrics, log, resolved scenario and plots into ``out``; returns the files written."""
     out = Path(out)
     check_out(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
-    try:
+    with staged_folder(out) as tmp:
         (tmp / "metrics.json").write_text(json.dumps(json_ready(metrics), indent=2, allow_nan=False) + "\n")
         np.savez_compressed(tmp / "log.npz", **result.arrays())
         header = f"Resolved configuration of a chase run of {scenario.name!r}; `chase run` accepts this file."
         (tmp / "scenario.toml").write_text(dumps(scenario_table(scenario), header=header))
         save_plots(result, tmp, scenario.name, scenario.metrics)
         extra_plots(scenario, result, tmp)
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
-            out.rename(old / out.name)
-            tmp.rename(out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return sorted(out.iterdir())

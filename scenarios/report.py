@@ -28,9 +28,7 @@ import json
 import math
 import os
 import re
-import shutil
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +38,7 @@ from .campaign_cli import read_scenario_file
 from .campaign_spec import CampaignSpec
 from .ch7_compare import CONTROLLERS
 from .config import scenario_names
+from .output import check_out, staged_folder
 from .report_doc import Entry, render_markdown
 from .report_html import html_page
 from .report_jobs import Job, JobResult, JobRunner
@@ -105,22 +104,7 @@ def plan(entries: list[Entry], *, quick: bool, runs: int, jobs: int) -> tuple[li
 
 def check_report_out(out: Path) -> None:
     """Refuse an output folder that exists and is neither empty nor a previous report (``ValueError``)."""
-    if out.exists():
-        if not out.is_dir():
-            raise ValueError(f"--out {out}: exists and is not a folder")
-        names = {p.name for p in out.iterdir()}
-        if names and not set(REPORT_FILES) <= names:
-            raise ValueError(f"--out {out}: exists and does not hold a chase report; choose another folder")
-
-
-def _replace(tmp: Path, out: Path) -> None:
-    if out.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
-        out.rename(old / out.name)
-        tmp.rename(out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        tmp.rename(out)
+    check_out(out, REPORT_FILES, "a chase report")
 
 
 def _job_json(result: JobResult) -> dict[str, Any]:
@@ -180,11 +164,9 @@ def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = F
     chosen = sources if sources is not None else [n for n, _ in scenario_names()]
     entries = [describe(str(Path(s).resolve()) if is_file(s) else s) for s in chosen]
     run_jobs, campaign_jobs = plan(entries, quick=quick, runs=runs, jobs=jobs)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
     started = datetime.datetime.now().astimezone()
     clock = time.perf_counter()
-    try:
+    with staged_folder(out) as tmp:
         runner = JobRunner(tmp, jobs, sys.stderr.isatty() if progress is None else progress)
         results = runner.run_all(run_jobs, campaign_jobs)
         wall = time.perf_counter() - clock
@@ -197,10 +179,6 @@ def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = F
         (tmp / "index.html").write_text(html_page("chase reproduction report", markdown))
         (tmp / "report.json").write_text(json.dumps({**settings, "jobs_run": [_job_json(r) for r in results]},
                                                     indent=2, allow_nan=False) + "\n")
-        _replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return Report(out, results, wall)
 
 
