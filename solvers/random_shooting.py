@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 from models._validate import in_range, nonnegative, positive, vector
 from models.discretise import zoh_matrices
 from ocp.solution import Solution
-from ocp.tracking import TrackingProblem, TrackingWeights, target_trajectory
+from ocp.tracking import TrackingProblem, TrackingWeights, target_trajectory, weights_array
 
 log = logging.getLogger(__name__)
 
@@ -187,7 +187,7 @@ class RandomShooting:
         p = self.params
         x0 = vector("x0", x0, 6)
         R = target_trajectory(target, p.N, p.dt)
-        w = self._weights(weights)
+        w = weights_array(weights, p.weights)
         lo = vector("u_min", p.u_min if u_min is None else u_min, 3)
         hi = vector("u_max", p.u_max if u_max is None else u_max, 3)
         if np.any(lo > hi):
@@ -224,13 +224,6 @@ class RandomShooting:
         return Solution(u=best_U[0].copy(), cost=float(J[0]), success=success, status=status, iterations=iterations,
                         solve_time=time.perf_counter() - start, U=best_U.copy(), X=X[0].copy(),
                         extra={"speed_excess": float(excess[0]), "samples": iterations * p.n_samples})
-
-    def _weights(self, weights: TrackingWeights | ArrayLike | None) -> np.ndarray:
-        if weights is None:
-            return self.params.weights.as_array()
-        if isinstance(weights, TrackingWeights):
-            return weights.as_array()
-        return TrackingWeights(*vector("weights", weights, 3)).as_array()
 
 
 def solve_random_shooting(x0: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike, rng: np.random.Generator,
