@@ -56,6 +56,7 @@ from .campaign_cli import run_engine
 from .campaign_spec import CampaignSpec
 from .config import load_scenario, scenario_names
 from .executors import run_tasks
+from .report_machine import cpu_model
 
 X0 = np.array([100.0, -50.0, 0.0, 0.0, 10.0, 0.0])  # canonical UAV start: p (m), v (m/s)
 NMPC_BACKENDS = ("ipopt", "fatrop", "sqpmethod:qrqp", "sqpmethod:hpipm", "sqpmethod:osqp", "osqp")
@@ -274,15 +275,9 @@ def bench_campaign(runs: int, workers: int) -> Row:
 
 # -- the whole benchmark ---------------------------------------------------------------------------
 def machine() -> dict[str, Any]:
-    """nproc, CPU model, load, Python and CasADi versions."""
-    cpu = platform.processor()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            cpu = next((line.split(":", 1)[1].strip() for line in fh if line.startswith("model name")), cpu)
-    except OSError:
-        pass
+    """nproc, CPU model (as the report finds it), load, Python and CasADi versions."""
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
-    return {"nproc": os.cpu_count(), "cpu": cpu, "load_avg": [round(x, 2) for x in load],
+    return {"nproc": os.cpu_count(), "cpu": cpu_model(), "load_avg": [round(x, 2) for x in load],
             "python": platform.python_version(), "casadi": ca.__version__, "numpy": np.__version__}
 
 
