@@ -192,6 +192,7 @@ def test_breakaway_the_others_keep_the_cluster_in_view(breakaway):
 @pytest.mark.parametrize("override, words", [
     ("uav.controller.w1=0.6", "w1 + w2 + w3 must equal 1"),
     ("team.safety_filter.d_min_uav=-6.0", "team.safety_filter.d_min_uav: must be > 0"),
+    ("uav.controller.d_min_uav=-6.0", "uav[0].controller.d_min_uav: must be > 0"),
     ("team.focal_lengths=[0.05, 0.06]", "team.focal_lengths: must have one entry per UAV (3), got 2"),
 ])
 def test_invalid_cooperative_inputs_exit_2_with_one_line(override, words, tmp_path, capsys):

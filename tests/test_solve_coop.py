@@ -59,6 +59,7 @@ def test_a_lone_uav_needs_no_teammates(tmp_path, capsys):
 @pytest.mark.parametrize("change, words", [
     ({"params": {"w1": 0.7}}, "params.w1: w1 + w2 + w3 must equal 1"),
     ({"params": {"d_min_uav": -6.0}}, "params.d_min_uav: must be > 0"),
+    ({"params": {"d_min_target": -10.0}}, "params.d_min_target: must be > 0"),
     ({"params": {"index": 3}}, "params.index: must be an integer in [0, 2]"),
     ({"params": {"gain": 1.0}}, "params.gain: unknown key"),
     ({"uav": {"pos": [0.0, 0.0], "vel": [1.0, 0.0, 0.0]}}, "uav.pos: must be an array of 3 entries"),
