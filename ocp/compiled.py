@@ -18,12 +18,14 @@ import logging
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .backend import Backend, as_backend, equality_rows, solver_options
+from .codegen import compiled_library, library_nlpsol
 
 log = logging.getLogger(__name__)
 
@@ -112,11 +114,22 @@ class CompiledOpti:
         Expressions in variables and parameters to return after each solve.
     backend : Backend or str
         NLP backend (:mod:`ocp.backend`).
+    codegen : bool
+        Evaluate the NLP from C code compiled once per machine and structure
+        (:mod:`ocp.codegen`); ipopt and sqpmethod only.
+    cache : path, optional
+        Folder of the compiled libraries; :func:`ocp.codegen.cache_dir` if omitted.
     """
 
     def __init__(self, opti: ca.Opti, parameters: Sequence[ca.MX], decision: Sequence[ca.MX],
-                 outputs: Sequence[ca.MX], backend: Backend | str = "ipopt") -> None:
+                 outputs: Sequence[ca.MX], backend: Backend | str = "ipopt", *, codegen: bool = False,
+                 cache: str | Path | None = None) -> None:
         self.backend = as_backend(backend)
+        if codegen and self.backend.name == "fatrop":
+            raise ValueError("codegen: fatrop detects its stage structure on the symbolic problem; "
+                             "use ipopt or sqpmethod")
+        self.codegen, self._cache = codegen, None if cache is None else Path(cache)
+        self.library: Path | None = None
         self.parameters, self.decision = list(parameters), list(decision)
         x, p = opti.x, opti.p
         self._p_perm = _permutation(self.parameters, p, "parameters")
@@ -136,7 +149,11 @@ class CompiledOpti:
         key = warm_start and self.backend.name in ("ipopt", "fatrop")
         if key not in self._solvers:
             name, opts = solver_options(self.backend, self._equality, warm_start=key)
-            self._solvers[key] = ca.nlpsol(f"compiled_{name}", name, self._nlp, opts)
+            if self.codegen:
+                self.library, _ = compiled_library(self._nlp, name, opts, self._cache)
+                self._solvers[key] = library_nlpsol(f"compiled_{name}", name, self.library, opts)
+            else:
+                self._solvers[key] = ca.nlpsol(f"compiled_{name}", name, self._nlp, opts)
         return self._solvers[key]
 
     def pack(self, values: Sequence[ArrayLike]) -> np.ndarray:

@@ -65,12 +65,17 @@ class NMPCParams(TrackingProblem):
         tolerances are absolute, so shrinking the objective loosens them
         (measured on the canonical loop: cold IPOPT then off by 2e-3 in ``u``,
         qrqp stopping 1.3 % above the optimum).
+    codegen : bool
+        Evaluate the NLP from C code compiled once per machine and problem
+        structure (:mod:`ocp.codegen`, cache in ``$CHASE_CACHE_DIR`` or
+        ``~/.cache/chase``); ipopt and sqpmethod backends only.
     """
 
     soft_terminal: bool = False
     terminal_penalty: float = 1e3
     backend: Backend | str = "ipopt"
     scale_objective: bool | None = None
+    codegen: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -80,6 +85,10 @@ class NMPCParams(TrackingProblem):
         object.__setattr__(self, "backend", as_backend(self.backend))
         if self.scale_objective is not None and not isinstance(self.scale_objective, bool):
             raise ValueError(f"scale_objective: must be true, false or None, got {self.scale_objective!r}")
+        if not isinstance(self.codegen, bool):
+            raise ValueError(f"codegen: must be true or false, got {self.codegen!r}")
+        if self.codegen and self.backend.name not in ("ipopt", "sqpmethod"):
+            raise ValueError(f"codegen: needs backend ipopt or sqpmethod, got {self.backend.name!r}")
 
 
 class NMPC:
@@ -142,7 +151,7 @@ class NMPC:
         opti.minimize(self._scale * objective)
         parameters = [self._x0, self._R, self._w, self._umin, self._umax, self._vmax, self._scale]
         outputs = [Umat, Xmat, J] + ([S] if S is not None else [])
-        self._compiled = CompiledOpti(opti, parameters, decision, outputs, p.backend)
+        self._compiled = CompiledOpti(opti, parameters, decision, outputs, p.backend, codegen=p.codegen)
         self._shift_g = self._dual_shift(rows)
         self._scaled = p.backend.name == "fatrop" if p.scale_objective is None else p.scale_objective
         self._previous: tuple[Raw, float] | None = None

@@ -1,11 +1,14 @@
 """CompiledOpti: same answer as Opti, warm starts pay off, failures never raise."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 import pytest
 
 from ocp.backend import Backend, as_backend, configure, solver_options
+from ocp.codegen import cache_dir, compiled_library, structure_key
 from ocp.compiled import CompiledOpti
 
 
@@ -156,3 +159,50 @@ def test_extra_options_merged_last():
     name, opts = solver_options(Backend(options={"ipopt.max_iter": 7, "ipopt.mu_init": 1e-3}))
     assert name == "ipopt" and opts["ipopt.max_iter"] == 7 and opts["ipopt.mu_init"] == 1e-3
     assert opts["ipopt.print_level"] == 0 and opts["ipopt.sb"] == "yes" and opts["print_time"] is False
+
+
+# -- C code generation with the compiled-library cache (ocp.codegen) --------------------------------
+@pytest.mark.parametrize("backend", ["ipopt", "sqpmethod:qrqp"])
+def test_codegen_matches_uncompiled_and_second_build_hits_cache(tmp_path, backend):
+    values = [np.linspace(-0.5, 0.5, 6), 1.5]
+    opti, (target, radius), (x, y) = _rosenbrock_chain()
+    plain = CompiledOpti(opti, [target, radius], [x, y], [x], backend).solve(values)
+    compiled = CompiledOpti(opti, [target, radius], [x, y], [x], backend, codegen=True, cache=tmp_path)
+    raw = compiled.solve(values)
+    assert plain.success and raw.success
+    np.testing.assert_allclose(raw.x, plain.x, atol=1e-8)
+    np.testing.assert_allclose(raw.cost, plain.cost, rtol=1e-10)
+    assert compiled.library.parent == tmp_path and list(tmp_path.glob("*.so")) == [compiled.library]
+    built = compiled.library.stat().st_mtime_ns
+
+    # the same structure declared again (new Opti, new symbol names): same library, not recompiled
+    opti2, (target2, radius2), (x2, y2) = _rosenbrock_chain()
+    again = CompiledOpti(opti2, [target2, radius2], [x2, y2], [x2], backend, codegen=True, cache=tmp_path)
+    assert again.library == compiled.library and again.library.stat().st_mtime_ns == built
+    np.testing.assert_allclose(again.solve(values).x, plain.x, atol=1e-8)
+    nlp = {"x": opti2.x, "p": opti2.p, "f": opti2.f, "g": opti2.g}
+    name, opts = solver_options(backend)
+    assert compiled_library(nlp, name, opts, tmp_path) == (compiled.library, False)
+
+
+def test_codegen_key_follows_structure():
+    opti, *_ = _rosenbrock_chain(6)
+    other, *_ = _rosenbrock_chain(5)
+    nlp = lambda o: {"x": o.x, "p": o.p, "f": o.f, "g": o.g}  # noqa: E731
+    name, opts = solver_options("ipopt")
+    key = structure_key(nlp(opti), name, opts)
+    assert key == structure_key(nlp(_rosenbrock_chain(6)[0]), name, opts)
+    assert key != structure_key(nlp(other), name, opts)
+    assert key != structure_key(nlp(opti), *solver_options("sqpmethod"))
+    # IPOPT's own options (cold versus warm start) do not change the generated functions
+    assert key == structure_key(nlp(opti), *solver_options("ipopt", warm_start=True))
+
+
+def test_codegen_cache_folder_and_fatrop_rejected(monkeypatch, tmp_path):
+    monkeypatch.setenv("CHASE_CACHE_DIR", str(tmp_path / "c"))
+    assert cache_dir() == tmp_path / "c"
+    monkeypatch.delenv("CHASE_CACHE_DIR")
+    assert cache_dir() == Path.home() / ".cache" / "chase"
+    opti, (target, radius), (x, y) = _rosenbrock_chain()
+    with pytest.raises(ValueError, match="codegen"):
+        CompiledOpti(opti, [target, radius], [x, y], [x], "fatrop", codegen=True, cache=tmp_path)

@@ -201,6 +201,9 @@ def test_adaptive_weights():
     ({"terminal_penalty": 0.0}, "terminal_penalty"),
     ({"soft_terminal": "yes"}, "soft_terminal"),
     ({"backend": "snopt"}, "backend.name"),
+    ({"codegen": 1}, "codegen"),
+    ({"backend": "fatrop", "codegen": True}, "codegen"),
+    ({"backend": "osqp", "codegen": True}, "codegen"),
 ])
 def test_bad_parameters_rejected(kwargs, match):
     with pytest.raises(ValueError, match=match) as err:
@@ -230,3 +233,17 @@ def test_solver_failure_returns_unsuccessful_solution(backend):
     assert sol.iterations <= 2  # fatrop counts its first step at the initial point
     again = mpc.solve(X0, circle_target(0.0))  # after a failure the next solve starts cold
     assert not again.success and np.all(np.isfinite(again.u))
+
+
+def test_codegen_receding_horizon_matches_uncompiled(monkeypatch, tmp_path):
+    """The NMPC evaluated from compiled C gives the same warm-started plans (cache in a tmp folder)."""
+    monkeypatch.setenv("CHASE_CACHE_DIR", str(tmp_path))
+    plain, compiled = NMPC(NMPCParams(N=8)), NMPC(NMPCParams(N=8, codegen=True))
+    assert len(list(tmp_path.glob("*.so"))) == 1
+    F, G = zoh_matrices(3, 0.1)
+    x = X0.copy()
+    for k in range(4):
+        a, b = plain.solve(x, circle_target(0.1 * k)), compiled.solve(x, circle_target(0.1 * k))
+        assert a.success and b.success
+        np.testing.assert_allclose(b.U, a.U, atol=1e-8)
+        x = F @ x + G @ a.u
