@@ -157,8 +157,10 @@ def bench_canonical(steps: int) -> list[Row]:
     naive = NaiveNMPC(params)
     rows = [canonical_loop("naive (Opti rebuilt)", naive.solve, steps, params)[0]]
     reference = None
-    for backend in NMPC_BACKENDS:
-        mpc = make_nmpc(NMPCParams(backend=backend))
+    # the codegen row pays its compile once per machine, here at build time, outside the timed loop
+    variants = [(b, NMPCParams(backend=b)) for b in NMPC_BACKENDS] + [("ipopt (codegen)", NMPCParams(codegen=True))]
+    for backend, variant in variants:
+        mpc = make_nmpc(variant)
 
         def solve(x: np.ndarray, target: tuple, mpc=mpc) -> tuple[np.ndarray, bool]:
             sol = mpc.solve(x, target)

@@ -20,7 +20,9 @@ ROW_KEYS = {"name", "group", "steps", "median_ms", "p90_ms", "max_ms", "cpu_medi
 @pytest.fixture(scope="module")
 def quick_bench(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "bench.json"
-    assert main(["bench", "--quick", "--out", str(out)]) == 0
+    with pytest.MonkeyPatch.context() as mp:  # the codegen row compiles into a fresh cache, not ~/.cache
+        mp.setenv("CHASE_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
+        assert main(["bench", "--quick", "--out", str(out)]) == 0
     return json.loads(out.read_text())
 
 
@@ -29,7 +31,8 @@ def test_quick_bench_writes_the_table(quick_bench, capsys):
     assert result["quick"] is True
     assert {"nproc", "cpu", "python", "casadi", "load_avg", "load_avg_start"} <= set(result["machine"])
     rows = {r["name"]: r for r in result["rows"]}
-    expected = {"naive (Opti rebuilt)", *(f"nmpc {b}" for b in NMPC_BACKENDS), "tracker opti ipopt",
+    expected = {"naive (Opti rebuilt)", *(f"nmpc {b}" for b in NMPC_BACKENDS), "nmpc ipopt (codegen)",
+                "tracker opti ipopt",
                 "tracker opti sqpmethod:qrqp", "tracker sampling",
                 "evader opti", "cooperative update (3 UAVs)", "ch5-evasive", "ch7-countermeasure",
                 "monte carlo 1 worker", "monte carlo 2 workers"}
@@ -50,7 +53,7 @@ def test_quick_bench_writes_the_table(quick_bench, capsys):
 # curvature in u is ~1e-6: a converged fatrop solve may be 1e-3 off in u, and it fails once in the
 # quick loop; tighter tolerances make it fail from the first step (known gap of the performance issue).
 @pytest.mark.parametrize("backend", [pytest.param(b, marks=pytest.mark.xfail(strict=False, reason="fatrop accuracy"))
-                                     if b == "fatrop" else b for b in NMPC_BACKENDS])
+                                     if b == "fatrop" else b for b in (*NMPC_BACKENDS, "ipopt (codegen)")])
 def test_quick_bench_backends_agree_with_ipopt(quick_bench, backend):
     rows = {r["name"]: r for r in quick_bench["rows"]}
     row, ipopt = rows[f"nmpc {backend}"], rows["nmpc ipopt"]
