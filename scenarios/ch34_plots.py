@@ -26,7 +26,7 @@ from ocp.altitude_laws import ImageSizeParams
 
 from .ch34_metrics import IMAGE_TOLERANCE, manoeuvre, nearest_target, opponent_track
 from .engine import ClosedLoopResult
-from .plots import TARGET_COLOURS, UAV_COLOURS, _colour, _save
+from .plots import TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure
 
 
 def _law(scenario: Any, i: int) -> Any:
@@ -45,7 +45,7 @@ def plot_manoeuvre(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
     for i, name in enumerate(result.uav_names):
         p = scenario.uav[i].params
         m = manoeuvre(result.uav_vel[:-1, i], result.uav_acc[:-1, i], p.g)
-        colour = _colour(UAV_COLOURS, i)
+        colour = palette_colour(UAV_COLOURS, i)
         ax_bank.plot(t, np.degrees(m["bank"]), color=colour, lw=1.1, drawstyle="steps-post", label=name)
         ax_rate.plot(t, np.degrees(m["turn_rate"]), color=colour, lw=1.1, drawstyle="steps-post", label=name)
         if p.bank_max is not None:
@@ -63,7 +63,7 @@ def plot_manoeuvre(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
         ax.grid(alpha=0.3)
     ax_bank.legend(fontsize=8, frameon=False, ncols=2, loc="upper left")
     fig.suptitle(f"{scenario.name}: bank angle atan(a_n/g) and turn rate a_n/|v_xy|")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_engagements(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
@@ -75,13 +75,13 @@ def plot_engagements(scenario: Any, result: ClosedLoopResult, path: Path) -> Pat
         ax = fig.add_subplot(1, nu, i + 1, projection="3d")
         j = int(final[i]) if final[i] >= 0 else 0
         p, q = result.uav_pos[:, i], result.target_pos[:, j]
-        for track, colour, label in ((p, _colour(UAV_COLOURS, i), name),
-                                     (q, _colour(TARGET_COLOURS, j), result.target_names[j])):
+        for track, colour, label in ((p, palette_colour(UAV_COLOURS, i), name),
+                                     (q, palette_colour(TARGET_COLOURS, j), result.target_names[j])):
             ax.plot(*track.T, color=colour, lw=1.5, label=label)
             ax.scatter(*track[0], color=colour, marker="o", s=30, depthshade=False)
             ax.scatter(*track[-1], color=colour, marker="s", s=30, depthshade=False)
         z_floor = float(min(p[:, 2].min(), q[:, 2].min()))
-        ax.plot(p[:, 0], p[:, 1], np.full(len(p), z_floor), color=_colour(UAV_COLOURS, i), lw=0.7, ls=":")
+        ax.plot(p[:, 0], p[:, 1], np.full(len(p), z_floor), color=palette_colour(UAV_COLOURS, i), lw=0.7, ls=":")
         both = np.vstack([p, q])
         span = np.ptp(both, axis=0)
         horizontal = max(span[0], span[1], 1.0)
@@ -94,7 +94,7 @@ def plot_engagements(scenario: Any, result: ClosedLoopResult, path: Path) -> Pat
         ax.set_title(f"{name} vs {result.target_names[j]}", fontsize=10)
         ax.legend(loc="upper left", fontsize=8, frameon=False)
     fig.suptitle(f"{scenario.name}: engagements (circle start, square end)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_altitude(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
@@ -113,7 +113,7 @@ def plot_altitude(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
         alt = _law(scenario, i)
         if alt is None:
             continue
-        style = {"color": _colour(UAV_COLOURS, i), "lw": 1.1, "zorder": 3 + nu - i}
+        style = {"color": palette_colour(UAV_COLOURS, i), "lw": 1.1, "zorder": 3 + nu - i}
         v = result.uav_vel[:, i]
         label = name if name == alt.law else f"{name} ({alt.law})"
         z_d = alt.desired_altitude(opponent_track(result, i, result.target_pos)[:, 2])
@@ -137,7 +137,7 @@ def plot_altitude(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
             ax_fpa.axhline(s * sigma, color="0.3", ls=":", lw=0.9,
                            label=r"$\pm\sigma_{max}$" if s > 0 and n == 0 else None)
     for j, name in enumerate(result.target_names):
-        ax_z.plot(t, result.target_pos[:, j, 2], color=_colour(TARGET_COLOURS, j), lw=1.2, ls="-.",
+        ax_z.plot(t, result.target_pos[:, j, 2], color=palette_colour(TARGET_COLOURS, j), lw=1.2, ls="-.",
                   label=f"{name} (target)")
     ax_fpa.set_ylabel("flight-path angle [rad]")
     ax_vz.set_ylabel("vertical velocity [m/s]")
@@ -153,7 +153,7 @@ def plot_altitude(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
         labels += lab
     fig.legend(handles, labels, loc="outside lower center", ncols=4, fontsize=8, frameon=False)
     fig.suptitle(f"{scenario.name}: altitude control")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_image_size(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
@@ -166,7 +166,7 @@ def plot_image_size(scenario: Any, result: ClosedLoopResult, path: Path) -> Path
         if alt is None or alt.law != "image_size":
             continue
         camera = ImageSizeParams(**{k: getattr(alt, k) for k in ("x_sw", "f_c", "h_d") if getattr(alt, k) is not None})
-        colour = _colour(UAV_COLOURS, i)
+        colour = palette_colour(UAV_COLOURS, i)
         height = result.uav_pos[:, i, 2] - opponent_track(result, i, result.target_pos)[:, 2]
         size = camera.x_sw * camera.f_c / np.where(height > 0, height, np.nan)
         ax_size.plot(t, size * 1e3, color=colour, lw=1.4, label=f"{name} image size")
@@ -183,7 +183,7 @@ def plot_image_size(scenario: Any, result: ClosedLoopResult, path: Path) -> Path
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, frameon=False)
     fig.suptitle(f"{scenario.name}: image-size altitude control (x_si = x_sw f_c / h)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def chapter_plots(scenario: Any, result: ClosedLoopResult, folder: Path) -> list[Path]:

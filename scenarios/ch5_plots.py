@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 
 from .engine import ClosedLoopResult
 from .metrics import tracking_distance
-from .plots import TARGET_COLOURS, UAV_COLOURS, _save
+from .plots import TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure
 
 
 def _applies(scenario: Any, result: ClosedLoopResult) -> bool:
@@ -34,12 +34,12 @@ def plot_tracking(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
     speed_ax, acc_ax, dist_ax = fig.subplots(3, 1, sharex=True)
     t = result.t
     for i, name in enumerate(result.uav_names):
-        colour = UAV_COLOURS[i % len(UAV_COLOURS)]
+        colour = palette_colour(UAV_COLOURS, i)
         speed_ax.plot(t, np.linalg.norm(result.uav_vel[:, i], axis=1), color=colour, lw=1.3, label=name)
         speed_ax.axhline(scenario.uav[i].params.v_max, color=colour, lw=0.8, ls=":")
         acc_ax.plot(t, np.linalg.norm(result.uav_acc[:, i], axis=1), color=colour, lw=1.1, drawstyle="steps-post")
     for j, name in enumerate(result.target_names):
-        colour = TARGET_COLOURS[j % len(TARGET_COLOURS)]
+        colour = palette_colour(TARGET_COLOURS, j)
         speed_ax.plot(t, np.linalg.norm(result.target_vel[:, j], axis=1), color=colour, lw=1.3, ls="--", label=name)
         acc_ax.plot(t, np.linalg.norm(result.target_acc[:, j], axis=1), color=colour, lw=1.1, ls="--",
                     drawstyle="steps-post")
@@ -47,7 +47,7 @@ def plot_tracking(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
     dist_ax.axhspan(lo, hi, color="0.88", lw=0, label=f"tracking band {lo:g}-{hi:g} m")
     d = tracking_distance(result)
     for i, spec in enumerate(scenario.uav):
-        colour = UAV_COLOURS[i % len(UAV_COLOURS)]
+        colour = palette_colour(UAV_COLOURS, i)
         dist_ax.plot(t, d[:, i], color=colour, lw=1.5, label=f"{spec.name} to nearest target")
         if spec.safety is not None:
             dist_ax.axhline(spec.safety.d_safe, color=colour, lw=1.0, ls="-.", label=f"d_safe {spec.safety.d_safe:g} m")
@@ -67,7 +67,7 @@ def plot_tracking(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
     speed_ax.legend(loc="center right", fontsize=8, frameon=False, ncols=2)
     dist_ax.legend(loc="upper left", fontsize=8, frameon=False)
     speed_ax.set_title(f"{scenario.name}: speeds, accelerations and relative distance (cf. thesis Fig. 5.13)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def chapter5_plots(scenario: Any, result: ClosedLoopResult, folder: Path) -> list[Path]:

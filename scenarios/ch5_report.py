@@ -35,7 +35,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from .campaign_report import _values, write_json
-from .plots import _save
+from .plots import save_figure
 from .store import RunRecord, RunStore
 
 BASE = "original"
@@ -153,7 +153,7 @@ def _histograms(path: Path, records: Sequence[RunRecord], panels: Sequence[tuple
     axes[0].set_ylabel("runs")
     axes[0].yaxis.set_major_locator(MaxNLocator(integer=True))
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def write_figures(out: Path, records: Sequence[RunRecord], variants: Sequence[str]) -> list[Path]:

@@ -52,7 +52,7 @@ from .config import scenario_from_table
 from .engine import ClosedLoopResult
 from .metrics import unit
 from .overrides import parse_override
-from .plots import TARGET_COLOURS, UAV_COLOURS, _save
+from .plots import TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure
 from .store import RunRecord, RunStore
 
 CONTROLLERS: Mapping[str, tuple[Override, ...]] = {
@@ -250,12 +250,12 @@ def plot_compare_trajectories(results: Mapping[str, ClosedLoopResult], path: Pat
     ax_d = fig.add_subplot(2, 2, 2)
     ax_u = fig.add_subplot(2, 2, 4, sharex=ax_d)
     for i, (name, r) in enumerate(results.items()):
-        colour = UAV_COLOURS[i % len(UAV_COLOURS)]
+        colour = palette_colour(UAV_COLOURS, i)
         style = ("-", "--", ":", "-.")[i % 4]  # the controllers may fly the same path: keep each visible
         ax3.plot(*r.uav_pos[:, 0].T, color=colour, lw=1.6, ls=style, label=f"UAV, {name}")
         for j, target in enumerate(r.target_names):
             inside = r.target_active[:, j]
-            ax3.plot(*r.target_pos[inside, j].T, color=TARGET_COLOURS[j % len(TARGET_COLOURS)], lw=0.9,
+            ax3.plot(*r.target_pos[inside, j].T, color=palette_colour(TARGET_COLOURS, j), lw=0.9,
                      ls="-" if i == 0 else "--", label=f"{target}, {name}" if i == 0 or j == 0 else None)
         tracked = r.mission.tracked
         rows = np.arange(len(r.t))
@@ -275,7 +275,7 @@ def plot_compare_trajectories(results: Mapping[str, ClosedLoopResult], path: Pat
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, frameon=False)
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_histogram_panels(records: Sequence[RunRecord], controllers: Sequence[str], metric: str,
@@ -289,7 +289,7 @@ def plot_histogram_panels(records: Sequence[RunRecord], controllers: Sequence[st
     axes = fig.subplots(1, len(controllers), sharex=True, sharey=True, squeeze=False)[0]
     for i, (ax, c) in enumerate(zip(axes, controllers)):
         x = values[c]
-        ax.hist(x, bins=edges, color=UAV_COLOURS[i % len(UAV_COLOURS)], alpha=0.8)
+        ax.hist(x, bins=edges, color=palette_colour(UAV_COLOURS, i), alpha=0.8)
         if x:
             ax.axvline(float(np.mean(x)), color="k", ls="--", lw=1.0)
         ax.set_title(f"({chr(97 + i)}) {c}: mean {_number(float(np.mean(x))) if x else '-'} (n = {len(x)})")
@@ -297,7 +297,7 @@ def plot_histogram_panels(records: Sequence[RunRecord], controllers: Sequence[st
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("runs")
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def nominal_runs(source: str, variants: Sequence[tuple[str, tuple[Override, ...]]], *,

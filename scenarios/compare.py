@@ -46,7 +46,7 @@ from .extensions import extra_metrics
 from .metrics import compute_metrics
 from .minmax_pursuer import BACKENDS, MinMaxPursuer, build_tracker
 from .output import json_ready
-from .plots import UAV_COLOURS, _colour, _save
+from .plots import UAV_COLOURS, palette_colour, save_figure
 
 COMPARE_FILES = ("compare.json", "steps.csv")
 BACKEND_CONTROLLERS = frozenset({"minmax", "cooperative"})
@@ -257,7 +257,7 @@ def plot_steps(comparison: Comparison, path: Path, title: str) -> Path:
     for i in sorted({r.uav for r in comparison.records}):
         rows = [r for r in comparison.records if r.uav == i]
         t = np.array([r.t for r in rows])
-        ax_gap.plot(t, [100 * r.rel_gap for r in rows], color=_colour(UAV_COLOURS, i), lw=1.0, label=f"uav{i}")
+        ax_gap.plot(t, [100 * r.rel_gap for r in rows], color=palette_colour(UAV_COLOURS, i), lw=1.0, label=f"uav{i}")
         for name, colour, times in ((a, "#1f4e9c", [r.solve_time_a for r in rows]),
                                     (b, "#e67e22", [r.solve_time_b for r in rows])):
             ax_time.scatter(t, 1e3 * np.array(times), s=4, color=colour, marker=markers[i % len(markers)],
@@ -272,7 +272,7 @@ def plot_steps(comparison: Comparison, path: Path, title: str) -> Path:
     ax_gap.legend(fontsize=8, frameon=False, ncols=2)
     ax_time.legend(fontsize=8, frameon=False, ncols=2, markerscale=3)
     fig.suptitle(f"{title}: {a} flies, {b} solves the same states")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def check_compare_out(out: Path) -> None:

@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from .engine import ClosedLoopResult
 from .mission.events import NEUTRALISED, SELECT
 from .mission_report import shots, write_events
-from .plots import AXES, TARGET_COLOURS, UAV_COLOURS, _colour, _save
+from .plots import AXES, TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure
 
 UAV_COLOUR = UAV_COLOURS[0]
 
@@ -46,7 +46,7 @@ def plot_mission_trajectories(result: ClosedLoopResult, path: Path, title: str) 
     ax.plot(*p_u.T, color=UAV_COLOUR, lw=1.8, label=result.uav_names[0])
     ax.scatter(*p_u[0], color=UAV_COLOUR, marker="o", s=30, depthshade=False)
     for j, name in enumerate(result.target_names):
-        colour = _colour(TARGET_COLOURS, j)
+        colour = palette_colour(TARGET_COLOURS, j)
         q = result.target_pos[:, j]
         inside = _in_mission(result, j)
         ax.plot(*q[inside].T, color=colour, lw=1.5, label=name)
@@ -64,7 +64,7 @@ def plot_mission_trajectories(result: ClosedLoopResult, path: Path, title: str) 
     selections = [e for e in log.events if e.kind == SELECT and e.target is not None]
     for n, e in enumerate(selections):
         k = _sample(result, e.t)
-        ax.scatter(*p_u[k], color=_colour(TARGET_COLOURS, e.target), edgecolor="k", marker="D", s=45,
+        ax.scatter(*p_u[k], color=palette_colour(TARGET_COLOURS, e.target), edgecolor="k", marker="D", s=45,
                    depthshade=False, label="selection" if n == 0 else None)
     for n in range(len(shots(result))):
         flight = log.projectile_pos[log.shot == n]
@@ -75,7 +75,7 @@ def plot_mission_trajectories(result: ClosedLoopResult, path: Path, title: str) 
     ax.set_zlabel("Up [m]")
     ax.set_title(title)
     ax.legend(loc="upper left", fontsize=8, frameon=False)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_mission_distances(result: ClosedLoopResult, path: Path, title: str, params: Any) -> Path:
@@ -86,17 +86,17 @@ def plot_mission_distances(result: ClosedLoopResult, path: Path, title: str, par
     t = result.t
     d = np.linalg.norm(result.uav_pos[:, 0, None, :] - result.target_pos, axis=2)
     for j, name in enumerate(result.target_names):
-        ax.plot(t, np.where(_in_mission(result, j), d[:, j], np.nan), color=_colour(TARGET_COLOURS, j), lw=1.5,
+        ax.plot(t, np.where(_in_mission(result, j), d[:, j], np.nan), color=palette_colour(TARGET_COLOURS, j), lw=1.5,
                 label=name)
     tracked = log.tracked
     changes = np.flatnonzero(np.diff(np.concatenate([[-2], tracked, [-2]])))
     for a, b in zip(changes[:-1], changes[1:]):
         if tracked[a] >= 0:
-            ax.axvspan(t[a], t[min(b, len(t) - 1)], color=_colour(TARGET_COLOURS, tracked[a]), alpha=0.08, lw=0)
+            ax.axvspan(t[a], t[min(b, len(t) - 1)], color=palette_colour(TARGET_COLOURS, tracked[a]), alpha=0.08, lw=0)
     names = result.target_names
     for e in log.events:
         if e.kind == SELECT and e.target is not None:
-            ax.axvline(e.t, color=_colour(TARGET_COLOURS, e.target), lw=1.0, ls="--")
+            ax.axvline(e.t, color=palette_colour(TARGET_COLOURS, e.target), lw=1.0, ls="--")
             text = "\n".join(f"S({names[i]}) = {s:.2f}" for i, s in enumerate(e.scores) if np.isfinite(s))
             ax.annotate(text, (e.t, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -3),
                         textcoords="offset points", va="top", fontsize=7)
@@ -110,7 +110,7 @@ def plot_mission_distances(result: ClosedLoopResult, path: Path, title: str, par
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, frameon=False, loc="center right")
     ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_mission_states(result: ClosedLoopResult, path: Path, title: str, band: tuple[float, float]) -> Path:
@@ -123,14 +123,14 @@ def plot_mission_states(result: ClosedLoopResult, path: Path, title: str, band: 
     ax_v.plot(t, np.linalg.norm(v, axis=1), color=UAV_COLOUR, lw=1.0, ls="--", label="UAV speed")
     for j, name in enumerate(result.target_names):
         speed = np.linalg.norm(result.target_vel[:, j], axis=1)
-        ax_v.plot(t, np.where(_in_mission(result, j), speed, np.nan), color=_colour(TARGET_COLOURS, j), lw=1.0,
+        ax_v.plot(t, np.where(_in_mission(result, j), speed, np.nan), color=palette_colour(TARGET_COLOURS, j), lw=1.0,
                   label=name)
     for bound in band:
         ax_v.axhline(bound, color="0.4", lw=0.8, ls=":")
     ax_v.set_ylabel("speed [m/s]")
     ax_z.plot(t, result.uav_pos[:, 0, 2], color=UAV_COLOUR, lw=1.4, label=result.uav_names[0])
     for j, name in enumerate(result.target_names):
-        ax_z.plot(t, result.target_pos[:, j, 2], color=_colour(TARGET_COLOURS, j), lw=1.0, label=name)
+        ax_z.plot(t, result.target_pos[:, j, 2], color=palette_colour(TARGET_COLOURS, j), lw=1.0, label=name)
     ax_z.set_ylabel("altitude [m]")
     for c, style in enumerate(("-", "--", ":")):
         ax_a.plot(t, result.uav_acc[:, 0, c], color="k", lw=1.0, ls=style, drawstyle="steps-post",
@@ -141,7 +141,7 @@ def plot_mission_states(result: ClosedLoopResult, path: Path, title: str, band: 
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, frameon=False, ncols=3, loc="upper right")
     ax_v.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_projectile(result: ClosedLoopResult, path: Path, title: str, capture_radius: float) -> Path:
@@ -156,7 +156,7 @@ def plot_projectile(result: ClosedLoopResult, path: Path, title: str, capture_ra
             continue
         end = samples[-1] + 1
         p, q = log.projectile_pos[samples], result.target_pos[start:min(end + 1, len(result.t)), j]
-        colour = _colour(TARGET_COLOURS, j)
+        colour = palette_colour(TARGET_COLOURS, j)
         label = f"shot {n + 1} at {result.target_names[j]}: {outcome or 'cut short'}"
         ax3.plot(*p.T, color="0.3", lw=1.2, ls="--")
         ax3.plot(*q.T, color=colour, lw=1.5)
@@ -176,7 +176,7 @@ def plot_projectile(result: ClosedLoopResult, path: Path, title: str, capture_ra
     ax3.set_zlabel("Up [m]")
     ax3.set_title("projectile (dashed) and target")
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def save_mission_plots(result: ClosedLoopResult, folder: Path, title: str, mission: Any,

@@ -25,22 +25,28 @@ TARGET_COLOURS = ("#d62728", "#ff7f0e", "#e377c2", "#bcbd22", "#8c564b", "#393b7
 AXES = ("East", "North", "Up")
 
 
-def _colour(palette: tuple[str, ...], i: int) -> str:
+def palette_colour(palette: tuple[str, ...], i: int) -> str:
+    """Colour ``i`` of ``palette``, cycling when there are more lines than colours."""
     return palette[i % len(palette)]
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save_figure(fig: Figure, path: Path) -> Path:
+    """Render ``fig`` without a GUI backend and write it to ``path`` (PNG at :data:`DPI`); returns ``path``."""
     FigureCanvasAgg(fig)
     fig.savefig(path, dpi=DPI, bbox_inches="tight", pad_inches=0.1)
     return path
 
 
+# The old private names stay until scenarios/team_plots.py (being edited by its owner) imports the public ones.
+_colour, _save = palette_colour, save_figure
+
+
 def _tracks(result: ClosedLoopResult):
     """``(label, positions (T, 3), colour, is_uav)`` of every agent."""
     for i, name in enumerate(result.uav_names):
-        yield name, result.uav_pos[:, i], _colour(UAV_COLOURS, i), True
+        yield name, result.uav_pos[:, i], palette_colour(UAV_COLOURS, i), True
     for j, name in enumerate(result.target_names):
-        yield name, result.target_pos[:, j], _colour(TARGET_COLOURS, j), False
+        yield name, result.target_pos[:, j], palette_colour(TARGET_COLOURS, j), False
 
 
 def plot_trajectories(result: ClosedLoopResult, path: Path, title: str) -> Path:
@@ -72,7 +78,7 @@ def plot_trajectories(result: ClosedLoopResult, path: Path, title: str) -> Path:
     ax.set_zlabel("Up [m]", labelpad=6)
     ax.set_title(title)
     ax.legend(loc="upper left", fontsize=8, frameon=False)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_states(result: ClosedLoopResult, path: Path, title: str) -> Path:
@@ -90,10 +96,11 @@ def plot_states(result: ClosedLoopResult, path: Path, title: str) -> Path:
             ax = axes[r, c]
             for i, name in enumerate(result.uav_names):
                 style = {"drawstyle": "steps-post"} if r == 2 else {}
-                ax.plot(t, uav[:, i, c], color=_colour(UAV_COLOURS, i), lw=1.2, label=name, **style)
+                ax.plot(t, uav[:, i, c], color=palette_colour(UAV_COLOURS, i), lw=1.2, label=name, **style)
             for j, name in enumerate(result.target_names):
                 style = {"drawstyle": "steps-post"} if r == 2 else {}
-                ax.plot(t, target[:, j, c], color=_colour(TARGET_COLOURS, j), lw=1.2, ls="--", label=name, **style)
+                ax.plot(t, target[:, j, c], color=palette_colour(TARGET_COLOURS, j), lw=1.2, ls="--", label=name,
+                        **style)
             ax.grid(alpha=0.3)
             if r == 0:
                 ax.set_title(AXES[c])
@@ -103,7 +110,7 @@ def plot_states(result: ClosedLoopResult, path: Path, title: str) -> Path:
                 ax.set_xlabel("time [s]")
     fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncols=6, frameon=False)
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_distance(result: ClosedLoopResult, path: Path, title: str, params: MetricParams) -> Path:
@@ -114,7 +121,7 @@ def plot_distance(result: ClosedLoopResult, path: Path, title: str, params: Metr
     lo, hi = params.track_range
     ax.axhspan(lo, hi, color="0.85", alpha=0.6, lw=0, label=f"tracking band {lo:g}-{hi:g} m")
     for i, name in enumerate(result.uav_names):
-        ax.plot(result.t, d[:, i], color=_colour(UAV_COLOURS, i), lw=1.5, label=name)
+        ax.plot(result.t, d[:, i], color=palette_colour(UAV_COLOURS, i), lw=1.5, label=name)
     for n, e in enumerate(e for e in result.events if e.kind == "capture"):
         i = result.uav_names.index(e.agents[0])
         ax.plot(e.t, d[e.step, i], "k*", ms=11, clip_on=False, zorder=5, label="capture" if n == 0 else None)
@@ -128,7 +135,7 @@ def plot_distance(result: ClosedLoopResult, path: Path, title: str, params: Metr
     ax.grid(alpha=0.3)
     ax.legend(loc="upper center", fontsize=8, frameon=False)
     ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_solve_times(result: ClosedLoopResult, path: Path, title: str) -> Path:
@@ -143,7 +150,7 @@ def plot_solve_times(result: ClosedLoopResult, path: Path, title: str) -> Path:
         bins = np.geomspace(lo / 1.05, hi * 1.05, 30) if wide else np.linspace(lo, hi, 30) if hi > lo else 10
         for i, name in enumerate(result.uav_names):
             col = ms[:, i]
-            ax.hist(col[np.isfinite(col) & (col > 0)], bins=bins, color=_colour(UAV_COLOURS, i), alpha=0.7,
+            ax.hist(col[np.isfinite(col) & (col > 0)], bins=bins, color=palette_colour(UAV_COLOURS, i), alpha=0.7,
                     label=name)
         if wide:
             ax.set_xscale("log")
@@ -158,7 +165,7 @@ def plot_solve_times(result: ClosedLoopResult, path: Path, title: str) -> Path:
     ax.set_ylabel("solves")
     ax.grid(alpha=0.3)
     ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def save_plots(result: ClosedLoopResult, folder: Path, title: str, params: MetricParams) -> list[Path]:
