@@ -162,18 +162,8 @@ class RandomShooting:
               u_max: ArrayLike | None = None, v_max: float | None = None) -> Solution:
         """Sample the best plan, warm started from the previous best shifted by one stage.
 
-        Same call as :meth:`ocp.nmpc.NMPC.solve`.
-
-        Parameters
-        ----------
-        x0 : array_like, shape (6,)
-            UAV state ``[p (m), v (m/s)]``.
-        target : array_like (N + 1, 3) or tuple (target_pos, target_vel)
-            Predicted target positions, or position and velocity (constant-velocity prediction).
-        weights : TrackingWeights or 3-vector, optional
-            ``[w_pos, w_u, w_final]``; the params' if omitted.
-        u_min, u_max, v_max : optional
-            Limits for this solve; the params' if omitted.
+        Same call, parameters and defaults as :meth:`ocp.nmpc.NMPC.solve` (``x0``, ``target``,
+        ``weights``, ``u_min``, ``u_max``, ``v_max``).
 
         Returns
         -------
@@ -232,10 +222,8 @@ def solve_random_shooting(x0: ArrayLike, target_pos: ArrayLike, target_vel: Arra
 
     Parameters
     ----------
-    x0 : array_like, shape (6,)
-        UAV state ``[p (m), v (m/s)]``.
-    target_pos, target_vel : array_like, shape (3,)
-        Target position (m) and velocity (m/s), predicted with constant velocity.
+    x0, target_pos, target_vel : array_like
+        As :func:`ocp.nmpc.solve_nmpc`.
     rng : numpy.random.Generator
         The seeded stream of the samples.
     params : RandomShootingParams, optional
