@@ -15,7 +15,9 @@ Per UAV ``i`` (``uavN.*``, with the extreme over the team unprefixed):
   the fraction of the run during which every member of the cluster is inside
   at least one UAV's camera cone (half-angle ``atan(s / (2 f_c))``,
   :mod:`scenarios.team_spec`), and the same from the first such sample on
-  (``frac_all_in_fov_after_acq``, ``t_all_in_fov_first``).
+  (``frac_all_in_fov_after_acq``, ``t_all_in_fov_first``) and from the end
+  of the initial climb, the last UAV's ``t_alt_band_first``
+  (``frac_all_in_fov_after_climb``).
 - With ``[team.assignment]``: ``breakaway_*`` of the first break-away: when it
   was assigned and to which UAV, the pursuer's closest approach to it before
   it reached the facility (within ``arrive_radius``), whether that is an
@@ -58,6 +60,14 @@ def _fraction_after_first(mask: np.ndarray, t: np.ndarray) -> tuple[float, float
     return float(np.count_nonzero(mask[first:-1])) / (len(mask) - 1 - first), float(t[first])
 
 
+def _fraction_from(mask: np.ndarray, t: np.ndarray, t0: float) -> float:
+    """Fraction of samples ``t >= t0`` up to ``T-2`` where ``mask`` holds; NaN if ``t0`` is NaN or too late."""
+    start = np.flatnonzero(t[:-1] >= t0)
+    if math.isnan(t0) or start.size == 0:
+        return math.nan
+    return float(np.count_nonzero(mask[start[0]:-1])) / (len(mask) - 1 - start[0])
+
+
 def _quantiles(prefix: str, x: np.ndarray) -> dict[str, float]:
     x = x[np.isfinite(x)]
     if x.size == 0:
@@ -96,17 +106,19 @@ def _altitude(result: ClosedLoopResult, members: np.ndarray) -> dict[str, float]
     h_c = np.full(len(result.t), np.nan)
     h_c[has] = np.nanmean(z[has], axis=1)
     lo, hi = h_c + result.team.band[0], h_c + result.team.band[1]
-    fracs = []
+    fracs, firsts = [], []
     for i in range(len(result.uav_names)):
         zi = result.uav_pos[:, i, 2]
         frac, first = _fraction_after_first(has & (zi >= lo) & (zi <= hi), result.t)
         out[f"uav{i}.frac_alt_in_band"], out[f"uav{i}.t_alt_band_first"] = frac, first
         fracs.append(frac)
+        firsts.append(first)
     out["frac_alt_in_band_min"] = float(np.min(fracs))
     view = in_camera_view(result)
     every = _all_seen(view, members, np.arange(len(result.uav_names))) & has
     out["frac_all_in_fov"] = float(np.count_nonzero(every[:-1])) / (len(every) - 1)
     out["frac_all_in_fov_after_acq"], out["t_all_in_fov_first"] = _fraction_after_first(every, result.t)
+    out["frac_all_in_fov_after_climb"] = _fraction_from(every, result.t, float(np.max(firsts)))
     return out
 
 

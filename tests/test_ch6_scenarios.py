@@ -126,11 +126,22 @@ def test_swarm_hull_metrics_equal_scipys(swarm):
     assert checked >= 10
 
 
-def _band_fractions(log):
+def _band(log):
     h_c = log["target_pos"][..., 2].mean(axis=1)
     z = log["uav_pos"][..., 2]
-    inside = (z >= h_c[:, None] + 50.0) & (z <= h_c[:, None] + 70.0)
-    return [_after_first(inside[:, i]) for i in range(z.shape[1])]
+    return (z >= h_c[:, None] + 50.0) & (z <= h_c[:, None] + 70.0)
+
+
+def _band_fractions(log):
+    inside = _band(log)
+    return [_after_first(inside[:, i]) for i in range(inside.shape[1])]
+
+
+def _in_view_after_the_climb(log):
+    """Fraction of samples from the last UAV's first one inside the band on during which all seven are seen."""
+    every = _in_view(log).any(axis=1).all(axis=1)
+    start = max(int(np.flatnonzero(inside)[0]) for inside in _band(log).T)
+    return np.count_nonzero(every[start:-1]) / (len(every) - 1 - start)
 
 
 def test_swarm_uavs_hold_the_altitude_band_after_the_climb(swarm):
@@ -144,13 +155,20 @@ def test_swarm_uavs_hold_the_altitude_band_after_the_climb(swarm):
     assert (out / "altitude_band.png").stat().st_size > 10_000
 
 
+def test_swarm_sees_all_seven_targets_after_the_climb(swarm):
+    metrics, log, _ = swarm
+    assert _in_view_after_the_climb(log) >= 0.9
+    assert metrics["frac_all_in_fov_after_climb"] == pytest.approx(_in_view_after_the_climb(log))
+
+
 @pytest.mark.slow
 def test_swarm_full_run_band_and_all_seven_targets_in_view(tmp_path_factory):
     metrics, log, _ = _run(tmp_path_factory, "ch6-swarm")
     assert min(_band_fractions(log)) >= 0.95
     every = _in_view(log).any(axis=1).all(axis=1)
-    assert _after_first(every) >= 0.9
+    assert _after_first(every) >= 0.9 and _in_view_after_the_climb(log) >= 0.9
     assert metrics["frac_all_in_fov_after_acq"] == pytest.approx(_after_first(every))
+    assert metrics["frac_all_in_fov_after_climb"] == pytest.approx(_in_view_after_the_climb(log))
 
 
 # ------------------------------------------------------------------ ch6-breakaway
