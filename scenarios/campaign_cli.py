@@ -28,7 +28,8 @@ from .extensions import campaign_reports, extra_metrics
 from .metrics import compute_metrics, unit
 
 
-MAIN_METRICS = ("dist_area", "dist_mean", "dist_min", "frac_in_range", "control_effort", "path_length")
+MAIN_METRICS = ("dist_area", "dist_mean", "dist_min", "frac_in_range", "control_effort", "path_length",
+                "breakaway_intercepted", "breakaway_frac_cluster_in_view")
 """Histograms drawn when the ``[campaign]`` table names none (those the run produced)."""
 
 

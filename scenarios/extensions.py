@@ -23,12 +23,13 @@ from .engine import ClosedLoopResult
 from .mission_plots import mission_outputs
 from .team_metrics import chapter6_metrics
 from .team_plots import team_plots
+from .team_report import breakaway_report
 
 METRICS: tuple[Callable[[Any, ClosedLoopResult], dict[str, float | int | str]], ...] = (
     chapter_metrics, chapter5_metrics, chapter6_metrics)
 PLOTS: tuple[Callable[[Any, ClosedLoopResult, Path], list[Path]], ...] = (
     chapter_plots, chapter5_plots, mission_outputs, team_plots)
-CAMPAIGN_REPORTS: tuple[Callable[[Path, dict[str, Any]], list[Path]], ...] = (table_5_1_report,)
+CAMPAIGN_REPORTS: tuple[Callable[[Path, dict[str, Any]], list[Path]], ...] = (table_5_1_report, breakaway_report)
 
 
 def extra_metrics(scenario: Any, result: ClosedLoopResult) -> dict[str, float | int | str]:

@@ -10,6 +10,7 @@ import json
 import pytest
 
 from scenarios.cli import main
+from scenarios.team_report import breakaway_report
 
 
 def _runs(folder):
@@ -52,6 +53,29 @@ def test_compare_opti_and_sampling_on_the_same_states(tmp_path):
     assert steps["rel_gap_min"] > -1e-3 and steps["rel_gap_mean"] >= 0.0
 
 
+def _stats(values):
+    return {"n": len(values), "mean": sum(values) / len(values), "min": min(values),
+            "median": sorted(values)[len(values) // 2], "max": max(values)}
+
+
+def test_breakaway_report_counts_interceptions_over_every_run(tmp_path):
+    # Four runs: three interceptions, one run in which no break-away was detected (a miss).
+    hits = [1.0, 1.0, 0.0, 1.0]
+    metrics = {"breakaway_intercepted": _stats(hits), "breakaway_detected": _stats(hits),
+               "breakaway_min_dist": _stats([5.0, 6.0, 7.0]), "breakaway_frac_cluster_in_view": _stats([0.6, 0.9, 1.0])}
+    summary = {"runs": 4, "variants": {"base": {"ok": 4, "failed": 0, "metrics": metrics}}}
+    paths = breakaway_report(tmp_path, summary)
+    table = json.loads((tmp_path / "breakaway.json").read_text())["base"]
+    assert {p.name for p in paths} == {"breakaway.md", "breakaway.json"}
+    assert (table["intercepted"], table["runs"], table["detected"]) == (3, 4, 3)
+    assert table["intercepted_fraction"] == pytest.approx(0.75)
+    assert table["cluster_in_view_min"] == pytest.approx(0.6)
+    assert table["cluster_in_view_mean"] == pytest.approx(2.5 / 3)
+    assert "3 of 4 (75 %)" in (tmp_path / "breakaway.md").read_text()
+    # A campaign without a break-away gets no report.
+    assert breakaway_report(tmp_path / "none", {"runs": 1, "variants": {"base": {"ok": 1, "metrics": {}}}}) == []
+
+
 @pytest.mark.slow
 def test_coop_single_100_run_campaign(tmp_path):
     rows, _ = _campaign(tmp_path, "ch6-coop-single", 100)
@@ -63,5 +87,7 @@ def test_breakaway_100_run_campaign(tmp_path):
     rows, _ = _campaign(tmp_path, "ch6-breakaway", 100)
     intercepted = [float(r["breakaway_intercepted"]) for r in rows]
     assert sum(intercepted) >= 90
+    report = json.loads((tmp_path / "mc-ch6-breakaway" / "breakaway.json").read_text())["base"]
+    assert report["intercepted"] == sum(intercepted) and report["runs"] == 100
     for r in rows:
         assert float(r["min_sep_uav_uav"]) >= 6.0 and float(r["min_sep_uav_target_kept"]) >= 10.0
