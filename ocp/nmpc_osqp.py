@@ -42,12 +42,12 @@ import scipy.sparse as sp
 from scipy.linalg import cho_factor, cho_solve
 from numpy.typing import ArrayLike
 
-from models._validate import positive, vector
+from models._validate import vector
 from models.discretise import zoh_matrices
 
 from .nmpc import NMPC, NMPCParams
 from .solution import Solution
-from .tracking import TrackingWeights, target_trajectory, weights_array
+from .tracking import TrackingWeights, solve_limits, target_trajectory, weights_array
 
 log = logging.getLogger(__name__)
 
@@ -256,11 +256,7 @@ class OSQPNMPC:
         x0 = vector("x0", x0, _NX)
         R = target_trajectory(target, N, p.dt)
         w = weights_array(weights, p.weights)
-        lo = vector("u_min", p.u_min if u_min is None else u_min, 3)
-        hi = vector("u_max", p.u_max if u_max is None else u_max, 3)
-        if np.any(lo > hi):
-            raise ValueError(f"u_min: must be <= u_max, got {lo.tolist()} > {hi.tolist()}")
-        vmax = positive("v_max", p.v_max if v_max is None else v_max)
+        lo, hi, vmax = solve_limits(p, u_min, u_max, v_max)
         if not np.array_equal(w, self._w_H):
             self._H, self._w_H = self._hessian(w), w
         z, y = self._guess(lo, hi)

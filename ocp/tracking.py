@@ -145,6 +145,20 @@ def target_trajectory(target: ArrayLike | tuple[ArrayLike, ArrayLike], N: int, d
     return traj
 
 
+def solve_limits(problem: TrackingProblem, u_min: ArrayLike | None = None, u_max: ArrayLike | None = None,
+                 v_max: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """The input box (m/s^2, two 3-vectors) and speed limit (m/s) of one solve, validated.
+
+    Each argument overrides the problem's value for this solve (e.g. adapted bounds); omitted, the
+    problem's is used.
+    """
+    lo = vector("u_min", problem.u_min if u_min is None else u_min, 3)
+    hi = vector("u_max", problem.u_max if u_max is None else u_max, 3)
+    if np.any(lo > hi):
+        raise ValueError(f"u_min: must be <= u_max, got {lo.tolist()} > {hi.tolist()}")
+    return lo, hi, positive("v_max", problem.v_max if v_max is None else v_max)
+
+
 def weights_array(weights: TrackingWeights | ArrayLike | None, default: TrackingWeights) -> np.ndarray:
     """``[w_pos, w_u, w_final]`` from a :class:`TrackingWeights`, a 3-vector, or the default (validated)."""
     if weights is None:

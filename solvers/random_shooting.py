@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 from models._validate import in_range, nonnegative, positive, vector
 from models.discretise import zoh_matrices
 from ocp.solution import Solution
-from ocp.tracking import TrackingProblem, TrackingWeights, target_trajectory, weights_array
+from ocp.tracking import TrackingProblem, TrackingWeights, solve_limits, target_trajectory, weights_array
 
 log = logging.getLogger(__name__)
 
@@ -178,11 +178,7 @@ class RandomShooting:
         x0 = vector("x0", x0, 6)
         R = target_trajectory(target, p.N, p.dt)
         w = weights_array(weights, p.weights)
-        lo = vector("u_min", p.u_min if u_min is None else u_min, 3)
-        hi = vector("u_max", p.u_max if u_max is None else u_max, 3)
-        if np.any(lo > hi):
-            raise ValueError(f"u_min: must be <= u_max, got {lo.tolist()} > {hi.tolist()}")
-        vmax = positive("v_max", p.v_max if v_max is None else v_max)
+        lo, hi, vmax = solve_limits(p, u_min, u_max, v_max)
         half = np.maximum(0.5 * (hi - lo), 1e-12)
         if self._previous is None:
             mean = np.broadcast_to(np.clip(0.0, lo, hi), (p.N, 3)).copy()

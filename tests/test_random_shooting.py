@@ -124,3 +124,18 @@ def test_invalid_parameters_are_rejected_naming_the_field(field, value):
 def test_a_generator_is_required():
     with pytest.raises(ValueError, match="^rng: "):
         RandomShooting(rng=np.random.RandomState(0))
+
+
+@pytest.mark.parametrize("limits, field", [
+    ({"u_min": [1.0, 1.0, 1.0], "u_max": [0.0, 0.0, 0.0]}, "u_min"),
+    ({"u_max": [1.0, 1.0]}, "u_max"),
+    ({"v_max": 0.0}, "v_max"),
+])
+def test_invalid_per_solve_limits_are_rejected_naming_the_field(rng, limits, field):
+    with pytest.raises(ValueError, match=f"^{field}: "):
+        RandomShooting(rng=rng).solve(X0, _target(0.0), **limits)
+
+
+def test_per_solve_limits_override_the_params(rng):
+    sol = RandomShooting(rng=rng).solve(X0, _target(0.0), u_min=[-1.0, -1.0, -1.0], u_max=[1.0, 1.0, 1.0])
+    assert np.all(np.abs(sol.U) <= 1.0 + 1e-12) and np.abs(sol.U).max() > 0.5
