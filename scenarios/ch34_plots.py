@@ -20,13 +20,12 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 
 from ocp.altitude_laws import ImageSizeParams
 
 from .ch34_metrics import IMAGE_TOLERANCE, manoeuvre, nearest_target, opponent_track
 from .engine import ClosedLoopResult
-from .plots import TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure
+from .plots import TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure, scale_3d_axes
 
 
 def _law(scenario: Any, i: int) -> Any:
@@ -82,15 +81,7 @@ def plot_engagements(scenario: Any, result: ClosedLoopResult, path: Path) -> Pat
             ax.scatter(*track[-1], color=colour, marker="s", s=30, depthshade=False)
         z_floor = float(min(p[:, 2].min(), q[:, 2].min()))
         ax.plot(p[:, 0], p[:, 1], np.full(len(p), z_floor), color=palette_colour(UAV_COLOURS, i), lw=0.7, ls=":")
-        both = np.vstack([p, q])
-        span = np.ptp(both, axis=0)
-        horizontal = max(span[0], span[1], 1.0)
-        ax.set_box_aspect((max(span[0], 1.0), max(span[1], 1.0), max(span[2], 0.35 * horizontal)), zoom=0.85)
-        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
-            axis.set_major_locator(MaxNLocator(4))
-        ax.set_xlabel("East [m]", labelpad=6)
-        ax.set_ylabel("North [m]", labelpad=6)
-        ax.set_zlabel("Up [m]", labelpad=4)
+        scale_3d_axes(ax, np.vstack([p, q]), zoom=0.85, ticks=4, labelpad=6.0)
         ax.set_title(f"{name} vs {result.target_names[j]}", fontsize=10)
         ax.legend(loc="upper left", fontsize=8, frameon=False)
     fig.suptitle(f"{scenario.name}: engagements (circle start, square end)")

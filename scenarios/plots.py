@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
+from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 from .engine import ClosedLoopResult
 from .metrics import MetricParams, tracking_distance
@@ -35,6 +36,22 @@ def save_figure(fig: Figure, path: Path) -> Path:
     FigureCanvasAgg(fig)
     fig.savefig(path, dpi=DPI, bbox_inches="tight", pad_inches=0.1)
     return path
+
+
+def scale_3d_axes(ax: Axes3D, points: np.ndarray, *, zoom: float = 0.9, ticks: int = 5, labelpad: float = 8.0) -> None:
+    """East-North-Up labels and a box aspect that follows the data on a 3D axes.
+
+    The box keeps the horizontal extent of ``points`` (``(n, 3)``, m) to scale; the vertical side is
+    at least 0.35 of the larger horizontal one, so a nearly level flight still shows its climbs.
+    """
+    span = np.ptp(points, axis=0)
+    horizontal = max(span[0], span[1], 1.0)
+    ax.set_box_aspect((max(span[0], 1.0), max(span[1], 1.0), max(span[2], 0.35 * horizontal)), zoom=zoom)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(ticks))
+    ax.set_xlabel("East [m]", labelpad=labelpad)
+    ax.set_ylabel("North [m]", labelpad=labelpad)
+    ax.set_zlabel("Up [m]", labelpad=labelpad - 2.0)
 
 
 # The old private names stay until scenarios/team_plots.py (being edited by its owner) imports the public ones.
@@ -68,14 +85,7 @@ def plot_trajectories(result: ClosedLoopResult, path: Path, title: str) -> Path:
                    label="capture" if n == 0 else None)
     ax.scatter([], [], color="0.4", marker="o", label="start")
     ax.scatter([], [], color="0.4", marker="s", label="end")
-    span = np.ptp(every, axis=0)
-    horizontal = max(span[0], span[1], 1.0)
-    ax.set_box_aspect((max(span[0], 1.0), max(span[1], 1.0), max(span[2], 0.35 * horizontal)), zoom=0.9)
-    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
-        axis.set_major_locator(MaxNLocator(5))
-    ax.set_xlabel("East [m]", labelpad=8)
-    ax.set_ylabel("North [m]", labelpad=8)
-    ax.set_zlabel("Up [m]", labelpad=6)
+    scale_3d_axes(ax, every)
     ax.set_title(title)
     ax.legend(loc="upper left", fontsize=8, frameon=False)
     return save_figure(fig, path)
