@@ -11,7 +11,9 @@ Backends (SPEC section 1, ``ocp/``):
   stage structure (``structure_detection='auto'``) and needs the ``equality``
   hint for every constraint row; it only works when the variables are declared
   stage by stage (``x0, u0, x1, u1, ...``) and each stage's constraints follow
-  its dynamics.
+  its dynamics. Known gap on the canonical NMPC: where the speed limit is active
+  at every stage its inertia correction outweighs the small Hessian in ``u``, so
+  a converged step may be 1.5e-3 off IPOPT's control (tests/test_bench.py).
 - ``"sqpmethod"``: CasADi's SQP with exact Hessian and a QP solver ``qpsol``
   (``"qrqp"`` active set, ``"hpipm"`` interior point, ``"osqp"`` ADMM). With a
   shifted primal-dual warm start it usually needs one iteration per step.
