@@ -4,8 +4,9 @@ CasADi's own evaluation of an SX Function on ``n`` columns runs its virtual
 machine ``n`` times (about 40 ns per instruction and column here); the
 sampling reference evaluates constraints on thousands of candidate controls
 per solve, where that dominated its time. :class:`BatchFunction` reads the
-Function's instruction list once and replays it with one numpy operation per
-instruction over all columns, so the cost is set by numpy's kernels.
+Function's instruction list once and compiles it into one generated Python
+function with one numpy operation per instruction over all columns, so the
+cost is set by numpy's kernels (and, for a few columns, by the operation count).
 """
 from __future__ import annotations
 
@@ -38,6 +39,21 @@ _BINARY: dict[int, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
 }
 
 
+_CORRECTLY_ROUNDED = {ca.OP_CONST, ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_ASSIGN, ca.OP_ADD, ca.OP_SUB, ca.OP_MUL,
+                      ca.OP_DIV, ca.OP_NEG, ca.OP_SQ, ca.OP_TWICE, ca.OP_INV, ca.OP_SQRT, ca.OP_FABS, ca.OP_FMIN,
+                      ca.OP_FMAX}
+
+
+def correctly_rounded(f: ca.Function) -> bool:
+    """Whether every operation of ``f`` is a correctly rounded IEEE one (arithmetic, sqrt, abs, min, max).
+
+    Then :class:`BatchFunction` and CasADi's own evaluation agree bit for bit,
+    so callers may pick whichever is faster for the batch at hand.
+    """
+    f = f if f.is_a("SXFunction") else f.expand()
+    return all(f.instruction_id(k) in _CORRECTLY_ROUNDED for k in range(f.n_instructions()))
+
+
 class BatchFunction:
     """``f`` evaluated column-wise over numpy arrays.
 
@@ -58,39 +74,40 @@ class BatchFunction:
                 raise ValueError(f"{f.name()}: input {i} must be dense")
         self.n_out, self.size_out = f.n_out(), [f.sparsity_out(i).nnz() for i in range(f.n_out())]
         self.size_in = [f.sparsity_in(i).nnz() for i in range(f.n_in())]
-        self._work = f.sz_w()
-        self._program = []
+        lines: list[str] = []
+        env: dict = {}
         for k in range(f.n_instructions()):
             op = f.instruction_id(k)
             if op == ca.OP_CONST:
-                self._program.append((op, f.instruction_output(k)[0], f.instruction_constant(k)))
-            elif op in (ca.OP_INPUT, ca.OP_OUTPUT):
-                self._program.append((op, tuple(f.instruction_input(k)), tuple(f.instruction_output(k))))
-            elif op in _UNARY or op in _BINARY:
-                self._program.append((op, f.instruction_output(k)[0], tuple(f.instruction_input(k))))
+                env[f"c{k}"] = f.instruction_constant(k)
+                lines.append(f"w{f.instruction_output(k)[0]} = c{k}")
+            elif op == ca.OP_INPUT:
+                (i, row), (slot,) = f.instruction_input(k), f.instruction_output(k)[:1]
+                lines.append(f"w{slot} = inputs[{i}][{row}]")
+            elif op == ca.OP_OUTPUT:
+                (slot,), (o, row) = f.instruction_input(k)[:1], f.instruction_output(k)
+                lines.append(f"out[{o}][{row}] = w{slot}")
+            elif op in _BINARY:
+                a, b = f.instruction_input(k)[:2]
+                env.setdefault(f"b{op}", _BINARY[op])
+                lines.append(f"w{f.instruction_output(k)[0]} = b{op}(w{a}, w{b})")
+            elif op in _UNARY:
+                env.setdefault(f"u{op}", _UNARY[op])
+                lines.append(f"w{f.instruction_output(k)[0]} = u{op}(w{f.instruction_input(k)[0]})")
             else:
                 raise ValueError(f"{f.name()}: operation {op} has no numpy form")
+        # One generated function runs the whole instruction list: no per-instruction
+        # dispatch in Python, the same numpy operations in the same order.
+        source = "def _run(inputs, out):\n" + "".join(f"    {line}\n" for line in lines) + "    return None\n"
+        exec(compile(source, f"<batch {f.name()}>", "exec"), env)
+        self._run = env["_run"]
 
     def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
         if len(args) != len(self.size_in):
             raise ValueError(f"expected {len(self.size_in)} inputs, got {len(args)}")
         inputs = [np.asarray(a, dtype=float).reshape(size, -1) for a, size in zip(args, self.size_in)]
         n = max(a.shape[1] for a in inputs) if inputs else 1
-        w: list = [None] * self._work
         out = [np.zeros((size, n)) for size in self.size_out]
         with np.errstate(all="ignore"):  # as CasADi: inf and nan propagate silently
-            self._run(inputs, w, out)
+            self._run(inputs, out)
         return out
-
-    def _run(self, inputs: list[np.ndarray], w: list, out: list[np.ndarray]) -> None:
-        for op, a, b in self._program:
-            if op == ca.OP_CONST:
-                w[a] = b
-            elif op == ca.OP_INPUT:
-                w[b[0]] = inputs[a[0]][a[1]]
-            elif op == ca.OP_OUTPUT:
-                out[b[0]][b[1]] = w[a[0]]
-            elif op in _BINARY:
-                w[a] = _BINARY[op](w[b[0]], w[b[1]])
-            else:
-                w[a] = _UNARY[op](w[b[0]])

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .batch_eval import BatchFunction
+from .batch_eval import BatchFunction, correctly_rounded
 from .layout import Layout
 
 OUTER = ("min", "max")
@@ -79,7 +79,7 @@ class StageProblem:
     lift: ca.Function | None = None
     cost_batch: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
     boundary: Callable[[np.ndarray, int], np.ndarray] | None = None
-    _batch: dict[str, BatchFunction] = field(default_factory=dict, init=False, repr=False, compare=False)
+    _batch: dict[str, BatchFunction | None] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.outer not in OUTER:
@@ -114,7 +114,16 @@ class StageProblem:
         return np.maximum(g.max(axis=0), 0.0) if g.size else np.zeros(u.shape[0])
 
     def bounding_box(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(u_lb, u_ub)`` as 1-D arrays."""
+        """``(u_lb, u_ub)`` as 1-D arrays.
+
+        By numpy where that gives CasADi's values bit for bit (no DM conversions).
+        """
+        if "box" not in self._batch:
+            self._batch["box"] = BatchFunction(self.box) if correctly_rounded(self.box) else None
+        box = self._batch["box"]
+        if box is not None:
+            lb, ub = box(np.asarray(p, dtype=float))
+            return lb.ravel(), ub.ravel()
         lb, ub = self.box(p)
         return np.asarray(lb, dtype=float).ravel(), np.asarray(ub, dtype=float).ravel()
 
