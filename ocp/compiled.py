@@ -140,6 +140,9 @@ class CompiledOpti:
         self._equality = equality_rows(opti) if self.backend.name == "fatrop" else None
         self._solvers: dict[bool, ca.Function] = {}
         self._bounds = ca.Function("bounds", [p], [opti.lbg, opti.ubg])
+        # Bounds without a parameter in them (the usual case) are evaluated once, not per solve.
+        fixed = not ca.depends_on(ca.vertcat(opti.lbg, opti.ubg), p) if p.numel() else True
+        self._fixed_bounds = self._bounds(np.zeros(p.numel())) if fixed else None
         self._outputs = ca.Function("outputs", [x, p], list(outputs))
         self._x_default = np.asarray(opti.value(x, opti.initial()), dtype=float).ravel()
         self._solver(warm_start=False)
@@ -194,13 +197,15 @@ class CompiledOpti:
         lam0 = np.zeros(self.ng) if lam_g_init is None else np.asarray(lam_g_init, dtype=float).ravel()
         if lam0.size != self.ng:
             raise ValueError(f"lam_g_init: expected {self.ng} entries, got {lam0.size}")
-        lbg, ubg = self._bounds(p)
+        lbg, ubg = self._bounds(p) if self._fixed_bounds is None else self._fixed_bounds
         solver = self._solver(warm_start=lam_g_init is not None)
+        p_dm = ca.DM(p)  # converted once, for the solver and the outputs
         start = time.perf_counter()
         try:
-            res = solver(x0=x0, p=p, lbg=lbg, ubg=ubg, lam_g0=lam0)
+            res = solver(x0=x0, p=p_dm, lbg=lbg, ubg=ubg, lam_g0=lam0)
             stats = solver.stats()
-            x, lam_g, cost = res["x"].full().ravel(), res["lam_g"].full().ravel(), float(res["f"])
+            x_dm = res["x"]
+            x, lam_g, cost = x_dm.full().ravel(), res["lam_g"].full().ravel(), float(res["f"])
             status = stats.get("return_status", "unknown")
             if not isinstance(status, str):  # fatrop reports an integer flag
                 status = str(stats.get("unified_return_status", status))
@@ -209,8 +214,9 @@ class CompiledOpti:
         except RuntimeError as err:
             log.warning("%s solve raised: %s", self.backend.name, err.args[0].strip().splitlines()[-1])
             x, lam_g, cost, success, status, iterations = x0, lam0, float("nan"), False, "exception", 0
+            x_dm = ca.DM(x)
         solve_time = time.perf_counter() - start
-        outputs = [o.full() for o in self._outputs.call([ca.DM(x), ca.DM(p)])]
+        outputs = [o.full() for o in self._outputs.call([x_dm, p_dm])]
         if not np.isfinite(cost):
             success = False
         return Raw(outputs, x, lam_g, cost, success, status, iterations, solve_time)

@@ -40,6 +40,7 @@ from models._validate import positive
 
 from .adversary import AdversarySearch, directions
 from .backend import Backend
+from .batch_eval import BatchFunction, correctly_rounded
 from .compiled import CompiledOpti
 from .stage_problem import StageProblem
 
@@ -146,6 +147,15 @@ class MinMaxNLP:
         self.exchange_tol, self.feas_tol = exchange_tol, feas_tol
         self.epigraph = problem.nw > 0 and problem.closed_form is None
         self.search = search if search is not None or not self.epigraph else AdversarySearch(problem, n_dense)
+        # With correctly rounded operations only, numpy gives CasADi's values bit for bit
+        # and is faster from Python, on one point (no DM conversions) as on hundreds.
+        exact = problem.closed_form is not None and correctly_rounded(problem.closed_form)
+        self._closed_batch = BatchFunction(problem.closed_form) if exact else None
+        self._point: BatchFunction | None = None
+        if exact and correctly_rounded(problem.constraints):
+            us, ps = ca.SX.sym("u", problem.nu), ca.SX.sym("p", problem.layout.size)
+            self._point = BatchFunction(ca.Function("point", [us, ps], [*problem.closed_form(us, ps),
+                                                                      problem.constraints(us, ps)]))
         opti = ca.Opti()
         u = opti.variable(problem.nu)
         p = opti.parameter(problem.layout.size)
@@ -197,7 +207,10 @@ class MinMaxNLP:
         if pr.nw == 0:
             return pr.sign * np.asarray(pr.cost(u.T, ca.DM.zeros(0, u.shape[0]), p)).ravel(), None
         if pr.closed_form is not None:
-            value, w = pr.closed_form(u.T, p)
+            if self._closed_batch is not None:
+                value, w = self._closed_batch(u.T, p)
+            else:
+                value, w = pr.closed_form.call([ca.DM(u.T), ca.DM(p)])
             return pr.sign * np.asarray(value).ravel(), np.asarray(w).T
         return self.search.worst(u, p, polish=polish)
 
@@ -225,6 +238,11 @@ class MinMaxNLP:
 
     def _evaluate(self, u: np.ndarray, p: np.ndarray, success: bool, status: str, rounds: int,
                   x: np.ndarray | None = None, lam_g: np.ndarray | None = None) -> _Candidate:
+        if self._point is not None:
+            value, w_col, g = self._point(u, p)
+            viol = float(np.maximum(g.max(), 0.0)) if g.size else 0.0
+            return _Candidate(u, float(self.problem.sign * value[0, 0]), w_col[:, 0], viol, success, status, rounds,
+                              x, lam_g)
         phi, w = self.worst_case(u, p)
         viol = float(self.problem.violation(u, p)[0])
         return _Candidate(u, float(phi[0]), None if w is None else w[0], viol, success, status, rounds, x, lam_g)
