@@ -13,6 +13,9 @@ descent with Armijo's rule (step 15). Here:
   the bounding box, kept where feasible;
 - every evaluation is vectorised (the problem's numpy ``cost_batch`` or its
   CasADi Function over many columns); no Python loop over samples;
+- with ``closed_form_inner`` (the tracker's default) the inner optimum is the
+  problem's closed form instead of the grid: exact, and one numpy kernel per
+  batch instead of one per grid direction;
 - the polish is projected gradient descent with the textbook Armijo test along
   the projection arc, ``phi(x(a)) <= phi(u) + c grad . (x(a) - u)`` with
   ``x(a) = P(u - a grad)``. The reference implementation's test has the wrong
@@ -20,7 +23,8 @@ descent with Armijo's rule (step 15). Here:
   last feasible point on the segment from the (feasible) iterate to the trial
   point, found by vectorised bisection. It is not the Euclidean projection, so
   an iterate on the boundary whose gradient points outward stops there; the
-  boundary samples cover that case.
+  boundary samples cover that case. The backtracking trials are projected
+  and evaluated a batch at a time; the first to pass is taken, as one by one.
 
 Algorithm 1 stops at the best boundary sample when it beats the interior; the
 polish here starts from the best sample of either kind (it only accepts
@@ -39,6 +43,7 @@ from numpy.typing import ArrayLike
 
 from models._validate import in_range, positive
 from ocp.adversary import AdversarySearch, directions
+from ocp.batch_eval import BatchFunction, correctly_rounded
 from ocp.evader import EvaderMaximiser, EvaderParams, EvaderStage
 from ocp.minmax_nlp import count
 from ocp.minmax_tracker import MinMaxTracker, TrackerParams
@@ -48,6 +53,7 @@ from ocp.tracker_stage import TrackerStage
 
 SOLVERS = ("opti", "sampling")
 _BISECT = 24  # points per bisection round (three rounds: resolution 1/24^3 of the segment)
+_TRIALS = 8  # Armijo backtracking steps projected and evaluated in one batch
 
 
 @dataclass(frozen=True)
@@ -68,6 +74,7 @@ class SamplingParams:
     armijo_beta: float = 0.5  # backtracking factor
     step_tol: float = 1e-9  # m/s^2 (control units): stop when an accepted step is shorter
     feas_tol: float = 1e-9  # a control is feasible when every g <= feas_tol
+    closed_form_inner: bool = False  # inner optimum by the problem's closed form (where it has one), not the grid
 
     def __post_init__(self) -> None:
         count("n_sam", self.n_sam, 1)
@@ -83,6 +90,8 @@ class SamplingParams:
                 raise ValueError(f"{name}: must be in (0, 1), got {value!r}")
         positive("step_tol", self.step_tol)
         positive("feas_tol", self.feas_tol)
+        if not isinstance(self.closed_form_inner, bool):
+            raise ValueError(f"closed_form_inner: must be True or False, got {self.closed_form_inner!r}")
 
     @property
     def edge(self) -> int:
@@ -115,8 +124,19 @@ class SamplingSolver:
         self.unit = kronecker(params.n_sam, problem.nu)
         self.rays = directions(problem.nu, params.n_rays) if params.n_rays else np.zeros((0, problem.nu))
         u, w, p = ca.SX.sym("u", problem.nu), ca.SX.sym("w", problem.nw), ca.SX.sym("p", problem.layout.size)
-        phi = problem.sign * problem.cost(u, w, p)
-        self._grad = ca.Function("sampling_grad", [u, w, p], [ca.gradient(phi, u)])
+        self._closed: BatchFunction | None = None
+        if params.closed_form_inner and problem.closed_form is not None:
+            self._closed = BatchFunction(problem.closed_form)
+            phi = problem.sign * problem.closed_form(u, p)[0]
+            grad = ca.Function("sampling_grad", [u, p], [ca.gradient(phi, u)])
+            if correctly_rounded(grad):  # CasADi's values bit for bit, without its DM conversions
+                batch = BatchFunction(grad)
+                self._grad = lambda uu, pp: batch(uu, pp)[0]
+            else:
+                self._grad = grad
+        else:
+            phi = problem.sign * problem.cost(u, w, p)
+            self._grad = ca.Function("sampling_grad", [u, w, p], [ca.gradient(phi, u)])
         needs_search = problem.nw and problem.closed_form is None
         self._report = AdversarySearch(problem, params.n_report) if needs_search else None
 
@@ -126,6 +146,19 @@ class SamplingSolver:
         values = self.problem.phi_batch(u, self.grid, p)
         j = np.argmax(values, axis=1)
         return values[np.arange(values.shape[0]), j], j
+
+    def objective(self, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The inner optimum that is optimised, ``phi`` of rows of ``u``: exact (closed form) or on the grid."""
+        if self._closed is not None:
+            return self.problem.sign * self._closed(np.atleast_2d(u).T, p)[0][0]
+        return self.worst_on_grid(u, p)[0]
+
+    def _gradient(self, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Gradient of :meth:`objective` at ``u`` (at the grid's maximiser on the grid)."""
+        if self._closed is not None:
+            return np.asarray(self._grad(u, p), dtype=float).ravel()
+        _, j = self.worst_on_grid(u[None, :], p)
+        return np.asarray(self._grad(u, self.grid[j[0]], p), dtype=float).ravel()
 
     def _feasible(self, u: np.ndarray, p: np.ndarray) -> np.ndarray:
         return self.problem.violation(u, p) <= self.params.feas_tol
@@ -147,6 +180,8 @@ class SamplingSolver:
             new_lo = np.where(first_bad > 0, lam[rows, np.maximum(first_bad - 1, 0)], lo)
             hi = np.where(first_bad < _BISECT, lam[rows, np.minimum(first_bad, _BISECT - 1)], hi)
             lo = new_lo
+            if np.array_equal(lo, hi):  # every segment feasible to its end: further rounds repeat that point
+                break
         return start + lo[:, None] * (end - start)
 
     def _ray_boundary(self, centre: np.ndarray, lb: np.ndarray, ub: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -170,7 +205,8 @@ class SamplingSolver:
             form, or a polished dense adversary search); ``success`` false when
             no sample is feasible (then ``u`` is the least violating sample);
             ``iterations`` the gradient steps. ``extra``: ``w`` (the adversary's
-            reply), ``cost_grid`` (the grid value that was optimised),
+            reply), ``cost_grid`` (the value that was optimised: on the grid, or
+            the closed form with ``closed_form_inner``),
             ``violation``, ``source`` (``"boundary"``/``"interior"``), ``n_feasible``.
         """
         clock = time.perf_counter()
@@ -178,58 +214,86 @@ class SamplingSolver:
         pr, prm = self.problem, self.params
         lb, ub = pr.bounding_box(p)
         interior = lb + (ub - lb) * self.unit
-        ok_in = self._feasible(interior, p)
-        parts = [pr.boundary(p, prm.edge)] if pr.boundary is not None else []
-        if ok_in.any():
-            feasible_in = interior[ok_in]
-            centre = feasible_in[np.argmin(np.linalg.norm(feasible_in - feasible_in.mean(axis=0), axis=1))]
-            parts.append(self._ray_boundary(centre, lb, ub, p))
-        boundary = np.vstack(parts) if parts else np.zeros((0, pr.nu))
-        ok_bd = self._feasible(boundary, p) if boundary.shape[0] else np.zeros(0, dtype=bool)
+        sampled = pr.boundary(p, prm.edge) if pr.boundary is not None else np.zeros((0, pr.nu))
+        if self.rays.shape[0]:
+            ok_in = self._feasible(interior, p)
+            parts = [sampled]
+            if ok_in.any():
+                feasible_in = interior[ok_in]
+                centre = feasible_in[np.argmin(np.linalg.norm(feasible_in - feasible_in.mean(axis=0), axis=1))]
+                parts.append(self._ray_boundary(centre, lb, ub, p))
+            boundary = np.vstack(parts)
+            ok_bd = self._feasible(boundary, p) if boundary.shape[0] else np.zeros(0, dtype=bool)
+        else:  # no rays wait for a feasible interior point: one feasibility test for every sample
+            boundary = sampled
+            ok = self._feasible(np.vstack([boundary, interior]), p)
+            ok_bd, ok_in = ok[:boundary.shape[0]], ok[boundary.shape[0]:]
         candidates = np.vstack([boundary[ok_bd], interior[ok_in]])
         n_feasible = candidates.shape[0]
         if not n_feasible:
             everything = np.vstack([boundary, interior])
             u = everything[np.argmin(pr.violation(everything, p))]
-            return self._result(u, p, clock, False, "no_feasible_sample", 0, "none", 0)
-        values, _ = self.worst_on_grid(candidates, p)
+            return self._result(u, float(self.objective(u[None, :], p)[0]), p, clock, False, "no_feasible_sample", 0,
+                                "none", 0)
+        values = self.objective(candidates, p)
         k = int(np.argmin(values))
         source = "boundary" if k < int(ok_bd.sum()) else "interior"
-        u, iterations = self._descend(candidates[k], float(values[k]), p, float(np.linalg.norm(ub - lb)))
-        return self._result(u, p, clock, True, "Sampling_Succeeded", iterations, source, n_feasible)
+        u, f, iterations = self._descend(candidates[k], float(values[k]), p, float(np.linalg.norm(ub - lb)))
+        return self._result(u, f, p, clock, True, "Sampling_Succeeded", iterations, source, n_feasible)
 
-    def _descend(self, u: np.ndarray, f: float, p: np.ndarray, scale: float) -> tuple[np.ndarray, int]:
-        """Projected gradient descent on the grid worst case with the textbook Armijo test."""
+    def _descend(self, u: np.ndarray, f: float, p: np.ndarray, scale: float) -> tuple[np.ndarray, float, int]:
+        """Projected gradient descent on :meth:`objective` with the textbook Armijo test: ``(u, phi(u), steps)``."""
         prm = self.params
         alpha = None
         for it in range(prm.max_iter):
-            _, j = self.worst_on_grid(u[None, :], p)
-            g = np.asarray(self._grad(u, self.grid[j[0]], p), dtype=float).ravel()
+            g = self._gradient(u, p)
             gnorm = float(np.linalg.norm(g))
             if gnorm == 0.0:
-                return u, it
+                return u, f, it
             if alpha is None:
                 alpha = 0.1 * scale / gnorm  # first trial moves a tenth of the box diagonal
-            while True:
-                x = self._last_feasible(u[None, :], (u - alpha * g)[None, :], p)[0]
-                fx = float(self.worst_on_grid(x[None, :], p)[0][0])
-                if fx <= f + prm.armijo_c * float(g @ (x - u)):
-                    break
-                alpha *= prm.armijo_beta
-                if alpha * gnorm < prm.step_tol:
-                    return u, it
+            step = self._armijo(u, f, g, alpha, p)
+            if step is None:
+                return u, f, it
+            x, fx, alpha = step
             if np.linalg.norm(x - u) < prm.step_tol:
-                return u, it + 1
+                return u, f, it + 1
             u, f = x, fx
             alpha /= prm.armijo_beta
-        return u, prm.max_iter
+        return u, f, prm.max_iter
 
-    def _result(self, u: np.ndarray, p: np.ndarray, clock: float, success: bool, status: str, iterations: int,
-                source: str, n_feasible: int) -> Solution:
+    def _armijo(self, u: np.ndarray, f: float, g: np.ndarray, alpha: float,
+                p: np.ndarray) -> tuple[np.ndarray, float, float] | None:
+        """Backtracking from ``alpha`` to the first step passing the Armijo test: ``(x, phi(x), step)``.
+
+        ``None`` once the step falls below ``step_tol``. The trials ``alpha beta^k``
+        are projected and evaluated ``_TRIALS`` at a time (one batch, one answer:
+        the first that passes, as a sequential backtracking would find).
+        """
+        prm = self.params
+        gnorm = float(np.linalg.norm(g))
+        while True:
+            alphas = [alpha]
+            while len(alphas) < _TRIALS and alphas[-1] * prm.armijo_beta * gnorm >= prm.step_tol:
+                alphas.append(alphas[-1] * prm.armijo_beta)
+            ends = u[None, :] - np.array(alphas)[:, None] * g[None, :]
+            xs = self._last_feasible(np.repeat(u[None, :], len(alphas), axis=0), ends, p)
+            fxs = self.objective(xs, p)
+            for a, x, fx in zip(alphas, xs, fxs):
+                if fx <= f + prm.armijo_c * float(g @ (x - u)):
+                    return x, float(fx), a
+            alpha = alphas[-1] * prm.armijo_beta
+            if alpha * gnorm < prm.step_tol:
+                return None
+
+    def _result(self, u: np.ndarray, grid_value: float, p: np.ndarray, clock: float, success: bool, status: str,
+                iterations: int, source: str, n_feasible: int) -> Solution:
         pr = self.problem
-        grid_value = float(self.worst_on_grid(u[None, :], p)[0][0])
         w = None
-        if pr.closed_form is not None:
+        if self._closed is not None:
+            value, w_cf = self._closed(u, p)
+            cost, w = float(value[0, 0]), w_cf[:, 0]
+        elif pr.closed_form is not None:
             value, w_cf = pr.closed_form(u, p)
             cost, w = float(value), np.asarray(w_cf, dtype=float).ravel()
         elif self._report is not None:
@@ -245,13 +309,27 @@ class SamplingSolver:
 
 
 # ---------------------------------------------------------------------- the tracker and the evader
+TRACKER_SAMPLING = SamplingParams(n_rays=0, closed_form_inner=True)
+"""The tracker's default sampling settings.
+
+The tracker's boundary sampler traces every edge and arc of its feasible set
+exactly (:mod:`ocp.tracker_problem`), so rays add no boundary the sampler
+misses; with ``kim`` the inner maximum is the closed form (3.13)-(3.14), exact
+where the 72-direction grid under-estimates it, so the polished ``u`` is the
+minimiser of the true worst case rather than of the grid's.
+"""
+
+
 class SamplingTracker:
-    """The min-max tracker solved by the sampling reference; ``solve`` as :class:`ocp.minmax_tracker.MinMaxTracker`."""
+    """The min-max tracker solved by the sampling reference; ``solve`` as :class:`ocp.minmax_tracker.MinMaxTracker`.
+
+    ``sampling`` defaults to :data:`TRACKER_SAMPLING`.
+    """
 
     def __init__(self, params: TrackerParams | None = None, sampling: SamplingParams | None = None) -> None:
         self.stage = TrackerStage(params)
         self.params, self.problem = self.stage.params, self.stage.problem
-        self.solver = SamplingSolver(self.problem, sampling)
+        self.solver = SamplingSolver(self.problem, sampling or TRACKER_SAMPLING)
 
     def solve(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
               bounds: Mapping[str, Any] | None = None) -> Solution:
