@@ -54,6 +54,13 @@ def correctly_rounded(f: ca.Function) -> bool:
     return all(f.instruction_id(k) in _CORRECTLY_ROUNDED for k in range(f.n_instructions()))
 
 
+# Plain operators on these (the same IEEE operation as the ufunc) also run on numpy
+# scalars, where they are several times faster than a ufunc call.
+_INFIX = {ca.OP_ADD: "({} + {})", ca.OP_SUB: "({} - {})", ca.OP_MUL: "({} * {})", ca.OP_DIV: "({} / {})",
+          ca.OP_NEG: "(-{})", ca.OP_SQ: "({0} * {0})", ca.OP_TWICE: "(2.0 * {})", ca.OP_INV: "(1.0 / {})",
+          ca.OP_ASSIGN: "{}"}
+
+
 class BatchFunction:
     """``f`` evaluated column-wise over numpy arrays.
 
@@ -87,6 +94,9 @@ class BatchFunction:
             elif op == ca.OP_OUTPUT:
                 (slot,), (o, row) = f.instruction_input(k)[:1], f.instruction_output(k)
                 lines.append(f"out[{o}][{row}] = w{slot}")
+            elif op in _INFIX:
+                args = [f"w{a}" for a in f.instruction_input(k)[:2 if op in _BINARY else 1]]
+                lines.append(f"w{f.instruction_output(k)[0]} = " + _INFIX[op].format(*args))
             elif op in _BINARY:
                 a, b = f.instruction_input(k)[:2]
                 env.setdefault(f"b{op}", _BINARY[op])
@@ -107,6 +117,8 @@ class BatchFunction:
             raise ValueError(f"expected {len(self.size_in)} inputs, got {len(args)}")
         inputs = [np.asarray(a, dtype=float).reshape(size, -1) for a, size in zip(args, self.size_in)]
         n = max(a.shape[1] for a in inputs) if inputs else 1
+        # A single column (a parameter vector, one point) enters as numpy scalars, not 1-element arrays.
+        inputs = [list(a[:, 0]) if a.shape[1] == 1 else a for a in inputs]
         out = [np.zeros((size, n)) for size in self.size_out]
         with np.errstate(all="ignore"):  # as CasADi: inf and nan propagate silently
             self._run(inputs, out)
