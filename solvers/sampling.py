@@ -309,14 +309,16 @@ class SamplingSolver:
 
 
 # ---------------------------------------------------------------------- the tracker and the evader
-TRACKER_SAMPLING = SamplingParams(n_rays=0, closed_form_inner=True)
-"""The tracker's default sampling settings.
+TRACKER_SAMPLING = SamplingParams(closed_form_inner=True)
+"""The tracker's default sampling settings: ``SamplingParams()`` with the closed-form inner maximum.
 
-The tracker's boundary sampler traces every edge and arc of its feasible set
-exactly (:mod:`ocp.tracker_problem`), so rays add no boundary the sampler
-misses; with ``kim`` the inner maximum is the closed form (3.13)-(3.14), exact
-where the 72-direction grid under-estimates it, so the polished ``u`` is the
-minimiser of the true worst case rather than of the grid's.
+With ``kim`` the inner maximum is the closed form (3.13)-(3.14), exact where
+the 72-direction grid under-estimates it, so the polished ``u`` minimises the
+true worst case rather than the grid's, with one numpy kernel per batch
+instead of one per direction. Measured on the 200 brute-force cases of the
+tests: mean gap to the brute force 1.71e-5 instead of 1.88e-5, no case worse
+by more than 1.2e-5 (relative). Without rays (``n_rays=0``) a solve is about
+a third faster but up to 1.8e-4 worse on the boundary, so they stay.
 """
 
 

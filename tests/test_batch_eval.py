@@ -5,7 +5,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocp.batch_eval import BatchFunction
+from ocp.batch_eval import BatchFunction, correctly_rounded
 
 
 def test_matches_casadi_on_many_operations(rng):
@@ -34,6 +34,19 @@ def test_division_by_zero_propagates_silently():
     x = ca.SX.sym("x")
     out = BatchFunction(ca.Function("f", [x], [1 / x]))(np.array([0.0, 2.0]))[0]
     assert np.isinf(out[0, 0]) and out[0, 1] == 0.5
+
+
+def test_correctly_rounded_functions_equal_casadi_bit_for_bit(rng):
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 2)
+    exact = ca.Function("f", [x, p], [ca.vertcat(ca.sqrt(x[0] ** 2 + p[0]) / (x[1] - p[1]),
+                                                 ca.fmax(2 * x[0], -x[1]) * p[1], 1 / x[0])])
+    assert correctly_rounded(exact) and not correctly_rounded(ca.Function("g", [x], [ca.sin(x)]))
+    for n in (1, 40):  # one column runs on numpy scalars, many on arrays
+        X, P = rng.normal(size=(2, n)), rng.normal(size=2)
+        X[0, 0] = 0.0  # 1/0: inf on both sides
+        got = BatchFunction(exact)(X, P)[0]
+        want = np.column_stack([np.asarray(exact(X[:, k], P)).ravel() for k in range(n)])
+        assert np.array_equal(got, want, equal_nan=True)
 
 
 def test_unsupported_operation_rejected():

@@ -131,6 +131,7 @@ def test_kronecker_points_fill_the_unit_cube():
     ({"armijo_beta": 1.0}, "armijo_beta"),
     ({"step_tol": 0.0}, "step_tol"),
     ({"feas_tol": -1.0}, "feas_tol"),
+    ({"closed_form_inner": 1}, "closed_form_inner"),
 ])
 def test_bad_parameters_rejected(kwargs, field):
     with pytest.raises(ValueError, match=rf"^{field}") as err:
