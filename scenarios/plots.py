@@ -54,9 +54,6 @@ def scale_3d_axes(ax: Axes3D, points: np.ndarray, *, zoom: float = 0.9, ticks: i
     ax.set_zlabel("Up [m]", labelpad=labelpad - 2.0)
 
 
-# The old private names stay until scenarios/team_plots.py (being edited by its owner) imports the public ones.
-_colour, _save = palette_colour, save_figure
-
 
 def _tracks(result: ClosedLoopResult):
     """``(label, positions (T, 3), colour, is_uav)`` of every agent."""

@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 from solvers.safety_filter import SafetyFilterParams
 
 from .engine import ClosedLoopResult
-from .plots import AXES, TARGET_COLOURS, UAV_COLOURS, _colour, _save
+from .plots import AXES, TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure
 from .team_metrics import cluster_members
 
 # Above this many targets they are drawn in one grey, unlabelled but the first.
@@ -31,7 +31,7 @@ _MANY = 4
 def _target_style(result: ClosedLoopResult, j: int) -> dict[str, Any]:
     many = len(result.target_names) > _MANY
     label = ("targets" if j == 0 else None) if many else result.target_names[j]
-    return {"color": "0.45" if many else _colour(TARGET_COLOURS, j), "label": label, "lw": 0.9 if many else 1.3}
+    return {"color": "0.45" if many else palette_colour(TARGET_COLOURS, j), "label": label, "lw": 0.9 if many else 1.3}
 
 
 def _break_away(result: ClosedLoopResult) -> tuple[int, int, int] | None:
@@ -55,7 +55,7 @@ def plot_team_trajectories(result: ClosedLoopResult, path: Path, title: str) -> 
         ax3.plot(p[:, 0], p[:, 1], p[:, 2], ls="--", **style)
         ax2.plot(p[:, 0], p[:, 1], ls="--", **style)
     for i, name in enumerate(result.uav_names):
-        p, c = result.uav_pos[:, i], _colour(UAV_COLOURS, i)
+        p, c = result.uav_pos[:, i], palette_colour(UAV_COLOURS, i)
         ax3.plot(p[:, 0], p[:, 1], p[:, 2], color=c, lw=1.5, label=name)
         ax2.plot(p[:, 0], p[:, 1], color=c, lw=1.5, label=name)
         ax2.plot(*p[0, :2], "o", color=c, ms=5)
@@ -84,7 +84,7 @@ def plot_team_trajectories(result: ClosedLoopResult, path: Path, title: str) -> 
     ax2.grid(alpha=0.3)
     ax2.legend(loc="best", fontsize=8, frameon=False)
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _histories(result: ClosedLoopResult, path: Path, title: str, uav: np.ndarray, target: np.ndarray,
@@ -98,7 +98,7 @@ def _histories(result: ClosedLoopResult, path: Path, title: str, uav: np.ndarray
         for j in range(len(result.target_names)):
             ax.plot(result.t, pick(target[:, j]), ls="--", **_target_style(result, j), **style)
         for i, name in enumerate(result.uav_names):
-            ax.plot(result.t, pick(uav[:, i]), color=_colour(UAV_COLOURS, i), lw=1.2, label=name, **style)
+            ax.plot(result.t, pick(uav[:, i]), color=palette_colour(UAV_COLOURS, i), lw=1.2, label=name, **style)
         ax.set_title(names[c])
         ax.set_ylabel(quantity)
         ax.grid(alpha=0.3)
@@ -106,7 +106,7 @@ def _histories(result: ClosedLoopResult, path: Path, title: str, uav: np.ndarray
         ax.set_xlabel("time [s]")
     fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=6, frameon=False)
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_separations(result: ClosedLoopResult, path: Path, title: str, d_uav: float, d_target: float) -> Path:
@@ -134,7 +134,7 @@ def plot_separations(result: ClosedLoopResult, path: Path, title: str, d_uav: fl
     ax.grid(alpha=0.3, which="both")
     ax.legend(loc="best", fontsize=8, frameon=False)
     ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_altitude_band(result: ClosedLoopResult, path: Path, title: str) -> Path:
@@ -151,14 +151,14 @@ def plot_altitude_band(result: ClosedLoopResult, path: Path, title: str) -> Path
     ax.plot(result.t, h_c, color="k", lw=1.0, ls="--", label="cluster altitude h_c")
     for i, name in enumerate(result.uav_names):
         focal = result.team.focal_lengths[i] * 1e3
-        ax.plot(result.t, result.uav_pos[:, i, 2], color=_colour(UAV_COLOURS, i), lw=1.4,
+        ax.plot(result.t, result.uav_pos[:, i, 2], color=palette_colour(UAV_COLOURS, i), lw=1.4,
                 label=f"{name} ({focal:g} mm)")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("altitude [m]")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8, frameon=False)
     ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_altitude_cost(result: ClosedLoopResult, path: Path, title: str) -> Path:
@@ -172,7 +172,7 @@ def plot_altitude_cost(result: ClosedLoopResult, path: Path, title: str) -> Path
         col = cost[:, i]
         col = col[np.isfinite(col) & (col > 0)]
         focal = result.team.focal_lengths[i] * 1e3
-        ax.hist(col, bins=bins, color=_colour(UAV_COLOURS, i), alpha=0.55,
+        ax.hist(col, bins=bins, color=palette_colour(UAV_COLOURS, i), alpha=0.55,
                 label=f"{name} ({focal:g} mm): median {np.median(col):.3g}")
     if isinstance(bins, np.ndarray):
         ax.set_xscale("log")
@@ -181,7 +181,7 @@ def plot_altitude_cost(result: ClosedLoopResult, path: Path, title: str) -> Path
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8, frameon=False)
     ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def team_plots(scenario: Any, result: ClosedLoopResult, folder: Path) -> list[Path]:
