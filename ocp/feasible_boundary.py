@@ -10,8 +10,18 @@ arcs; here the edges and arcs are sampled and the exact constraints decide.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
+
+
+@lru_cache(maxsize=8)
+def _unit_circle(m: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(cos, sin)`` of ``m`` equally spaced angles from ``-pi``; cached because every solve asks for the same ``m``."""
+    alpha = np.linspace(-np.pi, np.pi, m, endpoint=False)
+    c, s = np.cos(alpha), np.sin(alpha)
+    c.flags.writeable = s.flags.writeable = False
+    return c, s
 
 
 def rectangle_annulus_boundary(at: tuple[float, float], an: tuple[float, float], centre_t: float,
@@ -28,14 +38,13 @@ def rectangle_annulus_boundary(at: tuple[float, float], an: tuple[float, float],
     n_edge = an[0] + s * (an[1] - an[0])
     pts = [np.column_stack([t_edge, np.full(n, an[0])]), np.column_stack([t_edge, np.full(n, an[1])]),
            np.column_stack([np.full(n, at[0]), n_edge]), np.column_stack([np.full(n, at[1]), n_edge])]
-    alpha = np.linspace(-np.pi, np.pi, 40 * n, endpoint=False)
+    cos, sin = _unit_circle(40 * n)
     for radius in radii:
         if not 0 < radius < math.inf:
             continue
-        circle = np.column_stack([centre_t + radius * np.cos(alpha), radius * np.sin(alpha)])
-        inside = ((circle[:, 0] >= at[0]) & (circle[:, 0] <= at[1]) & (circle[:, 1] >= an[0])
-                  & (circle[:, 1] <= an[1]))
-        arc = circle[inside]
-        if arc.shape[0]:
-            pts.append(arc[np.linspace(0, arc.shape[0] - 1, min(n, arc.shape[0])).astype(int)])
+        ct, cn = centre_t + radius * cos, radius * sin
+        inside = np.flatnonzero((ct >= at[0]) & (ct <= at[1]) & (cn >= an[0]) & (cn <= an[1]))
+        if inside.size:
+            pick = inside[np.linspace(0, inside.size - 1, min(n, inside.size)).astype(int)]
+            pts.append(np.column_stack([ct[pick], cn[pick]]))
     return np.vstack(pts)
