@@ -53,7 +53,8 @@ from ocp.tracker_stage import TrackerStage
 
 SOLVERS = ("opti", "sampling")
 _BISECT = 24  # points per bisection round (three rounds: resolution 1/24^3 of the segment)
-_TRIALS = 8  # Armijo backtracking steps projected and evaluated in one batch
+_TRIALS = 8  # at most this many Armijo backtracking steps projected and evaluated in one batch
+_FRAC = np.linspace(0.0, 1.0, _BISECT + 1)[1:]  # the bisection round's points as fractions of the bracket
 
 
 @dataclass(frozen=True)
@@ -170,19 +171,22 @@ class SamplingSolver:
         ``_BISECT`` points each.
         """
         lo, hi = np.zeros(start.shape[0]), np.ones(start.shape[0])
-        frac = np.linspace(0.0, 1.0, _BISECT + 1)[1:]
+        delta = end - start
+        active = np.arange(start.shape[0])
         for _ in range(3):
-            lam = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
-            pts = start[:, None, :] + lam[:, :, None] * (end - start)[:, None, :]
+            lam = lo[active, None] + (hi - lo)[active, None] * _FRAC[None, :]
+            pts = start[active, None, :] + lam[:, :, None] * delta[active, None, :]
             ok = self._feasible(pts.reshape(-1, start.shape[1]), p).reshape(lam.shape)
             first_bad = np.where(ok.all(axis=1), _BISECT, np.argmin(ok, axis=1))
-            rows = np.arange(start.shape[0])
-            new_lo = np.where(first_bad > 0, lam[rows, np.maximum(first_bad - 1, 0)], lo)
-            hi = np.where(first_bad < _BISECT, lam[rows, np.minimum(first_bad, _BISECT - 1)], hi)
-            lo = new_lo
-            if np.array_equal(lo, hi):  # every segment feasible to its end: further rounds repeat that point
+            rows = np.arange(active.size)
+            new_lo = np.where(first_bad > 0, lam[rows, np.maximum(first_bad - 1, 0)], lo[active])
+            hi[active] = np.where(first_bad < _BISECT, lam[rows, np.minimum(first_bad, _BISECT - 1)], hi[active])
+            lo[active] = new_lo
+            # a segment feasible to its end (lo == hi) would repeat that point in every later round
+            active = active[lo[active] != hi[active]]
+            if not active.size:
                 break
-        return start + lo[:, None] * (end - start)
+        return start + lo[:, None] * delta
 
     def _ray_boundary(self, centre: np.ndarray, lb: np.ndarray, ub: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Boundary points on rays from a feasible ``centre`` to the bounding box."""
@@ -267,14 +271,15 @@ class SamplingSolver:
         """Backtracking from ``alpha`` to the first step passing the Armijo test: ``(x, phi(x), step)``.
 
         ``None`` once the step falls below ``step_tol``. The trials ``alpha beta^k``
-        are projected and evaluated ``_TRIALS`` at a time (one batch, one answer:
-        the first that passes, as a sequential backtracking would find).
+        are projected and evaluated in batches of 1, 2, 4, then ``_TRIALS`` (one
+        answer: the first that passes, as a sequential backtracking would find).
         """
         prm = self.params
         gnorm = float(np.linalg.norm(g))
+        batch = 1  # the first trial usually passes (the step grows after each acceptance): batches double from one
         while True:
             alphas = [alpha]
-            while len(alphas) < _TRIALS and alphas[-1] * prm.armijo_beta * gnorm >= prm.step_tol:
+            while len(alphas) < batch and alphas[-1] * prm.armijo_beta * gnorm >= prm.step_tol:
                 alphas.append(alphas[-1] * prm.armijo_beta)
             ends = u[None, :] - np.array(alphas)[:, None] * g[None, :]
             xs = self._last_feasible(np.repeat(u[None, :], len(alphas), axis=0), ends, p)
@@ -285,6 +290,7 @@ class SamplingSolver:
             alpha = alphas[-1] * prm.armijo_beta
             if alpha * gnorm < prm.step_tol:
                 return None
+            batch = min(2 * batch, _TRIALS)
 
     def _result(self, u: np.ndarray, grid_value: float, p: np.ndarray, clock: float, success: bool, status: str,
                 iterations: int, source: str, n_feasible: int) -> Solution:
@@ -309,16 +315,19 @@ class SamplingSolver:
 
 
 # ---------------------------------------------------------------------- the tracker and the evader
-TRACKER_SAMPLING = SamplingParams(closed_form_inner=True)
-"""The tracker's default sampling settings: ``SamplingParams()`` with the closed-form inner maximum.
+TRACKER_SAMPLING = SamplingParams(n_sam=300, n_edge=100, n_rays=0, closed_form_inner=True)
+"""The tracker's default sampling settings: the closed-form inner maximum, 300 interior samples, no rays.
 
 With ``kim`` the inner maximum is the closed form (3.13)-(3.14), exact where
 the 72-direction grid under-estimates it, so the polished ``u`` minimises the
 true worst case rather than the grid's, with one numpy kernel per batch
-instead of one per direction. Measured on the 200 brute-force cases of the
-tests: mean gap to the brute force 1.71e-5 instead of 1.88e-5, no case worse
-by more than 1.2e-5 (relative). Without rays (``n_rays=0``) a solve is about
-a third faster but up to 1.8e-4 worse on the boundary, so they stay.
+instead of one per direction. The boundary keeps the reference's 100 samples
+per edge or arc (with 50 the largest gap to the brute force doubles); the
+rays and 700 of the interior samples go: on the 200 ``kim`` and 100 ``flee``
+brute-force cases of the tests no answer moved with them gone except through
+the rays (mean gap 1.80e-5 instead of 1.71e-5 for ``kim``, largest 5.27e-4
+either way; ``flee`` unchanged, mean 2.96e-5, largest 5.53e-4), for about
+half the solve time.
 """
 
 
