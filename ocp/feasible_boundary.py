@@ -16,8 +16,16 @@ import numpy as np
 
 
 @lru_cache(maxsize=8)
+def _unit_interval(n: int) -> np.ndarray:
+    """``n`` equally spaced fractions of an edge, ends included; cached as :func:`_unit_circle`."""
+    s = np.linspace(0.0, 1.0, n)
+    s.flags.writeable = False
+    return s
+
+
+@lru_cache(maxsize=8)
 def _unit_circle(m: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(cos, sin)`` of ``m`` equally spaced angles from ``-pi``; cached because every solve asks for the same ``m``."""
+    """``(cos, sin)`` of ``m`` equally spaced angles from ``-pi``; cached: every solve asks for the same ``m``."""
     alpha = np.linspace(-np.pi, np.pi, m, endpoint=False)
     c, s = np.cos(alpha), np.sin(alpha)
     c.flags.writeable = s.flags.writeable = False
@@ -33,11 +41,12 @@ def rectangle_annulus_boundary(at: tuple[float, float], an: tuple[float, float],
     skipped) that lies inside the rectangle. Points are candidates: the caller
     filters them with the exact constraints.
     """
-    s = np.linspace(0.0, 1.0, n)
-    t_edge = at[0] + s * (at[1] - at[0])
-    n_edge = an[0] + s * (an[1] - an[0])
-    pts = [np.column_stack([t_edge, np.full(n, an[0])]), np.column_stack([t_edge, np.full(n, an[1])]),
-           np.column_stack([np.full(n, at[0]), n_edge]), np.column_stack([np.full(n, at[1]), n_edge])]
+    s = _unit_interval(n)
+    edges = np.empty((4 * n, 2))
+    edges[:2 * n, 0] = np.tile(at[0] + s * (at[1] - at[0]), 2)
+    edges[:n, 1], edges[n:2 * n, 1], edges[2 * n:3 * n, 0], edges[3 * n:, 0] = an[0], an[1], at[0], at[1]
+    edges[2 * n:, 1] = np.tile(an[0] + s * (an[1] - an[0]), 2)
+    pts = [edges]
     cos, sin = _unit_circle(40 * n)
     for radius in radii:
         if not 0 < radius < math.inf:

@@ -83,6 +83,18 @@ def _box(layout: Layout, dim: int, dt: float) -> ca.Function:
     return ca.Function("tracker_box", [p], [ca.vertcat(*lb), ca.vertcat(*ub)], ["p"], ["u_lb", "u_ub"])
 
 
+def effective_turn_radius(v: np.ndarray, r_min: float, bank_max: float, g: float) -> float:
+    """``r_eff`` (m) of (3.10a)-(3.11) in Python floats, for one velocity ``v`` (m/s).
+
+    The same IEEE operations in the same order as the model's CasADi
+    ``r_eff`` (equal bit for bit), without a Function call per solve.
+    """
+    speed2 = 0.0
+    for component in v:
+        speed2 = speed2 + float(component) * float(component)
+    return max(float(r_min), speed2 / (g * math.tan(bank_max)))
+
+
 class _TrackerBoundary:
     """Problem-specific boundary sampler of the tracker (edges and arcs, extruded in ``u_z`` in 3D).
 
@@ -101,7 +113,7 @@ class _TrackerBoundary:
         s = max(float(np.hypot(v[0], v[1])), kin.SPEED_EPS)
         n_lim = math.inf
         if prm.r_min is not None:
-            r_eff = f["r_min"] if prm.bank_max is None else float(self.model.r_eff(v, f["r_min"], prm.bank_max))
+            r_eff = f["r_min"] if prm.bank_max is None else effective_turn_radius(v, f["r_min"], prm.bank_max, prm.g)
             n_lim = s * s / r_eff
         if prm.turn_rate_max is not None:
             n_lim = min(n_lim, prm.turn_rate_max * s)

@@ -144,3 +144,15 @@ def test_builders_switch_solver_and_reject_unknown_names():
     assert isinstance(build_evader(EvaderParams(), "sampling", SamplingParams(n_sam=200)), SamplingEvader)
     with pytest.raises(ValueError, match="^solver"):
         build_tracker(TrackerParams(), "gradient")
+
+
+def test_boundary_turn_radius_equals_the_models_bit_for_bit():
+    from models.fixed_wing import FixedWing
+    from ocp.tracker_problem import effective_turn_radius
+    rng = np.random.default_rng(3)
+    for dim in (2, 3):
+        model = FixedWing(FixedWingParams(dim=dim))
+        for _ in range(300):
+            v = rng.normal(0, 20, dim) * rng.choice([1e-3, 1, 10])
+            r_min, bank = rng.uniform(10, 300), rng.uniform(0.05, 1.5)
+            assert effective_turn_radius(v, r_min, bank, model.params.g) == float(model.r_eff(v, r_min, bank))
