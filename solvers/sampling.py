@@ -52,7 +52,7 @@ from ocp.stage_problem import StageProblem
 from ocp.tracker_stage import TrackerStage
 
 SOLVERS = ("opti", "sampling")
-_BISECT = 24  # points per bisection round (three rounds: resolution 1/24^3 of the segment)
+_BISECT = 24  # points per bisection round (resolution 1/24^rounds of the segment)
 _TRIALS = 8  # at most this many Armijo backtracking steps projected and evaluated in one batch
 _FRAC = np.linspace(0.0, 1.0, _BISECT + 1)[1:]  # the bisection round's points as fractions of the bracket
 
@@ -76,6 +76,7 @@ class SamplingParams:
     step_tol: float = 1e-9  # m/s^2 (control units): stop when an accepted step is shorter
     feas_tol: float = 1e-9  # a control is feasible when every g <= feas_tol
     closed_form_inner: bool = False  # inner optimum by the problem's closed form (where it has one), not the grid
+    bisect_rounds: int = 3  # rounds of the bisection to a constraint crossing (resolution 1/24^rounds)
 
     def __post_init__(self) -> None:
         count("n_sam", self.n_sam, 1)
@@ -85,6 +86,7 @@ class SamplingParams:
         count("n_adversary", self.n_adversary, 4)
         count("n_report", self.n_report, 8)
         count("max_iter", self.max_iter, 0)
+        count("bisect_rounds", self.bisect_rounds, 1)
         for name in ("armijo_c", "armijo_beta"):
             value = getattr(self, name)
             if in_range(name, value, 0.0, 1.0, open_lo=True) == 1.0:
@@ -167,13 +169,13 @@ class SamplingSolver:
     def _last_feasible(self, start: np.ndarray, end: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Per row, the last feasible point of ``start + l (end - start)`` before the first infeasible one.
 
-        ``start`` rows are feasible. Vectorised bisection: three rounds of
-        ``_BISECT`` points each.
+        ``start`` rows are feasible. Vectorised bisection: ``bisect_rounds``
+        rounds of ``_BISECT`` points each.
         """
         lo, hi = np.zeros(start.shape[0]), np.ones(start.shape[0])
         delta = end - start
         active = np.arange(start.shape[0])
-        for _ in range(3):
+        for _ in range(self.params.bisect_rounds):
             lam = lo[active, None] + (hi - lo)[active, None] * _FRAC[None, :]
             pts = start[active, None, :] + lam[:, :, None] * delta[active, None, :]
             ok = self._feasible(pts.reshape(-1, start.shape[1]), p).reshape(lam.shape)
@@ -315,8 +317,8 @@ class SamplingSolver:
 
 
 # ---------------------------------------------------------------------- the tracker and the evader
-TRACKER_SAMPLING = SamplingParams(n_sam=300, n_edge=100, n_rays=0, closed_form_inner=True)
-"""The tracker's default sampling settings: the closed-form inner maximum, 300 interior samples, no rays.
+TRACKER_SAMPLING = SamplingParams(n_sam=300, n_edge=100, n_rays=0, closed_form_inner=True, bisect_rounds=2)
+"""The tracker's default sampling settings: closed-form inner maximum, 300 interior samples, no rays, 2 rounds.
 
 With ``kim`` the inner maximum is the closed form (3.13)-(3.14), exact where
 the 72-direction grid under-estimates it, so the polished ``u`` minimises the
@@ -327,7 +329,9 @@ rays and 700 of the interior samples go: on the 200 ``kim`` and 100 ``flee``
 brute-force cases of the tests no answer moved with them gone except through
 the rays (mean gap 1.80e-5 instead of 1.71e-5 for ``kim``, largest 5.27e-4
 either way; ``flee`` unchanged, mean 2.96e-5, largest 5.53e-4), for about
-half the solve time.
+half the solve time. Two bisection rounds (resolution 1/576 of an Armijo
+trial step) moved none of those answers either; on the 200 states of the
+bench loop 6 answers moved, by at most 8e-6 of the cost and 2.2e-4 m/s^2.
 """
 
 

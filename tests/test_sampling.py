@@ -125,6 +125,7 @@ def test_kronecker_points_fill_the_unit_cube():
     ({"n_sam": 0}, "n_sam"),
     ({"n_edge": 1}, "n_edge"),
     ({"n_rays": -1}, "n_rays"),
+    ({"bisect_rounds": 0}, "bisect_rounds"),
     ({"n_adversary": 2}, "n_adversary"),
     ({"max_iter": -1}, "max_iter"),
     ({"armijo_c": 0.0}, "armijo_c"),
