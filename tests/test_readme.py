@@ -37,7 +37,7 @@ def test_the_first_two_commands_are_the_main_job_and_the_tests():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     assert project["scripts"]["chase"] == "scenarios.cli:main"
     extras = {re.split(r"[<>=]", d)[0] for d in project["optional-dependencies"]["test"]}
-    assert {"pytest", "nbclient", "ipykernel"} <= extras
+    assert {"pytest", "nbclient", "ipykernel", "dask[distributed]"} <= extras  # every import of the suite
     assert _parses(shlex.split(first.rsplit("&& ", 1)[1])[1:])
 
 
