@@ -61,7 +61,7 @@ from .report_machine import cpu_model
 X0 = np.array([100.0, -50.0, 0.0, 0.0, 10.0, 0.0])  # canonical UAV start: p (m), v (m/s)
 NMPC_BACKENDS = ("ipopt", "fatrop", "sqpmethod:qrqp", "sqpmethod:hpipm", "sqpmethod:osqp", "osqp")
 _STEPS = {"canonical": (300, 40), "tracker": (200, 20), "evader": (100, 10), "cooperative": (20, 3),
-          "mc_runs": (12, 3)}  # (full, quick)
+          "mc_runs": (40, 3)}  # (full, quick); 40 short runs so a hiccup of the other core does not set the rate
 
 
 def circle_target(t: float) -> tuple[np.ndarray, np.ndarray]:
