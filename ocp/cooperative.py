@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -280,43 +281,26 @@ def cooperative_parameters(params: CooperativeParams, layout: Layout, own_pos: A
     return layout.pack({**values, **{k: v for k, v in b.items() if k in layout.names}})
 
 
-class CooperativeTracker:
-    """UAV ``params.index``'s cooperative tracker, built once, solved at every update.
+class CooperativeSolver(ABC):
+    """What every solver of UAV ``params.index``'s cooperative problem offers.
 
-    Parameters
-    ----------
-    params : CooperativeParams
-
-    Attributes
-    ----------
-    problem : StageProblem
-        The stage problem (for the sampling reference).
+    A subclass sets ``params`` (:class:`CooperativeParams`) and ``problem``
+    (:func:`cooperative_problem`) and implements ``solve_parameters(p, *,
+    warm_start)``; packing the state into ``p`` and :meth:`solve` are shared.
     """
 
-    def __init__(self, params: CooperativeParams | None = None) -> None:
-        self.params = params = params or CooperativeParams()
-        self.problem = cooperative_problem(params)
-        self._nlp = MinMaxNLP(self.problem, params.backend)
-        self._report = CooperativeReport(params, self.problem.layout)
+    params: CooperativeParams
+    problem: StageProblem
 
-    def reset(self) -> None:
-        """Forget the previous solution: the next solve starts cold."""
-        self._nlp.reset()
-
-    def _nonconvex_active(self, u: np.ndarray, p: np.ndarray) -> bool:
-        """Whether ``u`` lies on the lower speed band or on a separation constraint."""
-        f = self.problem.layout.split(p)
-        v_next = f["v_a"][:2] + u[:2] * self.params.dt
-        if float(np.hypot(v_next[0], v_next[1])) <= f["v_min"] * (1 + _ACTIVE_TOL):
-            return True
-        g = np.asarray(self.problem.constraints(u, p), dtype=float).ravel()
-        return bool(np.any(g[-self.params.n_uav:] >= -_ACTIVE_TOL))
+    @abstractmethod
+    def solve_parameters(self, p: np.ndarray, *, warm_start: bool = True) -> Solution:
+        """:meth:`solve` at a packed parameter vector ``p`` (:meth:`parameters`)."""
 
     def parameters(self, own_pos: ArrayLike, own_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
                    teammates_pos_pred: ArrayLike, teammates_vel_pred: ArrayLike | None = None, *,
                    z_d: float | None = None, weights: ArrayLike | None = None, spread_phase: float = 0.0,
                    bounds: Mapping[str, Any] | None = None) -> np.ndarray:
-        """The parameter vector of :attr:`problem` (arguments as for :meth:`solve`)."""
+        """The parameter vector of ``problem`` (arguments as for :meth:`solve`)."""
         return cooperative_parameters(self.params, self.problem.layout, own_pos, own_vel, target_pos, target_vel,
                                       teammates_pos_pred, teammates_vel_pred, z_d=z_d, weights=weights,
                                       spread_phase=spread_phase, bounds=bounds)
@@ -361,6 +345,39 @@ class CooperativeTracker:
         p = self.parameters(own_pos, own_vel, target_pos, target_vel, teammates_pos_pred, teammates_vel_pred,
                             z_d=z_d, weights=weights, spread_phase=spread_phase, bounds=bounds)
         return self.solve_parameters(p, warm_start=warm_start)
+
+
+class CooperativeTracker(CooperativeSolver):
+    """UAV ``params.index``'s cooperative tracker, built once, solved at every update.
+
+    Parameters
+    ----------
+    params : CooperativeParams
+
+    Attributes
+    ----------
+    problem : StageProblem
+        The stage problem (for the sampling reference).
+    """
+
+    def __init__(self, params: CooperativeParams | None = None) -> None:
+        self.params = params = params or CooperativeParams()
+        self.problem = cooperative_problem(params)
+        self._nlp = MinMaxNLP(self.problem, params.backend)
+        self._report = CooperativeReport(params, self.problem.layout)
+
+    def reset(self) -> None:
+        """Forget the previous solution: the next solve starts cold."""
+        self._nlp.reset()
+
+    def _nonconvex_active(self, u: np.ndarray, p: np.ndarray) -> bool:
+        """Whether ``u`` lies on the lower speed band or on a separation constraint."""
+        f = self.problem.layout.split(p)
+        v_next = f["v_a"][:2] + u[:2] * self.params.dt
+        if float(np.hypot(v_next[0], v_next[1])) <= f["v_min"] * (1 + _ACTIVE_TOL):
+            return True
+        g = np.asarray(self.problem.constraints(u, p), dtype=float).ravel()
+        return bool(np.any(g[-self.params.n_uav:] >= -_ACTIVE_TOL))
 
     def solve_parameters(self, p: np.ndarray, *, warm_start: bool = True) -> Solution:
         """:meth:`solve` at a packed parameter vector ``p`` (:meth:`parameters`)."""

@@ -11,20 +11,16 @@ form at the sampled control, so the two backends' costs compare exactly.
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any
-
 import numpy as np
-from numpy.typing import ArrayLike
 
-from ocp.cooperative import (CooperativeParams, CooperativeReport, CooperativeTracker, cooperative_parameters,
+from ocp.cooperative import (CooperativeParams, CooperativeReport, CooperativeSolver, CooperativeTracker,
                              cooperative_problem)
 from ocp.solution import Solution
 
 from .sampling import SOLVERS, SamplingParams, SamplingSolver
 
 
-class SamplingCooperative:
+class SamplingCooperative(CooperativeSolver):
     """UAV ``params.index``'s cooperative problem by the sampling reference; built once.
 
     Parameters
@@ -42,26 +38,11 @@ class SamplingCooperative:
     def reset(self) -> None:
         """Nothing to forget: every solve samples afresh."""
 
-    def parameters(self, own_pos: ArrayLike, own_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
-                   teammates_pos_pred: ArrayLike, teammates_vel_pred: ArrayLike | None = None, *,
-                   z_d: float | None = None, weights: ArrayLike | None = None, spread_phase: float = 0.0,
-                   bounds: Mapping[str, Any] | None = None) -> np.ndarray:
-        """As :meth:`ocp.cooperative.CooperativeTracker.parameters`."""
-        return cooperative_parameters(self.params, self.problem.layout, own_pos, own_vel, target_pos, target_vel,
-                                      teammates_pos_pred, teammates_vel_pred, z_d=z_d, weights=weights,
-                                      spread_phase=spread_phase, bounds=bounds)
-
-    def solve(self, own_pos: ArrayLike, own_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
-              teammates_pos_pred: ArrayLike, teammates_vel_pred: ArrayLike | None = None, *,
-              z_d: float | None = None, weights: ArrayLike | None = None, spread_phase: float = 0.0,
-              bounds: Mapping[str, Any] | None = None, warm_start: bool = True) -> Solution:
-        """As :meth:`ocp.cooperative.CooperativeTracker.solve` (``warm_start`` has no effect)."""
-        p = self.parameters(own_pos, own_vel, target_pos, target_vel, teammates_pos_pred, teammates_vel_pred,
-                            z_d=z_d, weights=weights, spread_phase=spread_phase, bounds=bounds)
-        return self.solve_parameters(p)
-
     def solve_parameters(self, p: np.ndarray, *, warm_start: bool = True) -> Solution:
-        """Algorithm 1 at a packed parameter vector ``p``; ``extra`` as the Opti tracker's plus the sampler's."""
+        """Algorithm 1 at a packed parameter vector ``p``; ``extra`` as the Opti tracker's plus the sampler's.
+
+        ``warm_start`` has no effect: every solve samples afresh.
+        """
         raw = self.solver.solve(np.asarray(p, dtype=float).ravel())
         extra = {**raw.extra, **self._report.extra(raw.u, p, raw.extra["w"])}
         return raw.replace(extra=extra)
