@@ -30,7 +30,7 @@ import casadi as ca
 log = logging.getLogger(__name__)
 
 CC_FLAGS = ("-O2", "-fPIC", "-shared")
-_PLUGINS_WITH_LIBRARIES = ("ipopt", "sqpmethod")
+PLUGINS_WITH_LIBRARIES = ("ipopt", "sqpmethod")
 
 
 def cache_dir() -> Path:
@@ -85,8 +85,8 @@ def compiled_library(nlp: Mapping[str, ca.MX], plugin: str, opts: Mapping[str, A
     tuple of (Path, bool)
         The library and whether it was compiled by this call (false on a cache hit).
     """
-    if plugin not in _PLUGINS_WITH_LIBRARIES:
-        raise ValueError(f"codegen: supported for {', '.join(_PLUGINS_WITH_LIBRARIES)}, got {plugin!r}")
+    if plugin not in PLUGINS_WITH_LIBRARIES:
+        raise ValueError(f"codegen: supported for {', '.join(PLUGINS_WITH_LIBRARIES)}, got {plugin!r}")
     folder = cache_dir() if folder is None else Path(folder)
     library = folder / f"{structure_key(nlp, plugin, opts)}.so"
     if library.exists():

@@ -125,9 +125,6 @@ class CompiledOpti:
                  outputs: Sequence[ca.MX], backend: Backend | str = "ipopt", *, codegen: bool = False,
                  cache: str | Path | None = None) -> None:
         self.backend = as_backend(backend)
-        if codegen and self.backend.name == "fatrop":
-            raise ValueError("codegen: fatrop detects its stage structure on the symbolic problem; "
-                             "use ipopt or sqpmethod")
         self.codegen, self._cache = codegen, None if cache is None else Path(cache)
         self.library: Path | None = None
         self.parameters, self.decision = list(parameters), list(decision)
