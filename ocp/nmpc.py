@@ -37,9 +37,11 @@ from models._validate import positive, vector
 from models.discretise import zoh, zoh_matrices
 
 from .backend import Backend, as_backend
+from .codegen import PLUGINS_WITH_LIBRARIES
 from .compiled import CompiledOpti, Raw
 from .solution import Solution
-from .tracking import TrackingProblem, TrackingWeights, target_trajectory, tracking_cost, weights_array
+from .tracking import (TrackingProblem, TrackingWeights, solve_limits, target_trajectory, tracking_cost,
+                       weights_array)
 
 log = logging.getLogger(__name__)
 
@@ -87,8 +89,9 @@ class NMPCParams(TrackingProblem):
             raise ValueError(f"scale_objective: must be true, false or None, got {self.scale_objective!r}")
         if not isinstance(self.codegen, bool):
             raise ValueError(f"codegen: must be true or false, got {self.codegen!r}")
-        if self.codegen and self.backend.name not in ("ipopt", "sqpmethod"):
-            raise ValueError(f"codegen: needs backend ipopt or sqpmethod, got {self.backend.name!r}")
+        if self.codegen and self.backend.name not in PLUGINS_WITH_LIBRARIES:
+            raise ValueError(f"codegen: needs backend {' or '.join(PLUGINS_WITH_LIBRARIES)}, "
+                             f"got {self.backend.name!r}")
 
 
 class NMPC:
@@ -229,11 +232,7 @@ class NMPC:
         x0 = vector("x0", x0, _NX)
         R = target_trajectory(target, p.N, p.dt)
         w = weights_array(weights, p.weights)
-        lo = vector("u_min", p.u_min if u_min is None else u_min, 3)
-        hi = vector("u_max", p.u_max if u_max is None else u_max, 3)
-        if np.any(lo > hi):
-            raise ValueError(f"u_min: must be <= u_max, got {lo.tolist()} > {hi.tolist()}")
-        vmax = positive("v_max", p.v_max if v_max is None else v_max)
+        lo, hi, vmax = solve_limits(p, u_min, u_max, v_max)
         x_guess, lam_unscaled = self._guess(x0, lo, hi)
         Xg, Ug, _ = self._split(x_guess)
         scale = 1.0 / max(float(self._cost(Xg[:, :3].T, Ug.T, R.T, w)), 1.0) if self._scaled else 1.0
