@@ -11,9 +11,13 @@ Backends (SPEC section 1, ``ocp/``):
   stage structure (``structure_detection='auto'``) and needs the ``equality``
   hint for every constraint row; it only works when the variables are declared
   stage by stage (``x0, u0, x1, u1, ...``) and each stage's constraints follow
-  its dynamics. Known gap on the canonical NMPC: where the speed limit is active
-  at every stage its inertia correction outweighs the small Hessian in ``u``, so
-  a converged step may be 1.5e-3 off IPOPT's control (tests/test_bench.py).
+  its dynamics. CasADi's interface passes it the primal guess only: ``lam_g0``
+  is ignored (random and zero duals give bit-identical iterates). Known gap on
+  the canonical NMPC: while an input bound and a state inequality (the speed
+  limit) are active together, its inertia correction grows like ``1/mu`` and it
+  stalls or stops off IPOPT's control by 1.5e-3; on those steps, and on a
+  two-stage QP with one of each, it converges once either is dropped
+  (benchmarks/README.md).
 - ``"sqpmethod"``: CasADi's SQP with exact Hessian and a QP solver ``qpsol``
   (``"qrqp"`` active set, ``"hpipm"`` interior point, ``"osqp"`` ADMM). With a
   shifted primal-dual warm start it usually needs one iteration per step.
@@ -120,7 +124,8 @@ def solver_options(backend: Backend | str, equality: Sequence[bool] | None = Non
     warm_start : bool
         Build for a primal-dual initial guess: IPOPT's warm-start point with
         small bound pushes (so the guess is not pushed back into the interior)
-        and the adaptive barrier update; a small initial barrier for fatrop.
+        and the adaptive barrier update; a small initial barrier for fatrop
+        (whose interface ignores the duals).
         Ignored by sqpmethod, which always uses the guess.
 
     Returns

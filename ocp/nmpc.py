@@ -21,7 +21,8 @@ detection the variables are declared stage by stage (``x0, u0, x1, u1, ...``),
 each stage's constraints start with its dynamics, and (for fatrop) the
 objective is divided by the cost of the initial guess so that it is near 1
 (see ``NMPCParams.scale_objective``). Each solve is warm started from the
-previous solution shifted by one stage, primal and dual.
+previous solution shifted by one stage, primal and dual (fatrop's interface
+takes the primal part only).
 """
 from __future__ import annotations
 
