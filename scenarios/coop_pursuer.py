@@ -24,6 +24,19 @@ once and warm started, against one of two aims decided by the team layer
   as it closes, instead of crossing the cluster at the targets' height): with
   ``[team.altitude]`` the multi-target altitude problem flies it (one
   target), otherwise ``J_alt`` aims at its middle.
+- while a teammate pursues, with ``watch_radius``, a **watch orbit**: the
+  cluster trackers loiter on a circle of that radius about the cluster
+  centre, aiming at a point on it ahead of their own bearing
+  (:func:`orbit_aim`, carrot chasing on a circle) in the turning sense the
+  team fixed at the assignment (:class:`scenarios.team.WatchOrbit`), with the
+  spread goal on the centre's side of that point, and in the band
+  ``watch_band`` above the cluster. Aimed at the centre itself, a fixed wing
+  (``v >= v_min``, ``r >= r_min``) passes over a hovering cluster and turns
+  back on a circle of diameter ``2 r_min`` or more beyond it, losing the
+  nadir footprint on every pass; on a circle a little wider than ``r_min``
+  its horizontal offset from the centre stays near the radius, so a
+  footprint of radius ``h tan(alpha)`` above the radius plus the cluster's
+  keeps every member in view.
 
 Teammates enter as their broadcast plans of the previous update (the team
 layer predicts them to ``t + dt``). When the aim switches, the tracker
@@ -53,7 +66,8 @@ from solvers.coop_sampling import build_cooperative
 from solvers.observation import Observation
 from solvers.sampling import SamplingParams
 
-from .team import TeamCoordinator
+from .task_assignment import Assignment
+from .team import TeamCoordinator, WatchOrbit
 
 # The pursuit tracker's UAV-target term and constraint are switched off by
 # shrinking them to this (m); CooperativeParams needs them positive.
@@ -90,6 +104,10 @@ class CooperativePursuerParams:
     pursue_glide: float = 0.0  # m/m, the band's rise per metre of horizontal distance to the target
     pursue_w1: float = 0.6  # weights while intercepting (w2 = 1 - w1 - w3)
     pursue_w3: float = 0.3
+    watch_radius: float | None = None  # m, cluster trackers' orbit about the centre during a pursuit; None: none
+    watch_speed: float = 5.0  # m/s, speed of the orbit point along the circle
+    watch_lead: float = 0.5  # rad, the orbit point's lead on the circle beyond the tangent point
+    watch_band: tuple[float, float] | None = None  # m above the cluster while watching; None: [team.altitude]'s
     backend: Literal["opti", "sampling"] = "opti"  # IPOPT, or the sampling reference on the same J_comb
     n_sam: int = 1000  # sampling backend: interior samples (the thesis' n_sam)
     n_edge: int | None = None  # sampling backend: samples per edge or arc; None: n_sam // 10
@@ -104,6 +122,14 @@ class CooperativePursuerParams:
         lo, _ = val.interval("pursue_band", self.pursue_band)
         if lo <= 0:
             raise ValueError(f"pursue_band: must lie above the target (0 < lo < hi), got {list(self.pursue_band)}")
+        if self.watch_radius is not None:
+            val.positive("watch_radius", self.watch_radius)
+        val.positive("watch_speed", self.watch_speed)
+        val.in_range("watch_lead", self.watch_lead, 0.0, math.pi / 2)
+        if self.watch_band is not None:
+            lo, hi = val.interval("watch_band", self.watch_band)
+            if not 0 < lo < hi:
+                raise ValueError(f"watch_band: must lie above the cluster (0 < lo < hi), got {list(self.watch_band)}")
 
     def sampling(self) -> SamplingParams:
         """The sampling backend's settings (validated by :class:`solvers.sampling.SamplingParams`)."""
@@ -135,6 +161,33 @@ class CooperativePursuerParams:
                                    d_min_target=_NO_SEPARATION, d_warn_target=2 * _NO_SEPARATION)
 
 
+def orbit_aim(p: np.ndarray, centre: np.ndarray, centre_vel: np.ndarray, radius: float, speed: float, lead: float,
+              sense: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """The aim of a UAV loitering on a circle about a moving centre (carrot chasing on a circle).
+
+    The orbit point lies on the circle of ``radius`` (m) about ``centre``
+    (m, ``(3,)``), at the UAV's bearing from the centre advanced, in the
+    turning ``sense`` (+1 counter-clockwise), by ``acos(min(1, radius / d))
+    + lead`` (rad), ``d`` the UAV's horizontal distance to the centre: from
+    outside the circle, the tangent point plus the lead, so the UAV joins the
+    circle along it rather than across it. It moves with the centre plus
+    ``speed`` (m/s) along the circle.
+
+    Returns
+    -------
+    phi : float
+        Bearing of the orbit point from the centre, rad.
+    aim, aim_vel : numpy.ndarray
+        Its position (at the centre's altitude, m) and velocity (m/s), ``(3,)``.
+    """
+    rel = np.asarray(p, dtype=float)[:2] - np.asarray(centre, dtype=float)[:2]
+    d = float(np.hypot(rel[0], rel[1]))
+    phi = math.atan2(rel[1], rel[0]) + sense * (math.acos(min(1.0, radius / max(d, 1e-9))) + lead)
+    radial = np.array([math.cos(phi), math.sin(phi), 0.0])
+    tangent = sense * np.array([-math.sin(phi), math.cos(phi), 0.0])
+    return phi, centre + radius * radial, centre_vel + speed * tangent
+
+
 class CooperativePursuer:
     """One UAV's cooperative controller (see the module docstring).
 
@@ -164,6 +217,11 @@ class CooperativePursuer:
         self.altitude = None
         if team.spec.altitude is not None:
             self.altitude = MultiTargetAltitude(team.spec.altitude.params(team.n_target, cams[index], airframe.uz))
+        if params.watch_band is not None and team.spec.altitude is not None:
+            margin = team.spec.altitude.margin
+            if params.watch_band[1] - params.watch_band[0] <= 2 * margin:
+                raise ValueError(f"watch_band: must be wider than twice [team.altitude]'s margin ({2 * margin:g}), "
+                                 f"got {list(params.watch_band)}")
         self.plan_dt = params.dt
         self._mode = "cluster"
         self._last: tuple[str, np.ndarray] | None = None
@@ -174,6 +232,13 @@ class CooperativePursuer:
         if key not in self._trackers:
             self._trackers[key] = build_cooperative(self._problems[mode], backend, self.params.sampling())
         return self._trackers[key]
+
+    def _watch(self, obs: Observation, assigned: Assignment | None) -> WatchOrbit | None:
+        """The team's :class:`~scenarios.team.WatchOrbit` if this UAV watches the cluster on it, else ``None``."""
+        if assigned is None or self.params.watch_radius is None:
+            return None
+        watch = self.team.watch(obs)
+        return watch if watch is not None and self.index in watch.trackers else None
 
     def resolve(self, backend: str) -> Solution | None:
         """The last update's cooperative problem (same parameters) solved by ``backend``; ``None`` before one."""
@@ -195,6 +260,7 @@ class CooperativePursuer:
         assigned = self.team.assignment(obs)
         pursuing = assigned is not None and assigned.uav == self.index and self.pursuit is not None
         mode = "pursue" if pursuing else "cluster"
+        phase = self.params.spread_phase
         tracker = self.pursuit if pursuing else self.tracker
         if mode != self._mode:
             tracker.reset()
@@ -213,16 +279,25 @@ class CooperativePursuer:
                                 iterations=0, solve_time=0.0, extra={"mode": "idle"})
             aim, aim_vel = cluster.centre, cluster.velocity
             seen, centre = obs.opponent_pos[cluster.members], cluster.centre
+            watch = self._watch(obs, assigned)
+            if watch is not None:
+                prm = self.params
+                phi, aim, aim_vel = orbit_aim(p, cluster.centre, cluster.velocity, prm.watch_radius, prm.watch_speed,
+                                              prm.watch_lead, watch.sense)
+                # Goal bearing from the orbit point: toward the centre, which keeps the UAV inside the circle.
+                phase = phi + math.pi - self.index * 2.0 * math.pi / self.team.n_uav
             if self.altitude is not None:
                 band = self.team.spec.altitude
-                lo, hi = band.h_min_offset + band.margin, band.h_max_offset - band.margin
+                offsets = (band.h_min_offset, band.h_max_offset)
+                if watch is not None and self.params.watch_band is not None:
+                    offsets = self.params.watch_band
+                lo, hi = offsets[0] + band.margin, offsets[1] - band.margin
         alt, z_d = None, None
         if self.altitude is not None:
             alt = self.altitude.solve(p, v, seen, h_min=centre[2] + lo, h_max=centre[2] + hi, centre=centre)
             z_d = alt.extra["h"]
         mates_p, mates_v = self.team.teammates(obs, self.params.dt)
-        values = tracker.parameters(p, v, aim, aim_vel, mates_p, mates_v, z_d=z_d,
-                                    spread_phase=self.params.spread_phase)
+        values = tracker.parameters(p, v, aim, aim_vel, mates_p, mates_v, z_d=z_d, spread_phase=phase)
         self._last = (mode, values)
         sol = tracker.solve_parameters(values)
         u = np.array(sol.u, dtype=float)

@@ -22,6 +22,10 @@ its last line of defence:
   is given to the most suitable UAV (Algorithm 4 corrected); the assignment
   holds until that target is neutralised. Every UAV reads the same
   assignment (the thesis assumes reliable communication).
+- **Watch orbit.** With the assignment the team fixes, once, the turning
+  sense of the loiter its cluster trackers may fly about the cluster centre
+  meanwhile (:class:`WatchOrbit`, flown by
+  :class:`scenarios.coop_pursuer.CooperativePursuer`).
 - **Safety filter.** With ``[team.safety_filter]``, the OSQP filter of
   :mod:`solvers.safety_filter` changes all commands as little as possible so
   the linearised separations hold over the look-ahead; it is the last layer
@@ -79,6 +83,25 @@ class Cluster:
     centre: np.ndarray
     velocity: np.ndarray
     geometry: ClusterGeometry
+
+
+@dataclass(frozen=True)
+class WatchOrbit:
+    """What the cluster trackers share while a break-away target is pursued: their orbit's turning sense.
+
+    Attributes
+    ----------
+    sense : float
+        ``+1`` counter-clockwise, ``-1`` clockwise about the cluster centre:
+        the turning sense about it of the tracker nearest to it at the
+        assignment (so that one need not reverse); one sense for all, so
+        trackers on the circle never meet head-on.
+    trackers : tuple of int
+        The cluster trackers, in the assignment's order.
+    """
+
+    sense: float
+    trackers: tuple[int, ...]
 
 
 @dataclass(frozen=True)
@@ -166,6 +189,7 @@ class TeamCoordinator:
         self._t: float | None = None
         self._cluster: Cluster | None = None
         self._assigned: Assignment | None = None
+        self._watch: WatchOrbit | None = None
         T, nu = int(n_samples), self.n_uav
         self._log = {
             "u_des": np.full((T, nu, 3), np.nan), "filter_change": np.full((T, nu), np.nan),
@@ -199,6 +223,11 @@ class TeamCoordinator:
         self._refresh(obs.t, obs.team_pos, obs.team_vel, obs.opponent_pos, obs.opponent_vel, obs.opponent_active)
         return self._assigned
 
+    def watch(self, obs: Observation) -> WatchOrbit | None:
+        """The trackers' orbit reference of the assignment in force (``None``: none, or no cluster or tracker)."""
+        self._refresh(obs.t, obs.team_pos, obs.team_vel, obs.opponent_pos, obs.opponent_vel, obs.opponent_active)
+        return self._watch
+
     def cluster(self, obs: Observation) -> Cluster | None:
         """The cluster tracked at this update (``None``: no target left to track)."""
         self._refresh(obs.t, obs.team_pos, obs.team_vel, obs.opponent_pos, obs.opponent_vel, obs.opponent_active)
@@ -211,7 +240,8 @@ class TeamCoordinator:
         self._t = t
         active = np.asarray(active, dtype=bool)
         if self._assigned is not None and not active[self._assigned.target]:
-            self._assigned = None
+            self._assigned, self._watch = None, None
+        fresh = self._assigned is None
         live = np.flatnonzero(active)
         if self.spec.assignment is not None and self._assigned is None and live.size >= 2:
             found = detect_breakaway(target_pos[live], target_vel[live], self.spec.assignment)
@@ -226,6 +256,12 @@ class TeamCoordinator:
             geometry = cluster_geometry(target_pos[members])
             centre = np.r_[geometry.centroid, float(np.mean(target_pos[members, 2]))]
             self._cluster = Cluster(members, centre, np.mean(target_vel[members], axis=0), geometry)
+        if fresh and self._assigned is not None and self._assigned.trackers and self._cluster is not None:
+            rels = {j: uav_pos[j, :2] - self._cluster.centre[:2] for j in self._assigned.trackers}
+            first = min(rels, key=lambda j: float(np.hypot(*rels[j])))
+            rel = rels[first]
+            turn = rel[0] * uav_vel[first, 1] - rel[1] * uav_vel[first, 0]
+            self._watch = WatchOrbit(1.0 if turn >= 0 else -1.0, self._assigned.trackers)
 
     # ------------------------------------------------------------ what the engine calls
     def commands(self, k: int, t: float, uav_pos: np.ndarray, uav_vel: np.ndarray, target_pos: np.ndarray,
