@@ -131,6 +131,12 @@ class CooperativePursuerParams:
             if not 0 < lo < hi:
                 raise ValueError(f"watch_band: must lie above the cluster (0 < lo < hi), got {list(self.watch_band)}")
 
+    def check_watch_band(self, margin: float, field: str = "watch_band") -> None:
+        """Require ``watch_band`` wider than twice ``[team.altitude]``'s ``margin`` (m), the UAVs aiming inside it."""
+        if self.watch_band is not None and self.watch_band[1] - self.watch_band[0] <= 2 * margin:
+            raise ValueError(f"{field}: must be wider than twice [team.altitude]'s margin ({2 * margin:g}), "
+                             f"got {list(self.watch_band)}")
+
     def sampling(self) -> SamplingParams:
         """The sampling backend's settings (validated by :class:`solvers.sampling.SamplingParams`)."""
         return SamplingParams(n_sam=self.n_sam, n_edge=self.n_edge)
@@ -217,11 +223,8 @@ class CooperativePursuer:
         self.altitude = None
         if team.spec.altitude is not None:
             self.altitude = MultiTargetAltitude(team.spec.altitude.params(team.n_target, cams[index], airframe.uz))
-        if params.watch_band is not None and team.spec.altitude is not None:
-            margin = team.spec.altitude.margin
-            if params.watch_band[1] - params.watch_band[0] <= 2 * margin:
-                raise ValueError(f"watch_band: must be wider than twice [team.altitude]'s margin ({2 * margin:g}), "
-                                 f"got {list(params.watch_band)}")
+        if team.spec.altitude is not None:
+            params.check_watch_band(team.spec.altitude.margin)
         self.plan_dt = params.dt
         self._mode = "cluster"
         self._last: tuple[str, np.ndarray] | None = None

@@ -153,6 +153,10 @@ def check_team(scenario: Any) -> None:
                 raise ValueError(f"uav[{i}]: the safety filter needs every UAV on the airframe of uav[0]")
     if team.altitude is not None and not scenario.target:
         raise ValueError("team.altitude: the multi-target altitude needs at least one target")
+    if team.altitude is not None:
+        for i in cooperative:
+            scenario.uav[i].controller.params.check_watch_band(team.altitude.margin,
+                                                                f"uav[{i}].controller.watch_band")
     if team.assignment is not None and len(scenario.target) < 2:
         raise ValueError(f"team.assignment: a break-away needs a cluster of at least 2 targets, "
                          f"got {len(scenario.target)}")

@@ -218,3 +218,12 @@ def test_invalid_cooperative_inputs_exit_2_with_one_line(override, words, tmp_pa
     err = capsys.readouterr().err
     assert code == 2 and words in err and err.count("\n") == 1
     assert not (tmp_path / "x").exists()
+
+
+def test_watch_band_narrower_than_the_altitude_margins_is_rejected_at_load(tmp_path, capsys):
+    code = main(["run", "ch6-breakaway", "--quick", "--out", str(tmp_path / "x"),
+                 "--set", "uav.controller.watch_band=[65.0, 66.0]"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert "uav[0].controller.watch_band: must be wider than twice [team.altitude]'s margin (2)" in err
+    assert not (tmp_path / "x").exists()
