@@ -104,7 +104,7 @@ class CooperativePursuerParams:
     pursue_glide: float = 0.0  # m/m, the band's rise per metre of horizontal distance to the target
     pursue_w1: float = 0.6  # weights while intercepting (w2 = 1 - w1 - w3)
     pursue_w3: float = 0.3
-    watch_radius: float | None = None  # m, cluster trackers' orbit about the centre during a pursuit; None: they aim at the centre
+    watch_radius: float | None = None  # m, the trackers' loiter about the centre in a pursuit; None: aim at the centre
     watch_speed: float = 5.0  # m/s, speed of the orbit point along the circle
     watch_lead: float = 0.5  # rad, the orbit point's lead on the circle beyond the tangent point
     watch_band: tuple[float, float] | None = None  # m above the cluster while watching; None: [team.altitude]'s

@@ -100,5 +100,6 @@ def test_watching_trackers_keep_a_hovering_cluster_in_a_footprint():
     # One tracker is always nearer the centre than a U-turn's width (2 r_min = 20 m) beyond it.
     assert np.all(offset.min(axis=1) < 20.0)
     assert metrics["min_sep_uav_uav"] >= 6.0 and metrics["min_sep_uav_target_kept"] >= 10.0
-    seen_centre, offset_centre, _, _ = _late_view(["uav.controller.watch_radius=none", "uav.controller.watch_band=none"])
+    seen_centre, offset_centre, _, _ = _late_view(["uav.controller.watch_radius=none",
+                                                    "uav.controller.watch_band=none"])
     assert np.mean(seen_centre) < 0.9 and offset_centre.min(axis=1).max() > 20.0
