@@ -89,5 +89,8 @@ def test_breakaway_100_run_campaign(tmp_path):
     assert sum(intercepted) >= 90
     report = json.loads((tmp_path / "mc-ch6-breakaway" / "breakaway.json").read_text())["base"]
     assert report["intercepted"] == sum(intercepted) and report["runs"] == 100
+    # The others keep the cluster in view (measured 0.924 mean, 0.805 worst with the watch orbit; 0.741 and 0.58
+    # aimed at the centre).
+    assert report["cluster_in_view_mean"] >= 0.9 and report["cluster_in_view_min"] >= 0.75
     for r in rows:
         assert float(r["min_sep_uav_uav"]) >= 6.0 and float(r["min_sep_uav_target_kept"]) >= 10.0

@@ -203,7 +203,8 @@ def test_breakaway_the_others_keep_the_cluster_in_view(breakaway):
     members = [j for j in range(view.shape[2]) if j != b]
     kept = view[:, others][:, :, members].any(axis=1).all(axis=1)
     assert metrics["breakaway_frac_cluster_in_view"] == pytest.approx(kept.mean())
-    assert kept.mean() >= 0.7
+    # Watching from the loiter (0.84 on this quick run; aimed at the centre, passing over the cluster: 0.77).
+    assert kept.mean() >= 0.8
 
 
 # ------------------------------------------------------------------ load-time errors
