@@ -59,6 +59,7 @@ import numpy as np
 
 from models import _validate as val
 from models.fixed_wing import FixedWingParams
+from ocp.coop_costs import spread_angle
 from ocp.cooperative import CooperativeParams
 from ocp.multi_target_altitude import MultiTargetAltitude
 from ocp.solution import Solution
@@ -288,7 +289,7 @@ class CooperativePursuer:
                 phi, aim, aim_vel = orbit_aim(p, cluster.centre, cluster.velocity, prm.watch_radius, prm.watch_speed,
                                               prm.watch_lead, watch.sense)
                 # Goal bearing from the orbit point: toward the centre, which keeps the UAV inside the circle.
-                phase = phi + math.pi - self.index * 2.0 * math.pi / self.team.n_uav
+                phase = phi + math.pi - spread_angle(self.index, self.team.n_uav)
             if self.altitude is not None:
                 band = self.team.spec.altitude
                 offsets = (band.h_min_offset, band.h_max_offset)
