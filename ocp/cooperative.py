@@ -391,7 +391,7 @@ class CooperativeTracker(CooperativeSolver):
                                       0.05 * float(np.linalg.norm(box_ub - box_lb)),
                                       below=res.phi if res.success else np.inf)
             if starts or not res.success:
-                again = self._nlp.solve(p, starts, warm=True)
+                again = self._nlp.refine(p, starts)
                 res = dataclasses.replace(again, iterations=res.iterations + again.iterations,
                                           solve_time=res.solve_time + again.solve_time)
         extra = {**self._report.extra(res.u, p, res.w), "violation": res.violation}

@@ -190,10 +190,12 @@ class MinMaxNLP:
             opti.minimize(phi)
             self.compiled = CompiledOpti(opti, [p], [u], [u], backend)
         self._previous: _Candidate | None = None
+        self._last: tuple[np.ndarray, _Candidate] | None = None  # p and result of the last solve
 
     def reset(self) -> None:
         """Forget the previous solution (the next solve is cold)."""
         self._previous = None
+        self._last = None
 
     # ------------------------------------------------------------------ evaluation
     def worst_case(self, u: np.ndarray, p: np.ndarray, *,
@@ -268,7 +270,29 @@ class MinMaxNLP:
         guesses += [(np.asarray(s, dtype=float).ravel(), None) for s in starts]
         if not guesses:
             guesses.append((np.zeros(self.problem.nu), None))
-        candidates, iterations = [], 0
+        return self._solve(p, guesses, [], clock)
+
+    def refine(self, p: np.ndarray, starts: Sequence[np.ndarray]) -> NLPResult:
+        """Solve from each start at the ``p`` of the last :meth:`solve` and keep the best, the last result included.
+
+        The multi-start step of a non-convex problem. A converged last result
+        is a candidate as it stands, not solved again; a failed one is retried
+        warm as well.
+        """
+        clock = time.perf_counter()
+        p = np.asarray(p, dtype=float)
+        if self._last is None or not np.array_equal(self._last[0], p):
+            raise ValueError("refine: p must be the parameter vector of the last solve")
+        last = self._last[1]
+        guesses: list[tuple[np.ndarray, _Candidate | None]] = []
+        if not last.success and self._previous is not None:
+            guesses.append((self._previous.u, self._previous))
+        guesses += [(np.asarray(s, dtype=float).ravel(), None) for s in starts]
+        return self._solve(p, guesses, [last], clock)
+
+    def _solve(self, p: np.ndarray, guesses: list[tuple[np.ndarray, _Candidate | None]],
+               candidates: list[_Candidate], clock: float) -> NLPResult:
+        iterations = 0
         for u0, prev in guesses:
             start = self._evaluate(u0, p, False, "start", 0)
             candidates.append(start)
@@ -282,6 +306,7 @@ class MinMaxNLP:
             # A feasible start beat every converged solve: IPOPT stopped at a worse
             # stationary point (non-concave evader, flat plateaus of flee's max(0, .)).
             best.success, best.status = True, "best_start"
+        self._last = (p.copy(), best)
         return NLPResult(best.u, best.phi, best.w, best.success, best.status, iterations,
                          time.perf_counter() - clock, best.violation, best.rounds)
 

@@ -99,7 +99,7 @@ class MinMaxTracker:
             starts = self._nlp.screen(st.p, self.problem.boundary(st.p, _SCREEN_PER_EDGE), self.params.n_starts,
                                       0.05 * float(np.linalg.norm(ub - lb)), below=res.phi)
             if starts:
-                again = self._nlp.solve(st.p, starts, warm=True)
+                again = self._nlp.refine(st.p, starts)
                 res = dataclasses.replace(again, iterations=res.iterations + again.iterations,
                                           solve_time=res.solve_time + again.solve_time)
         return self.stage.solution(st, res.u, res.w, violation=res.violation, success=res.success,

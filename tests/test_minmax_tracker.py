@@ -113,6 +113,23 @@ def test_warm_start_takes_fewer_iterations(model):
     assert its_warm < 0.8 * its_cold, (its_warm, its_cold)
 
 
+@pytest.mark.parametrize("model", ["kim", "flee"])
+def test_refine_keeps_the_last_result_without_solving_it_again(trackers, model):
+    tracker = trackers[("speed", model)]
+    nlp, problem = tracker._nlp, tracker.problem
+    # slow, with the target behind: the lower speed band binds and the reverse turn competes
+    p = tracker.stage.state([0.0, 0.0], [10.5, 0.0], [-60.0, 30.0], [2.0, 1.0]).p
+    first = nlp.solve(p, warm=False)
+    same = nlp.refine(p, [])
+    assert same.iterations == 0 and np.array_equal(same.u, first.u) and same.phi == first.phi
+    starts = problem.boundary(p, 40)[::7]
+    best = nlp.refine(p, starts)
+    assert best.iterations > 0 and best.phi <= first.phi + 1e-9 * max(1.0, abs(first.phi))
+    assert min(nlp.solve(p, [s], warm=False).phi for s in starts) >= best.phi - 1e-9 * max(1.0, abs(best.phi))
+    with pytest.raises(ValueError, match="refine: p must be"):
+        nlp.refine(p + 1.0, starts)
+
+
 # ---------------------------------------------------------------------- 3D
 def _lift(v: np.ndarray) -> np.ndarray:
     return np.append(v, 0.0)
