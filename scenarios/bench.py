@@ -12,7 +12,8 @@ Runs, in this order and in this process:
 - the min-max tracker (Opti with IPOPT and with sqpmethod/qrqp, and the
   sampling reference) and the evader maximiser (Opti) on a short closed loop
   of the planar problem;
-- one cooperative update of three UAVs (three solves) and of one UAV alone, repeated;
+- the control updates of the ``ch6-coop-single`` team (three solves and the safety filter) and of
+  each of its UAVs flying the scenario alone;
 - the ``ch5-evasive`` closed loop (600 steps) and one ``ch7-countermeasure``
   mission, where those scenarios exist;
 - Monte Carlo throughput of a small campaign of ``demo-pursuit`` with 1 and 2 workers.
@@ -27,12 +28,14 @@ the machine and the acceptance checks of the performance issue.
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import os
 import platform
 import sys
 import tempfile
 import time
+import tomllib
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -43,7 +46,6 @@ import numpy as np
 
 from models.discretise import zoh, zoh_matrices
 from ocp.backend import Backend
-from ocp.cooperative import CooperativeParams, CooperativeTracker
 from ocp.minmax_tracker import TrackerParams
 from ocp.nmpc import NMPCParams
 from ocp.nmpc_osqp import make_nmpc
@@ -54,14 +56,13 @@ from .build import run_scenario
 from .campaign import execute_task, plan_tasks
 from .campaign_cli import run_engine
 from .campaign_spec import CampaignSpec
-from .config import load_scenario, scenario_names
+from .config import load_scenario, resolve_path, scenario_from_table, scenario_names
 from .executors import run_tasks
 from .report_machine import cpu_model
 
 X0 = np.array([100.0, -50.0, 0.0, 0.0, 10.0, 0.0])  # canonical UAV start: p (m), v (m/s)
 NMPC_BACKENDS = ("ipopt", "fatrop", "sqpmethod:qrqp", "sqpmethod:hpipm", "sqpmethod:osqp", "osqp")
-_STEPS = {"canonical": (300, 40), "tracker": (200, 20), "evader": (100, 10), "cooperative": (20, 3),
-          "mc_runs": (40, 3)}  # (full, quick); 40 short runs so a hiccup of the other core does not set the rate
+_STEPS = {"canonical": (300, 40), "tracker": (200, 20), "evader": (100, 10), "mc_runs": (40, 3)}  # (full, quick); 40 short runs so a hiccup of the other core does not set the rate
 
 
 def circle_target(t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -91,6 +92,7 @@ class Row:
         out = {k: v for k, v in asdict(self).items() if k not in ("times", "cpu_times")}
         out.update(steps=int(t.size), median_ms=None if med is None else 1e3 * med,
                    cpu_median_ms=float(1e3 * np.median(self.cpu_times)) if self.cpu_times else None,
+                   cpu_mean_ms=float(1e3 * np.mean(self.cpu_times)) if self.cpu_times else None,
                    p90_ms=float(1e3 * np.percentile(t, 90)) if t.size else None,
                    max_ms=float(1e3 * t.max()) if t.size else None,
                    ratio=(naive_median / med) if naive_median and med and self.group == "canonical NMPC" else None)
@@ -214,29 +216,45 @@ def bench_stage_problems(quick: bool) -> list[Row]:
     return rows + [_planar_loop("evader opti", "evader", build_evader(solver="opti"), n_ev)[0]]
 
 
-def bench_cooperative(updates: int, n_uav: int = 3, h: float = 0.5) -> Row:
-    """``n_uav`` (1 to 3) cooperative UAVs (thesis 6.6.1) around a moving target; one row entry per team update.
+def _alone(table: dict[str, Any], k: int) -> dict[str, Any]:
+    """The scenario table with UAV ``k`` alone (its camera the team's only one)."""
+    out = copy.deepcopy(table)
+    out["uav"] = [out["uav"][k]]
+    cameras = out.get("team", {}).get("focal_lengths")
+    if cameras is not None:
+        out["team"]["focal_lengths"] = [cameras[k]]
+    return out
 
-    With one UAV the same problem has no teammates: the reference for the cost of one member's update.
+
+def _update_costs(table: dict[str, Any], seed: int, quick: bool) -> np.ndarray:
+    """CPU time (s) of every control update of a run: the UAVs' solves plus the team's safety filter."""
+    result = run_scenario(scenario_from_table(table, seed=seed, quick=quick))
+    updates = result.control_update
+    return np.nansum(result.solve_time[updates], axis=1) + np.nan_to_num(result.team.filter_time[updates])
+
+
+def bench_cooperative(quick: bool, name: str = "ch6-coop-single") -> list[Row]:
+    """One control update of the ``name`` team, and of each of its UAVs flying the same scenario alone.
+
+    Per update: every UAV's solve and the safety filter, CPU time. The team
+    flies the scenario's seed and two more (the quick form the seed only,
+    over ``quick_duration``); the lone rows pool the UAVs' lone runs.
     """
-    focal = (0.05, 0.06, 0.07)[:n_uav]
-    trackers = [CooperativeTracker(CooperativeParams(n_uav=n_uav, index=i, focal_lengths=focal))
-                for i in range(n_uav)]
-    pos = np.array([[300.0, 0.0, 200.0], [310.0, 20.0, 205.0], [290.0, -20.0, 195.0]])[:n_uav]
-    vel = np.tile([-15.0, 0.0, 0.0], (n_uav, 1))
-    g, vg = np.zeros(3), np.array([3.0, 1.0, 0.0])
-    broadcast = pos + vel * trackers[0].params.dt
-    row = Row(f"cooperative update ({n_uav} UAV{'s' if n_uav > 1 else ''})", "cooperative")
-    for _ in range(updates):
-        start, cpu = time.perf_counter(), time.thread_time()
-        sols = [t.solve(pos[i], vel[i], g, vg, np.delete(broadcast, i, axis=0)) for i, t in enumerate(trackers)]
-        row.times.append(time.perf_counter() - start)
-        row.cpu_times.append(time.thread_time() - cpu)
-        row.failures += sum(not s.success for s in sols)
-        broadcast = np.array([s.extra["broadcast_pos"] for s in sols])
-        u = np.array([s.u for s in sols])
-        pos, vel, g = pos + vel * h + 0.5 * u * h**2, vel + u * h, g + vg * h
-    return row
+    with resolve_path(name).open("rb") as fh:
+        table = tomllib.load(fh)
+    table.pop("campaign", None)
+    n_uav, seed = len(table["uav"]), int(table["seed"])
+    seeds = [seed] if quick else [seed, seed + 1, seed + 2]
+    team, alone = Row(f"cooperative update ({n_uav} UAVs)", "cooperative"), Row("cooperative update (1 UAV)",
+                                                                                 "cooperative")
+    for s in seeds:
+        team.cpu_times += _update_costs(table, s, quick).tolist()
+        for k in range(n_uav):
+            alone.cpu_times += _update_costs(_alone(table, k), s, quick).tolist()
+    for row in (team, alone):
+        row.times = row.cpu_times
+        row.note = f"{name}, seeds {seeds[0]}-{seeds[-1]}: CPU mean {1e3 * np.mean(row.cpu_times):.3g} ms"
+    return [team, alone]
 
 
 # -- scenarios and campaigns ---------------------------------------------------------------------
@@ -305,9 +323,12 @@ def checks(rows: list[dict[str, Any]]) -> dict[str, Any]:
         wall = by.get(name, {}).get("wall")
         out[f"{name}_wall_s"] = wall
         out[f"{name}_ok"] = None if wall is None else wall <= limit
-    # thesis 6: one control update of three UAVs at most three single-UAV updates (CPU time, load-insensitive)
+    # thesis 6: one control update of three UAVs at most three single-UAV updates. CPU time (load-insensitive),
+    # by means: the cost of a run adds up by means, while the median of a sum of skewed times exceeds
+    # the sum of the medians.
     coop3, coop1 = by["cooperative update (3 UAVs)"], by["cooperative update (1 UAV)"]
-    out["coop_ratio"] = coop3["cpu_median_ms"] / coop1["cpu_median_ms"]
+    out["coop_ratio"] = coop3["cpu_mean_ms"] / coop1["cpu_mean_ms"]
+    out["coop_ratio_median"] = coop3["cpu_median_ms"] / coop1["cpu_median_ms"]
     out["coop_ratio_ok"] = out["coop_ratio"] <= 3.0
     one, two = by["monte carlo 1 worker"], by["monte carlo 2 workers"]
     out["mc_speedup"] = two["rate"] / one["rate"]
@@ -321,7 +342,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     before = machine()["load_avg"]
     rows = bench_canonical(_STEPS["canonical"][q])
     rows += bench_stage_problems(quick)
-    rows += [bench_cooperative(_STEPS["cooperative"][q], n) for n in (3, 1)]
+    rows += bench_cooperative(quick)
     rows.append(bench_scenario("ch5-evasive", "scenario", quick))
     rows.append(bench_scenario("ch7-countermeasure", "scenario", quick))
     rows += [bench_campaign(_STEPS["mc_runs"][q], w) for w in (1, 2)]

@@ -119,7 +119,7 @@ class TeamLog:
     filter_active : (T,) int
         Separation rows the filter held with equality or could not satisfy (-1 between updates).
     filter_time : (T,)
-        Wall time of the filter, s.
+        CPU time of the filter, s.
     pursuer, pursued : (T,) int
         The UAV assigned to a break-away target and that target (-1: none), held between updates.
     alt_cost : (T, Nu)
@@ -280,10 +280,10 @@ class TeamCoordinator:
             mask = np.tile(np.asarray(active, dtype=bool), (self.n_uav, 1))
             if self._assigned is not None:
                 mask[self._assigned.uav, self._assigned.target] = False
-            start = time.perf_counter()
+            start = time.process_time()  # the drivers' clock for the solves, so the two add up
             targets = (target_pos, target_vel) if self.n_target else (None, None)
             res = self.filter.filter(uav_pos, uav_vel, u, *targets, target_mask=mask)
-            log["filter_time"][k] = time.perf_counter() - start
+            log["filter_time"][k] = time.process_time() - start
             log["filter_change"][k], log["filter_slack"][k] = res.changed, res.slack
             log["filter_active"][k] = res.active
             u = res.u

@@ -6,8 +6,9 @@ Per UAV ``i`` (``uavN.*``, with the extreme over the team unprefixed):
   first sample at which its tracking distance lies in ``metrics.track_range``)
   that it stays in that range; ``frac_tracked_min`` over the team.
 - ``solve_time_median``, ``solve_time_p90``: its controller's CPU time per
-  update, s; ``update_time_median``, ``update_time_p90``: one control update
-  of the whole team, the UAVs' solves plus the safety filter's wall time.
+  update, s; ``update_time_mean``, ``update_time_median``, ``update_time_p90``:
+  one control update of the whole team, the UAVs' solves plus the safety
+  filter, CPU time (the mean is what adds up over a run).
 - With ``[team.altitude]``: ``frac_alt_in_band``, the fraction of the time
   after the UAV first enters the band ``[h_c + h_min_offset, h_c +
   h_max_offset]`` (the end of the initial climb) that it stays inside it,
@@ -171,6 +172,7 @@ def team_metrics(result: ClosedLoopResult, params: MetricParams) -> dict[str, fl
     updates = result.control_update
     cost = np.nansum(result.solve_time[updates], axis=1) + np.nan_to_num(team.filter_time[updates])
     out.update(_quantiles("update_time", cost))
+    out["update_time_mean"] = float(np.mean(cost))
     out.update(_quantiles("filter_time", team.filter_time))
     change = team.filter_change[updates]
     if np.isfinite(change).any():

@@ -87,6 +87,10 @@ def test_coop_single_reports_each_uavs_solve_time_and_the_update_cost(coop):
         assert metrics[f"uav{i}.solve_time_median"] == pytest.approx(np.median(times))
         assert metrics[f"uav{i}.solve_time_p90"] >= metrics[f"uav{i}.solve_time_median"] > 0
     assert metrics["update_time_median"] >= max(metrics[f"uav{i}.solve_time_median"] for i in range(3))
+    updates = log["control_update"]
+    cost = np.nansum(log["solve_time"][updates], axis=1) + log["team_filter_time"][updates]
+    assert metrics["update_time_mean"] == pytest.approx(cost.mean())
+    assert np.all(log["team_filter_time"][updates] > 0)
     # A solve fails where no control keeps the trackers' own (15 m) separation: rare, and the driver's
     # fallback flies then (the safety filter after it still holds the 10 m).
     assert metrics["solver_failures"] <= 0.05 * metrics["solver_solves"]
