@@ -151,6 +151,14 @@ class MinMaxNLP:
         # and is faster from Python, on one point (no DM conversions) as on hundreds.
         exact = problem.closed_form is not None and correctly_rounded(problem.closed_form)
         self._closed_batch = BatchFunction(problem.closed_form) if exact else None
+        # Screening only ranks boundary samples for multi-start points, so numpy may stand in
+        # where its transcendental functions differ from libm's in the last bit (ch6's sin, cos).
+        self._screen_batch = self._closed_batch
+        if self._screen_batch is None and problem.closed_form is not None:
+            try:
+                self._screen_batch = BatchFunction(problem.closed_form)
+            except ValueError:  # an operation without a numpy form: CasADi ranks them
+                pass
         self._point: BatchFunction | None = None
         if exact and correctly_rounded(problem.constraints):
             us, ps = ca.SX.sym("u", problem.nu), ca.SX.sym("p", problem.layout.size)
@@ -227,7 +235,10 @@ class MinMaxNLP:
         u = u[self.problem.violation(u, p) <= self.feas_tol]
         if not u.shape[0]:
             return []
-        phi, _ = self.worst_case(u, p, polish=False)
+        if self._screen_batch is not None:
+            phi = self.problem.sign * self._screen_batch(u.T, p)[0].ravel()
+        else:
+            phi, _ = self.worst_case(u, p, polish=False)
         chosen: list[np.ndarray] = []
         for i in np.argsort(phi):
             if phi[i] >= below:

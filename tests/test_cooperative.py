@@ -147,6 +147,19 @@ def test_closed_form_matches_dense_adversary_and_sampling_reference():
     assert ref.cost - opti.cost <= 1e-3 * opti.cost
 
 
+def test_multi_start_screening_ranks_by_casadis_values(rng):
+    # the screen ranks boundary samples with numpy (the closed form's sin and cos included): same values as CasADi
+    for k in range(12):
+        tracker = CooperativeTracker(CooperativeParams(n_uav=3, index=k % 3, uav=UAV3))
+        p_a, v_a, g, v_g = _state(rng)
+        p = tracker.parameters(p_a, v_a, g, v_g, p_a + rng.normal(size=(2, 3)) * 30.0,
+                               spread_phase=rng.uniform(-math.pi, math.pi))
+        samples = tracker.problem.boundary(p, 40)
+        fast = tracker._nlp._screen_batch(samples.T, p)[0].ravel()
+        exact = np.asarray(tracker.problem.closed_form(samples.T, p)[0]).ravel()
+        np.testing.assert_allclose(fast, exact, rtol=1e-14, atol=0.0)
+
+
 def test_warm_start_takes_fewer_iterations():
     warm = CooperativeTracker(CooperativeParams(uav=UAV3))
     p, v = np.array([-200.0, 50.0, 190.0]), np.array([14.0, 3.0, 0.5])
