@@ -62,7 +62,8 @@ from .report_machine import cpu_model
 
 X0 = np.array([100.0, -50.0, 0.0, 0.0, 10.0, 0.0])  # canonical UAV start: p (m), v (m/s)
 NMPC_BACKENDS = ("ipopt", "fatrop", "sqpmethod:qrqp", "sqpmethod:hpipm", "sqpmethod:osqp", "osqp")
-_STEPS = {"canonical": (300, 40), "tracker": (200, 20), "evader": (100, 10), "mc_runs": (40, 3)}  # (full, quick); 40 short runs so a hiccup of the other core does not set the rate
+# (full, quick); 40 short Monte Carlo runs so a hiccup of the other core does not set the rate
+_STEPS = {"canonical": (300, 40), "tracker": (200, 20), "evader": (100, 10), "mc_runs": (40, 3)}
 
 
 def circle_target(t: float) -> tuple[np.ndarray, np.ndarray]:

@@ -13,9 +13,8 @@ from ocp.nmpc import NMPCParams
 from scenarios.bench import NMPC_BACKENDS, NaiveNMPC, circle_target, closed_loop_cost, format_table
 from scenarios.cli import main
 
-ROW_KEYS = {"name", "group", "steps", "median_ms", "p90_ms", "max_ms", "cpu_median_ms", "cpu_mean_ms", "ratio", "cost",
-            "max_du",
-            "failures", "wall", "rate", "note"}
+ROW_KEYS = {"name", "group", "steps", "median_ms", "p90_ms", "max_ms", "cpu_median_ms", "cpu_mean_ms", "ratio",
+            "cost", "max_du", "failures", "wall", "rate", "note"}
 
 
 @pytest.fixture(scope="module")
