@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _validate as val
-from .discretise import double_integrator, euler, zoh
+from chase.models import _validate as val
+from chase.models.discretise import double_integrator, euler, zoh
 
 
 @dataclass(frozen=True)

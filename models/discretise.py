@@ -16,7 +16,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ._validate import positive
+from chase.models._validate import positive
 
 
 def double_integrator_matrices(dim: int) -> tuple[np.ndarray, np.ndarray]:

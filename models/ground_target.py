@@ -14,11 +14,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from . import _validate as val
-from . import kinematics as kin
-from .constraint import Constraint
-from .discretise import double_integrator, euler, zoh
-from .terrain import Terrain
+from chase.models import _validate as val
+from chase.models import kinematics as kin
+from chase.models.constraint import Constraint
+from chase.models.discretise import double_integrator, euler, zoh
+from chase.models.terrain import Terrain
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import positive, vector
+from chase.models._validate import positive, vector
 
 ORDER = 7  # polynomial degree: the Euler-Lagrange equation of snap is p^(8) = 0
 N_COEFF = ORDER + 1

@@ -35,7 +35,7 @@ Within that bound the projectile meets a hovering target at about 16.5 m/s
 instead of 20 m/s and a 7 m/s fleeing one at a closing speed of about 6 m/s
 instead of 13 m/s; no choice of ``k_pr, d_slow`` brings a hovering target's
 arrival below ``sqrt(20^2 - 169) ~ 15 m/s`` without losing 7 m/s tail chases.
-``tests/test_projectile.py`` checks both sides.
+``tests/models/test_projectile.py`` checks both sides.
 """
 from __future__ import annotations
 
@@ -46,8 +46,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ._validate import in_range, nonnegative, positive, vector
-from .discretise import rk4
+from chase.models._validate import in_range, nonnegative, positive, vector
+from chase.models.discretise import rk4
 
 # Squared-length guards (m^2, m^2/s^2): keep |r| -> 0 and |v_p| -> 0 finite and
 # differentiable; far below any length that matters at a 2 m capture radius.

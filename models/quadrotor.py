@@ -22,8 +22,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import positive, vector
-from .discretise import rk4
+from chase.models._validate import positive, vector
+from chase.models.discretise import rk4
 
 STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r")
 CONTROL_NAMES = ("F1", "F2", "F3", "F4")

@@ -3,7 +3,7 @@
 An outer position loop turns position and velocity errors into a desired
 acceleration (5.13), (5.18); the near-hover inversion (5.14)-(5.16) turns that
 acceleration into a thrust and a desired roll and pitch; an inner attitude PD
-loop (5.11) gives the body moments; the mixer of :mod:`models.quadrotor`
+loop (5.11) gives the body moments; the mixer of :mod:`chase.models.quadrotor`
 gives the rotor forces. Plain numpy, one state at a time: this is the evader's
 autopilot in simulation, not part of any optimisation.
 
@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import positive, vector
-from .quadrotor import Quadrotor
+from chase.models._validate import positive, vector
+from chase.models.quadrotor import Quadrotor
 
 PATH_ERRORS = ("full", "cross_track")
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from . import _validate as val
+from chase.models import _validate as val
 
 
 @dataclass(frozen=True)

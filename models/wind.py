@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ._validate import nonnegative, positive, vector
+from chase.models._validate import nonnegative, positive, vector
 
 
 @dataclass(frozen=True)

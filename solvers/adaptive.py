@@ -2,7 +2,7 @@
 
 Two adapters map the engagement to new bounds for the next solve of the
 tracker -- ``v_min, v_max, r_min`` (the keys of
-:meth:`ocp.minmax_tracker.MinMaxTracker.solve`'s ``bounds``), the sampling
+:meth:`chase.ocp.minmax.tracker.MinMaxTracker.solve`'s ``bounds``), the sampling
 reference's ``n_sam`` and a warm-start control ``u_warm`` -- without rebuilding
 any Opti problem: the tracker takes bounds as parameters.
 
@@ -21,13 +21,12 @@ from typing import Any
 
 import numpy as np
 
-from models import _validate as val
-from ocp.solution import Solution
-
-from .observation import Observation
+from chase.models import _validate as val
+from chase.ocp.nlp.solution import Solution
+from chase.solvers.observation import Observation
 
 TRACKER_KEYS = ("v_min", "v_max", "r_min")
-"""The adapters' keys that :meth:`ocp.minmax_tracker.MinMaxTracker.solve` takes as ``bounds``."""
+"""The adapters' keys that :meth:`chase.ocp.minmax.tracker.MinMaxTracker.solve` takes as ``bounds``."""
 
 
 def _clamp_limits(v_stall: float, v_max_limit: float) -> None:

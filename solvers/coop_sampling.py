@@ -1,11 +1,11 @@
 """The cooperative tracker (thesis 6.3) solved by the sampling reference, on the same combined cost.
 
 :class:`SamplingCooperative` has the interface of
-:class:`ocp.cooperative.CooperativeTracker` (``parameters``, ``solve``,
+:class:`chase.ocp.cooperative.problem.CooperativeTracker` (``parameters``, ``solve``,
 ``solve_parameters``, ``reset``) but solves
-:func:`ocp.cooperative.cooperative_problem`, the very ``J_comb`` with its
+:func:`chase.ocp.cooperative.problem.cooperative_problem`, the very ``J_comb`` with its
 closed-form inner maximum, the UAV envelope and the hard separations, by
-:class:`solvers.sampling.SamplingSolver` (thesis Algorithm 1: boundary and
+:class:`chase.solvers.sampling.SamplingSolver` (thesis Algorithm 1: boundary and
 interior samples, projected Armijo descent). Its ``cost`` is that closed
 form at the sampled control, so the two backends' costs compare exactly.
 """
@@ -13,11 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ocp.cooperative import (CooperativeParams, CooperativeReport, CooperativeSolver, CooperativeTracker,
-                             cooperative_problem)
-from ocp.solution import Solution
-
-from .sampling import SOLVERS, SamplingParams, SamplingSolver
+from chase.ocp.cooperative.problem import (
+    CooperativeParams,
+    CooperativeReport,
+    CooperativeSolver,
+    CooperativeTracker,
+    cooperative_problem,
+)
+from chase.ocp.nlp.solution import Solution
+from chase.solvers.sampling import SOLVERS, SamplingParams, SamplingSolver
 
 
 class SamplingCooperative(CooperativeSolver):

@@ -32,10 +32,10 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from models._validate import in_range, nonnegative, positive, vector
-from models.discretise import zoh
-from ocp.solution import Solution
-from ocp.tracking import TrackingProblem, TrackingWeights, target_trajectory, tracking_cost, weights_array
+from chase.models._validate import in_range, nonnegative, positive, vector
+from chase.models.discretise import zoh
+from chase.ocp.horizon.tracking import TrackingProblem, TrackingWeights, target_trajectory, tracking_cost, weights_array
+from chase.ocp.nlp.solution import Solution
 
 log = logging.getLogger(__name__)
 

@@ -1,13 +1,13 @@
 """Sampling reference for the chapter 7 horizon problem: random shooting refined by cross-entropy.
 
-The same problem as :class:`ocp.nmpc.NMPC` and :class:`solvers.gradient_oc.GradientOC`
-(thesis eq. (7.10); :mod:`ocp.tracking`): over control plans ``U`` (N x 3) in
+The same problem as :class:`chase.ocp.horizon.nmpc.NMPC` and :class:`chase.solvers.gradient_oc.GradientOC`
+(thesis eq. (7.10); :mod:`chase.ocp.horizon.tracking`): over control plans ``U`` (N x 3) in
 the input box ``u_min <= u_k <= u_max`` (7.8e),
 
 ``J(U) = sum_{k<N} (w_pos |p_k - r_k|^2 + w_u |u_k|^2) dt + w_final |p_N - r_N|^2``
 
 with ``x_{k+1} = F x_k + G u_k`` the exact zero-order hold of the point mass
-(``models.discretise.zoh_matrices``), and the speed limit ``|v_k| <= v_max``
+(``chase.models.discretise.zoh_matrices``), and the speed limit ``|v_k| <= v_max``
 (``k = 1..N``) as the exact L1 penalty ``mu sum_k max(0, |v_k| - v_max)``: with
 ``mu`` above the constraint's multiplier every feasible plan ranks before every
 infeasible one of similar cost, so it acts as rejection without emptying the
@@ -34,10 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from models._validate import in_range, nonnegative, positive, vector
-from models.discretise import zoh_matrices
-from ocp.solution import Solution
-from ocp.tracking import TrackingProblem, TrackingWeights, solve_limits, target_trajectory, weights_array
+from chase.models._validate import in_range, nonnegative, positive, vector
+from chase.models.discretise import zoh_matrices
+from chase.ocp.horizon.tracking import TrackingProblem, TrackingWeights, solve_limits, target_trajectory, weights_array
+from chase.ocp.nlp.solution import Solution
 
 log = logging.getLogger(__name__)
 
@@ -162,7 +162,7 @@ class RandomShooting:
               u_max: ArrayLike | None = None, v_max: float | None = None) -> Solution:
         """Sample the best plan, warm started from the previous best shifted by one stage.
 
-        Same call, parameters and defaults as :meth:`ocp.nmpc.NMPC.solve` (``x0``, ``target``,
+        Same call, parameters and defaults as :meth:`chase.ocp.horizon.nmpc.NMPC.solve` (``x0``, ``target``,
         ``weights``, ``u_min``, ``u_max``, ``v_max``).
 
         Returns
@@ -219,7 +219,7 @@ def solve_random_shooting(x0: ArrayLike, target_pos: ArrayLike, target_vel: Arra
     Parameters
     ----------
     x0, target_pos, target_vel : array_like
-        As :func:`ocp.nmpc.solve_nmpc`.
+        As :func:`chase.ocp.horizon.nmpc.solve_nmpc`.
     rng : numpy.random.Generator
         The seeded stream of the samples.
     params : RandomShootingParams, optional

@@ -23,9 +23,8 @@ from typing import Protocol
 
 import numpy as np
 
-from ocp.solution import Solution
-
-from .observation import Observation
+from chase.ocp.nlp.solution import Solution
+from chase.solvers.observation import Observation
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +49,7 @@ class Controller(Protocol):
     def solve(self, obs: Observation, time_limit: float | None = None) -> Solution:
         """Plan from ``obs``; ``time_limit`` is the CPU-time budget in s (``None``: none).
 
-        Returns a :class:`~ocp.solution.Solution` whose ``u`` is the desired
+        Returns a :class:`~chase.ocp.nlp.solution.Solution` whose ``u`` is the desired
         world-frame acceleration (m/s^2, shape ``(3,)``); must not raise on
         solver failure (the driver survives it anyway).
         """

@@ -41,15 +41,15 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from models._validate import in_range, positive
-from ocp.adversary import AdversarySearch, directions
-from ocp.batch_eval import BatchFunction, correctly_rounded
-from ocp.evader import EvaderMaximiser, EvaderParams, EvaderStage
-from ocp.minmax_nlp import count
-from ocp.minmax_tracker import MinMaxTracker, TrackerParams
-from ocp.solution import Solution
-from ocp.stage_problem import StageProblem
-from ocp.tracker_stage import TrackerStage
+from chase.models._validate import in_range, positive
+from chase.ocp.minmax.evader import EvaderMaximiser, EvaderParams, EvaderStage
+from chase.ocp.minmax.tracker import MinMaxTracker, TrackerParams
+from chase.ocp.minmax.tracker_stage import TrackerStage
+from chase.ocp.nlp.adversary import AdversarySearch, directions
+from chase.ocp.nlp.batch_eval import BatchFunction, correctly_rounded
+from chase.ocp.nlp.minmax_nlp import count
+from chase.ocp.nlp.solution import Solution
+from chase.ocp.nlp.stage_problem import StageProblem
 
 SOLVERS = ("opti", "sampling")
 _BISECT = 24  # points per bisection round (resolution 1/24^rounds of the segment)
@@ -112,7 +112,7 @@ def kronecker(n: int, d: int) -> np.ndarray:
 
 
 class SamplingSolver:
-    """Algorithm 1 for one :class:`~ocp.stage_problem.StageProblem`, set up once.
+    """Algorithm 1 for one :class:`~chase.ocp.nlp.stage_problem.StageProblem`, set up once.
 
     Parameters
     ----------
@@ -338,7 +338,7 @@ rounds), for about a tenth less time.
 
 
 class SamplingTracker:
-    """The min-max tracker solved by the sampling reference; ``solve`` as :class:`ocp.minmax_tracker.MinMaxTracker`.
+    """The min-max tracker solved by the sampling reference; ``solve`` as :class:`chase.ocp.minmax.tracker.MinMaxTracker`.
 
     ``sampling`` defaults to :data:`TRACKER_SAMPLING`.
     """
@@ -350,7 +350,7 @@ class SamplingTracker:
 
     def solve(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
               bounds: Mapping[str, Any] | None = None) -> Solution:
-        """As :meth:`ocp.minmax_tracker.MinMaxTracker.solve`; ``cost`` the exact worst case at the sampled ``u``."""
+        """As :meth:`chase.ocp.minmax.tracker.MinMaxTracker.solve`; ``cost`` the exact worst case at the sampled ``u``."""
         st = self.stage.state(uav_pos, uav_vel, target_pos, target_vel, bounds)
         raw = self.solver.solve(st.p)
         return self.stage.solution(st, raw.u, raw.extra["w"], violation=raw.extra["violation"],
@@ -360,7 +360,7 @@ class SamplingTracker:
 
 
 class SamplingEvader:
-    """The evader solved by the sampling reference; same ``solve`` as :class:`ocp.evader.EvaderMaximiser`."""
+    """The evader solved by the sampling reference; same ``solve`` as :class:`chase.ocp.minmax.evader.EvaderMaximiser`."""
 
     def __init__(self, params: EvaderParams | None = None, sampling: SamplingParams | None = None) -> None:
         self.stage = EvaderStage(params)
@@ -369,7 +369,7 @@ class SamplingEvader:
 
     def solve(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
               bounds: Mapping[str, Any] | None = None) -> Solution:
-        """As :meth:`ocp.evader.EvaderMaximiser.solve`; ``cost`` the UAV's exact best response at ``a``."""
+        """As :meth:`chase.ocp.minmax.evader.EvaderMaximiser.solve`; ``cost`` the UAV's exact best response at ``a``."""
         p = self.stage.parameters(uav_pos, uav_vel, target_pos, target_vel, bounds)
         raw = self.solver.solve(p)
         return self.stage.solution(raw.u, raw.extra["w"], p, np.asarray(target_pos).size,

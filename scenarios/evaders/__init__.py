@@ -1,9 +1,9 @@
 """Evader behaviours: rules that output a desired acceleration (SPEC 2.4, 3.4; thesis 3.5, 5.4, 5.8).
 
-Every behaviour is a :class:`~scenarios.evaders.base.BehaviourBase`:
+Every behaviour is a :class:`~chase.scenarios.evaders.base.BehaviourBase`:
 ``reset(rng)``, then ``behaviour(t, own_pos, own_vel, pursuers_pos,
 pursuers_vel) -> (3,)`` or, on the engine's observation, ``command(obs)``.
-:data:`ENTRIES` lists them for :data:`scenarios.registry.BEHAVIOURS`.
+:data:`ENTRIES` lists them for :data:`chase.scenarios.config.registry.BEHAVIOURS`.
 """
 from __future__ import annotations
 
@@ -11,12 +11,12 @@ from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import Any
 
-from .base import BehaviourBase, limit_speed, nearest
-from .heuristic import PHASES, HeuristicEvasion, HeuristicEvasionParams
-from .path import SHAPES, PathFollowing, PathGains, PathParams, predefined_path
-from .velocity_hold import ClimbParams, ConstantVelocityParams, VelocityHold
-from .zigzag import ZigZag, ZigZagParams
-from .zmanoeuvre import HoverChain, ZManoeuvreParams, z_manoeuvre
+from chase.scenarios.evaders.base import BehaviourBase, limit_speed, nearest
+from chase.scenarios.evaders.heuristic import PHASES, HeuristicEvasion, HeuristicEvasionParams
+from chase.scenarios.evaders.path import SHAPES, PathFollowing, PathGains, PathParams, predefined_path
+from chase.scenarios.evaders.velocity_hold import ClimbParams, ConstantVelocityParams, VelocityHold
+from chase.scenarios.evaders.zigzag import ZigZag, ZigZagParams
+from chase.scenarios.evaders.zmanoeuvre import HoverChain, ZManoeuvreParams, z_manoeuvre
 
 
 def _seeded(factory: Callable[[Any], BehaviourBase]) -> Callable[[Any, Any], BehaviourBase]:

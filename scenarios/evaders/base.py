@@ -3,7 +3,7 @@
 A behaviour maps what the evader knows to a desired world-frame acceleration
 (m/s^2, shape ``(3,)``, East-North-Up), SPEC 2.4. The same output drives the
 point-mass agile target (through its ``saturate``) or the rigid-body quadrotor
-(through :meth:`models.QuadrotorController.from_acceleration`), so a behaviour
+(through :meth:`chase.models.QuadrotorController.from_acceleration`), so a behaviour
 never integrates anything itself.
 """
 from __future__ import annotations
@@ -12,7 +12,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from solvers.observation import Observation
+from chase.solvers.observation import Observation
 
 SPEED_EPS = 1e-9  # m/s: below this a velocity has no direction
 
@@ -24,8 +24,8 @@ class BehaviourBase(ABC):
     ``np.random``) and must be called before the first decision; the call
     ``behaviour(t, own_pos, own_vel, pursuers_pos, pursuers_vel)`` is then a
     pure function of its arguments, so runs replay exactly. ``command(obs)``
-    is the same decision on the engine's :class:`~solvers.observation.Observation`
-    (the protocol of :mod:`scenarios.behaviours`): the pursuers are the
+    is the same decision on the engine's :class:`~chase.solvers.observation.Observation`
+    (the protocol of :mod:`chase.scenarios.sim.behaviours`): the pursuers are the
     observation's active opponents.
     """
 

@@ -5,9 +5,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models import _validate as val
-
-from .base import BehaviourBase, as_pursuers, limit_speed, nearest, unit
+from chase.models import _validate as val
+from chase.scenarios.evaders.base import BehaviourBase, as_pursuers, limit_speed, nearest, unit
 
 PHASES = ("coast", "approach", "flee", "sidestep", "dive", "stall", "escape")
 
@@ -72,7 +71,7 @@ class HeuristicEvasion(BehaviourBase):
     ``-a_flee e_uav`` for ``escape_time``; and by a side-step ``a_sidestep r``
     from ``t_sidestep`` for ``sidestep_time``, ``r`` a random unit vector
     (``randn`` normalised). The speed clip (5.20b) is applied by the governor
-    :func:`~scenarios.evaders.base.limit_speed`.
+    :func:`~chase.scenarios.evaders.base.limit_speed`.
     """
 
     def __init__(self, params: HeuristicEvasionParams | None = None) -> None:

@@ -6,10 +6,9 @@ from typing import Any, Literal, Protocol
 
 import numpy as np
 
-from models import _validate as val
-from models.min_snap import Trajectory, circle, diamond, helix
-
-from .base import BehaviourBase
+from chase.models import _validate as val
+from chase.models.min_snap import Trajectory, circle, diamond, helix
+from chase.scenarios.evaders.base import BehaviourBase
 
 SHAPES = ("helix", "circle", "diamond")
 
@@ -26,7 +25,7 @@ class PathGains:
     """Gains of the path follower, per unit mass.
 
     Defaults: ``omega_n = 2.5 rad/s``, ``zeta = 1``, those of
-    :class:`models.CascadeGains`' position loop, which this loop replaces when
+    :class:`chase.models.CascadeGains`' position loop, which this loop replaces when
     it drives the rigid-body quadrotor; at the 0.1 s step of thesis 5.8 the
     sampled point-mass loop is still well damped (``kd dt = 0.5``).
     """
@@ -71,7 +70,7 @@ class PathFollowing(BehaviourBase):
 
 @dataclass(frozen=True)
 class PathParams:
-    """A ready shape of :mod:`models.min_snap` and the follower's gains (flat, for scenario tables).
+    """A ready shape of :mod:`chase.models.min_snap` and the follower's gains (flat, for scenario tables).
 
     ``size`` is the radius of the helix and the circle and the centre-to-vertex
     distance of the diamond; ``height`` is the climb over the whole path

@@ -6,9 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models import _validate as val
-
-from .base import BehaviourBase, unit
+from chase.models import _validate as val
+from chase.scenarios.evaders.base import BehaviourBase, unit
 
 
 @dataclass(frozen=True)

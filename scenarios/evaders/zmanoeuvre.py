@@ -6,22 +6,21 @@ from typing import Any
 
 import numpy as np
 
-from models import _validate as val
-from models.min_snap import Trajectory, line
-
-from .path import PathFollowing, PathGains, validate_gains
+from chase.models import _validate as val
+from chase.models.min_snap import Trajectory, line
+from chase.scenarios.evaders.path import PathFollowing, PathGains, validate_gains
 
 
 class HoverChain:
     """Rest-to-rest minimum-snap legs between corners, hovering ``hover_time`` at each corner.
 
     Every leg starts and ends at rest with zero acceleration and jerk
-    (:func:`models.min_snap.line`), so the chained reference is continuous up to
+    (:func:`chase.models.min_snap.line`), so the chained reference is continuous up to
     the jerk and the hovers are exact equilibria.
 
     Parameters
     ----------
-    legs : sequence of models.Trajectory
+    legs : sequence of chase.models.Trajectory
         Consecutive legs, each starting where the previous one ends.
     hover_time : float
         Hover after each leg, s.

@@ -6,12 +6,12 @@ loop), :mod:`.fall` (ballistic fall), :mod:`.events` (the log) and
 :mod:`.state_machine` (:class:`Mission`, which the closed loop steps; its
 docstring shows the wiring).
 """
-from .events import KINDS, MissionEvent
-from .fall import ballistic_fall
-from .net import NetProjectile
-from .params import RULES, MissionParams
-from .score import decision_scores, select_target
-from .state_machine import Mission
+from chase.scenarios.mission.events import KINDS, MissionEvent
+from chase.scenarios.mission.fall import ballistic_fall
+from chase.scenarios.mission.net import NetProjectile
+from chase.scenarios.mission.params import RULES, MissionParams
+from chase.scenarios.mission.score import decision_scores, select_target
+from chase.scenarios.mission.state_machine import Mission
 
 __all__ = [
     "KINDS",

@@ -6,7 +6,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from models import _validate as val
+from chase.models import _validate as val
 
 
 def ballistic_fall(state: ArrayLike, dt: float, *, g: float = 9.81, ground: float = 0.0) -> np.ndarray:

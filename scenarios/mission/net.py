@@ -1,9 +1,9 @@
 """The net-carrying projectile flown inside the mission loop (thesis 7.5, 7.6.3; SPEC 2.5).
 
-Like :func:`models.projectile.simulate_engagement`, but stepped by the mission:
+Like :func:`chase.models.projectile.simulate_engagement`, but stepped by the mission:
 each mission update advances the projectile from the previous update to the
 current one, in sub-steps of at most ``dt_max``, with the guidance
-(:func:`models.projectile.pn_guidance`) sampled at every sub-step. The target
+(:func:`chase.models.projectile.pn_guidance`) sampled at every sub-step. The target
 is only known at the updates, so within an interval its state is interpolated
 linearly between the two updates. The net deploys at the first sub-step
 sample inside ``capture_radius``; with ``dt_max = 0.02 s`` and closing speeds
@@ -17,8 +17,8 @@ import math
 import casadi as ca
 import numpy as np
 
-from models import _validate as val
-from models.projectile import ProjectileParams, launch, pn_guidance, projectile_step
+from chase.models import _validate as val
+from chase.models.projectile import ProjectileParams, launch, pn_guidance, projectile_step
 
 IN_FLIGHT, NET, MISS = "in_flight", "net", "miss"
 
@@ -56,7 +56,7 @@ class NetProjectile:
         return self.state is not None
 
     def launch(self, uav_state: np.ndarray, target_state: np.ndarray) -> None:
-        """Launch from the UAV's state at the target (:func:`models.projectile.launch`)."""
+        """Launch from the UAV's state at the target (:func:`chase.models.projectile.launch`)."""
         self.state = launch(uav_state[:3], uav_state[3:], target_state[:3], self.params, target_state[3:])
         self.flight_time, self._opening = 0.0, 0.0
         self.range = float(np.linalg.norm(target_state[:3] - uav_state[:3]))

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .params import MissionParams
+from chase.scenarios.mission.params import MissionParams
 
 
 def decision_scores(uav_pos: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike, params: MissionParams,

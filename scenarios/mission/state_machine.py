@@ -4,13 +4,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from models import _validate as val
-
-from .events import COMPLETE, LAUNCH, MISS, NEUTRALISED, REACHED_FACILITY, SELECT, MissionEvent
-from .net import MISS as NET_MISS
-from .net import NET, NetProjectile
-from .params import MissionParams
-from .score import decision_scores, select_target
+from chase.models import _validate as val
+from chase.scenarios.mission.events import COMPLETE, LAUNCH, MISS, NEUTRALISED, REACHED_FACILITY, SELECT, MissionEvent
+from chase.scenarios.mission.net import MISS as NET_MISS
+from chase.scenarios.mission.net import NET, NetProjectile
+from chase.scenarios.mission.params import MissionParams
+from chase.scenarios.mission.score import decision_scores, select_target
 
 _TIME_TOL = 1e-9  # s: sampled times such as 50 * 0.1 count as 5 s of dwell
 
@@ -27,7 +26,7 @@ class Mission:
     capture (7.6.1), net projectile (7.6.3)); an intruder within
     ``facility_radius`` of the facility has reached it and leaves the mission
     too. A neutralised target should then fall
-    (:func:`scenarios.mission.fall.ballistic_fall`).
+    (:func:`chase.scenarios.mission.fall.ballistic_fall`).
 
     ``update`` is deterministic and does no I/O; the mission keeps only its own
     bookkeeping (flags, dwell timer, the projectile in flight, the log).

@@ -1,0 +1,2 @@
+"""Monte Carlo campaigns and comparisons: the task, the runner, the store, the executors and the tables.
+"""

@@ -1,0 +1,21 @@
+"""Reports of a finished campaign beyond its summary: Table 5.1 and the break-away acceptance.
+
+``chase mc`` writes :func:`campaign_reports` into the campaign folder when it has finished; each
+entry of :data:`CAMPAIGN_REPORTS` decides from the summary whether it applies (returning no
+paths otherwise). A chapter adds its report with one line.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from chase.scenarios.campaigns.breakaway import breakaway_report
+from chase.scenarios.campaigns.table_5_1 import table_5_1_report
+
+CAMPAIGN_REPORTS: tuple[Callable[[Path, dict[str, Any]], list[Path]], ...] = (table_5_1_report, breakaway_report)
+
+
+def campaign_reports(folder: Path, summary: dict[str, Any]) -> list[Path]:
+    """Write every extension's report of the finished campaign in ``folder``; returns their paths."""
+    return [path for report in CAMPAIGN_REPORTS for path in report(Path(folder), summary)]

@@ -1,0 +1,186 @@
+"""Table 5.1 and Figs. 5.3-5.5 from a finished ``ch5-adaptive`` campaign (thesis 5.6-5.7).
+
+``chase mc`` calls :func:`table_5_1_report` after every campaign; it acts
+when the campaign's variants are named as ``ch5-adaptive``'s: ``original``
+and at least one adaptive layer (``heuristic``, ``pd``), each optionally
+with a ``_gust`` twin flown in the 5 s gust. It writes into the campaign
+folder:
+
+- ``table_5_1.md`` and ``table_5_1.json``: per variant the mean and sample
+  standard deviation of the thesis' energy (``thesis_energy_mean``, J/kg per
+  sample), score (``thesis_score``) and area (``dist_area``, m s) beside
+  Table 5.1's numbers, and per adaptive layer its paired difference from the
+  original flown in the same conditions (same runs, same seeds), with a
+  verdict: *better* or *worse* when the mean paired difference is more than
+  two standard errors from zero, else *no clear difference*. Lower energy,
+  higher score and lower area (a closer track) count as better; the thesis'
+  adaptive algorithm has the lower energy, the higher score and the *larger*
+  area (175 vs 150 m s), so the table also says whether our direction agrees
+  with the thesis' on each;
+- ``fig_5_3_energy.png``, ``fig_5_4_score.png``: histograms of the energy and
+  the score, one panel per controller (no wind), as the thesis' original vs
+  adaptive panels;
+- ``fig_5_5_area.png``: histograms of the area without (a) and with (b) the
+  gust, the controllers overlaid.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
+
+from chase.scenarios.analysis.plots import save_figure
+from chase.scenarios.campaigns.store import RunRecord, RunStore
+from chase.scenarios.campaigns.summary import _values, write_json
+
+BASE = "original"
+LAYERS = ("heuristic", "pd")
+GUST = "_gust"
+METRICS = (("thesis_energy_mean", "energy", "J/kg", -1), ("thesis_score", "score", "", 1),
+           ("dist_area", "area", "m s", -1))
+"""(metric, Table 5.1 column, unit, +1 if higher is better else -1)."""
+THESIS = {"original": {"energy": 10.5, "score": 0.78, "area": 150.0},
+          "adaptive": {"energy": 8.9, "score": 0.92, "area": 175.0}}
+"""Table 5.1 (units not stated in the thesis)."""
+_SIGNIFICANCE = 2.0  # standard errors a paired mean difference must exceed to count
+
+
+def _mean_std(x: Sequence[float]) -> dict[str, float | int | None]:
+    a = np.asarray(x, dtype=float)
+    return {"n": int(a.size), "mean": float(a.mean()) if a.size else None,
+            "std": float(a.std(ddof=1)) if a.size > 1 else None}
+
+
+def paired(records: Sequence[RunRecord], variant: str, reference: str, metric: str, sign: int) -> dict[str, Any]:
+    """``variant - reference`` over the runs both finished: mean, standard error, verdict."""
+    a, b = _values(records, reference, metric), _values(records, variant, metric)
+    common = sorted(a.keys() & b.keys())
+    d = np.array([b[i] - a[i] for i in common])
+    out: dict[str, Any] = {"n": len(common), "mean_diff": None, "se": None, "verdict": "no clear difference"}
+    if d.size:
+        se = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else math.inf
+        out.update(mean_diff=float(d.mean()), se=se)
+        if abs(d.mean()) > _SIGNIFICANCE * se:
+            out["verdict"] = "better" if sign * d.mean() > 0 else "worse"
+    return out
+
+
+def applies(variants: Sequence[str]) -> bool:
+    """Whether the variants are ``ch5-adaptive``'s (``original`` and an adaptive layer)."""
+    return BASE in variants and any(layer in variants for layer in LAYERS)
+
+
+def table_5_1(records: Sequence[RunRecord], variants: Sequence[str]) -> dict[str, Any]:
+    """Table 5.1's analogue and the paired verdicts as data (see the module docstring)."""
+    rows = {v: {column: {**_mean_std(list(_values(records, v, metric).values())), "metric": metric, "unit": unit}
+                for metric, column, unit, _ in METRICS} for v in variants}
+    comparisons: dict[str, Any] = {}
+    for v in variants:
+        layer = v.removesuffix(GUST)
+        reference = BASE + v[len(layer):]
+        if layer not in LAYERS or reference not in variants:
+            continue
+        comparisons[v] = {"reference": reference}
+        for metric, column, _, sign in METRICS:
+            entry = paired(records, v, reference, metric, sign)
+            thesis_sign = np.sign(THESIS["adaptive"][column] - THESIS["original"][column])
+            ours = 0.0 if entry["verdict"] == "no clear difference" else np.sign(entry["mean_diff"])
+            entry["agrees_with_thesis"] = bool(ours == thesis_sign)
+            comparisons[v][column] = entry
+    return {"thesis": THESIS, "rows": rows, "comparisons": comparisons}
+
+
+def _cell(stats: dict[str, Any]) -> str:
+    if stats["mean"] is None:
+        return "-"
+    spread = f" ± {stats['std']:.3g}" if stats["std"] is not None else ""
+    return f"{stats['mean']:.4g}{spread}"
+
+
+def table_markdown(table: dict[str, Any], runs: int) -> str:
+    """``table_5_1.md``: the thesis' rows, ours, then one verdict line per adaptive layer and metric."""
+    columns = [column for _, column, _, _ in METRICS]
+    units = {column: unit for _, column, unit, _ in METRICS}
+    head = " | ".join(f"{c} [{units[c]}]" if units[c] else c for c in columns)
+    lines = [f"# Table 5.1 analogue: {runs} paired Monte Carlo runs per variant", "",
+             f"| algorithm | {head} | n |", "|---|" + "---|" * (len(columns) + 1)]
+    for name, row in table["thesis"].items():
+        lines.append(f"| thesis: {name} | " + " | ".join(f"{row[c]:g}" for c in columns) + " | 100 |")
+    for variant, row in table["rows"].items():
+        n = max(row[c]["n"] for c in columns)
+        lines.append(f"| ours: {variant} | " + " | ".join(_cell(row[c]) for c in columns) + f" | {n} |")
+    lines += ["", "Mean ± sample standard deviation over the runs. Energy: thesis (5.30)-(5.34) as read in "
+              "`chase.scenarios.analysis.ch5.indices`, per sample; score: (5.35) averaged per step; area: the integral of the "
+              "UAV-target distance (5.9). The thesis states no units.", "",
+              "Paired differences (adaptive - original in the same conditions, same runs; a verdict needs more "
+              f"than {_SIGNIFICANCE:g} standard errors):", ""]
+    for variant, comparison in table["comparisons"].items():
+        for column in columns:
+            e = comparison[column]
+            diff = "-" if e["mean_diff"] is None else f"{e['mean_diff']:+.4g} ± {e['se']:.2g}"
+            agree = "agrees" if e["agrees_with_thesis"] else "does not agree"
+            lines.append(f"- {variant} vs {comparison['reference']}, {column}: {diff} (n = {e['n']}): "
+                         f"{e['verdict']}; the direction {agree} with the thesis'")
+    return "\n".join(lines) + "\n"
+
+
+def _histograms(path: Path, records: Sequence[RunRecord], panels: Sequence[tuple[str, Sequence[str]]],
+                metric: str, label: str, title: str) -> Path:
+    """One panel per ``(panel title, variants)``, shared bins, each variant's mean dashed."""
+    every = np.array([x for _, vs in panels for v in vs for x in _values(records, v, metric).values()])
+    edges = np.linspace(every.min(), every.max(), 16) if every.size and np.ptp(every) > 0 else 10
+    fig = Figure(figsize=(4.2 * len(panels), 3.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(panels), sharey=True))
+    for ax, (heading, variants) in zip(axes, panels):
+        for k, variant in enumerate(variants):
+            x = list(_values(records, variant, metric).values())
+            if not x:
+                continue
+            colour = f"C{k}"
+            ax.hist(x, bins=edges, histtype="stepfilled", alpha=0.25, color=colour)
+            ax.hist(x, bins=edges, histtype="step", lw=1.5, color=colour,
+                    label=f"{variant}: mean {np.mean(x):.4g} (n = {len(x)})")
+            ax.axvline(float(np.mean(x)), color=colour, ls="--", lw=1.0)
+        ax.set_title(heading)
+        ax.set_xlabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, frameon=False)
+    axes[0].set_ylabel("runs")
+    axes[0].yaxis.set_major_locator(MaxNLocator(integer=True))
+    fig.suptitle(title)
+    return save_figure(fig, path)
+
+
+def write_figures(out: Path, records: Sequence[RunRecord], variants: Sequence[str]) -> list[Path]:
+    """Figs. 5.3-5.5 (see the module docstring) of the variants present."""
+    calm = [v for v in (BASE, *LAYERS) if v in variants]
+    gusty = [v + GUST for v in calm if v + GUST in variants]
+    paths = [
+        _histograms(out / "fig_5_3_energy.png", records, [(v, [v]) for v in calm], "thesis_energy_mean",
+                    "energy (5.30-5.34) per sample [J/kg]", "Fig. 5.3 analogue: energy, original vs adaptive"),
+        _histograms(out / "fig_5_4_score.png", records, [(v, [v]) for v in calm], "thesis_score",
+                    "score (5.35)", "Fig. 5.4 analogue: score, original vs adaptive"),
+    ]
+    area_panels = [("(a) no wind", calm)] + ([("(b) 5 s gust", gusty)] if gusty else [])
+    paths.append(_histograms(out / "fig_5_5_area.png", records, area_panels, "dist_area",
+                             "area under the relative distance [m s]", "Fig. 5.5 analogue: area without and with wind"))
+    return paths
+
+
+def table_5_1_report(out: Path, summary: dict[str, Any]) -> list[Path]:
+    """Write the files of the module docstring into the campaign folder ``out``; ``[]`` when it does not apply."""
+    out = Path(out)
+    variants = list(summary["variants"])
+    if not applies(variants):
+        return []
+    with RunStore(out / "runs.sqlite") as store:
+        records = [r for r in store.records() if r.index < summary["runs"]]
+    table = table_5_1(records, variants)
+    write_json(out / "table_5_1.json", table)
+    (out / "table_5_1.md").write_text(table_markdown(table, summary["runs"]))
+    return [out / "table_5_1.md", out / "table_5_1.json", *write_figures(out, records, variants)]

@@ -1,0 +1,109 @@
+"""``chase mc``: a Monte Carlo campaign of a scenario file, run by the closed-loop engine.
+
+``chase mc NAME --runs N [--workers W] [--executor local|dask] [--scheduler ADDR] [--out DIR]
+[--seed S] [--resume] [--quick]``. The campaign task (:mod:`chase.scenarios.campaigns.task`) is the
+library's; this module parses, prints and exits.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import Any
+
+from chase.scenarios.analysis.metrics import unit
+from chase.scenarios.campaigns.executors import EXECUTORS, check_loopback
+from chase.scenarios.campaigns.reports import campaign_reports
+from chase.scenarios.campaigns.runner import CampaignError, run_campaign
+from chase.scenarios.campaigns.summary import format_number
+from chase.scenarios.campaigns.task import MAIN_METRICS, check_variants, read_scenario_file, run_engine
+from chase.scenarios.config.campaign import CampaignSpec
+from chase.scenarios.config.scenario import data_dir, resolve_path
+
+
+def add_mc_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``mc`` to the ``chase`` subcommands; the handler is ``args.func = cmd_mc``."""
+    p = subparsers.add_parser(
+        "mc", help="Monte Carlo campaign of a scenario",
+        description="Run a scenario many times with seeded, randomised initial conditions for every variant of "
+                    "its [campaign] table; write DIR/runs.sqlite (committed per run), runs.csv, summary.json, "
+                    "timing.json and hist_<metric>.png.")
+    p.add_argument("name", metavar="NAME", help="scenario name (see `chase list`) or a .toml file")
+    p.add_argument("--runs", metavar="N", type=int, help="runs per variant (default: the file's [campaign] runs, else 100)")
+    p.add_argument("--workers", metavar="W", type=int, default=os.cpu_count() or 1,
+                   help="worker processes (default: the CPU count)")
+    p.add_argument("--executor", choices=EXECUTORS, default="local",
+                   help="local process pool (default) or Dask")
+    p.add_argument("--scheduler", metavar="ADDR", help="address of a running Dask scheduler on 127.0.0.1")
+    p.add_argument("--out", metavar="DIR", type=Path, help="campaign folder (default: out/mc-NAME)")
+    p.add_argument("--seed", metavar="S", type=int, help="campaign seed (default: the file's [campaign] seed, else 0)")
+    p.add_argument("--resume", action="store_true", help="continue the campaign stored in --out")
+    p.add_argument("--quick", action="store_true", help="shortened closed loops, for tests and smoke runs")
+    p.set_defaults(func=cmd_mc)
+    return p
+
+
+def _check_arguments(args: argparse.Namespace) -> None:
+    for flag, value, least in (("--runs", args.runs, 1), ("--workers", args.workers, 1), ("--seed", args.seed, 0)):
+        if value is not None and value < least:
+            raise ValueError(f"{flag}: must be >= {least}, got {value}")
+    if args.scheduler is not None:
+        if args.executor != "dask":
+            raise ValueError("--scheduler: needs --executor dask")
+        check_loopback(args.scheduler)
+
+
+def _print_summary(summary: dict[str, Any], out: Path, metrics: tuple[str, ...]) -> None:
+    for variant, entry in summary["variants"].items():
+        stats = entry["metrics"]
+        shown = [m for m in metrics if stats.get(m, {}).get("mean") is not None] or [
+            m for m, s in stats.items() if s.get("mean") is not None][:3]
+        parts = []
+        for m in shown:
+            s = stats[m]
+            spread = f" \u00b1 {format_number(s['std'])}" if s["std"] is not None else ""
+            parts.append(f"{m} {format_number(s['mean'])}{spread}")
+        print(f"{variant}: {entry['ok']} ok, {entry['failed']} failed" + (f"; {', '.join(parts)}" if parts else ""))
+    print(f"wrote {out}")
+
+
+def _fail(exc: BaseException) -> int:
+    lines = str(exc).splitlines()
+    print(f"chase: error: {lines[0] if lines else type(exc).__name__}", file=sys.stderr)
+    return 2
+
+
+def cmd_mc(args: argparse.Namespace) -> int:
+    """Run ``chase mc``; 0 when the campaign completed, 2 for a user mistake, 1 if a worker died."""
+    try:
+        _check_arguments(args)
+        path = resolve_path(args.name)
+        # A bundled scenario travels by name, a file by absolute path (workers may run elsewhere).
+        source = args.name if path.parent == data_dir() else str(path.resolve())
+        _, campaign = read_scenario_file(source)
+        spec = CampaignSpec.from_table(campaign)
+        seed = spec.seed if args.seed is None else args.seed
+        check_variants(source, spec, seed, args.quick)
+    except (ValueError, OSError) as exc:
+        return _fail(exc)
+    out = args.out if args.out is not None else Path("out") / f"mc-{path.stem}"
+    try:
+        summary = run_campaign(source, spec, run_engine, out, runs=args.runs, seed=seed, executor=args.executor,
+                               workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                               quick=args.quick, preferred_histograms=MAIN_METRICS, unit=unit)
+    except (CampaignError, OSError) as exc:
+        return _fail(exc)
+    except BrokenProcessPool as exc:
+        print(f"chase: a worker process died ({exc}); the finished runs are in {out / 'runs.sqlite'}, "
+              f"--resume continues", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"chase: interrupted; the finished runs are in {out / 'runs.sqlite'}, --resume continues",
+              file=sys.stderr)
+        return 130
+    _print_summary(summary, out, MAIN_METRICS)
+    for path in campaign_reports(out, summary):
+        print(f"wrote {path}")
+    return 0

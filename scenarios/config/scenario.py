@@ -1,0 +1,314 @@
+"""Scenario files: TOML loaded into validated frozen dataclasses, and written back.
+
+A scenario file (``scenarios/data/NAME.toml``; format in ``scenarios/README.md``)
+holds the run settings, ``[arena]``, ``[sensing]``, ``[events]``,
+``[metrics]``, and the agents: ``[uav]`` / ``[[uav]]`` and ``[target]`` /
+``[[target]]``, each with its model's parameters inline, a ``controller`` or
+``behaviour`` table chosen by ``type`` from :mod:`chase.scenarios.config.registry`, and for
+UAVs a ``driver`` table (CPU-time cap, reference solver) and the optional
+chapter 5 layers ``[uav.safety]`` and ``[uav.adaptive]``; an optional
+``[wind]`` gust; an optional chapter 6 ``[team]`` table
+(:mod:`chase.scenarios.team.spec`); an optional ``[campaign]`` table, validated here and used by
+``chase mc`` only. Every error is a ``ValueError`` whose one line names the
+key path.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import tomllib
+
+from chase.models import _validate as val
+from chase.models.wind import GustParams
+from chase.scenarios.analysis.metrics import MetricParams
+from chase.scenarios.config import registry
+from chase.scenarios.config.campaign import CampaignSpec
+from chase.scenarios.config.overrides import apply_overrides
+from chase.scenarios.config.schema import build, join, unparse
+from chase.scenarios.mission import MissionParams
+from chase.scenarios.sim.events import Arena, EventParams
+from chase.scenarios.sim.sensing import SensingParams
+from chase.scenarios.team.spec import TeamSpec, check_team
+from chase.solvers.safety.layer import SafetyParams
+
+AGENT_LISTS = ("uav", "target")
+
+
+@dataclass(frozen=True)
+class ComponentSpec:
+    """A controller or behaviour: its registry ``type`` and its validated parameters."""
+
+    type: str
+    params: Any
+
+
+@dataclass(frozen=True)
+class DriverSpec:
+    """The receding-horizon driver of one UAV (table ``[uav.driver]``)."""
+
+    cpu_time_cap: float | None = None  # s per solve; None: no cap
+    reference: str = "none"  # a controller type (default parameters) used as the reference fallback
+    hold_vertical_gain: float = 0.5  # 1/s, levelling gain of the safe hold
+
+    def __post_init__(self) -> None:
+        if self.cpu_time_cap is not None:
+            val.positive("cpu_time_cap", self.cpu_time_cap)
+        val.positive("hold_vertical_gain", self.hold_vertical_gain)
+        if self.reference != "none":
+            entry = registry.CONTROLLERS.get(self.reference)
+            if entry is None:
+                known = ", ".join(["none", *sorted(registry.CONTROLLERS)])
+                raise ValueError(f"reference: unknown controller {self.reference!r} (known: {known})")
+            try:
+                entry.params()
+            except TypeError:
+                raise ValueError(f"reference: controller {self.reference!r} has required parameters") from None
+
+
+@dataclass(frozen=True)
+class UavSpec:
+    """One pursuer: start state, fixed-wing parameters, controller and driver."""
+
+    name: str
+    pos: tuple[float, float, float]  # m
+    vel: tuple[float, float, float]  # m/s
+    params: Any  # the model's parameter dataclass, e.g. FixedWingParams
+    controller: ComponentSpec
+    driver: DriverSpec = DriverSpec()
+    model: str = "fixed_wing"
+    safety: SafetyParams | None = None  # [uav.safety]: collision-avoidance layer (thesis 5.5); absent: none
+    adaptive: ComponentSpec | None = None  # [uav.adaptive]: type "heuristic" | "pd" (thesis 5.6); absent: none
+
+    def __post_init__(self) -> None:
+        if self.adaptive is not None and self.controller.type not in registry.BOUNDED_CONTROLLERS:
+            known = ", ".join(sorted(registry.BOUNDED_CONTROLLERS))
+            raise ValueError(f"adaptive: needs a controller that takes bounds ({known}), "
+                             f"got {self.controller.type!r}")
+
+
+@dataclass(frozen=True)
+class TargetSpec:
+    """One target: start state, model parameters and behaviour."""
+
+    name: str
+    pos: tuple[float, float, float]  # m
+    vel: tuple[float, float, float]  # m/s
+    params: Any  # GroundTargetParams, AgileTargetParams, ...
+    behaviour: ComponentSpec
+    model: str = "ground"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete, validated experiment."""
+
+    name: str
+    description: str
+    duration: float  # s
+    dt_ctrl: float  # s, control update interval
+    dt_sim: float  # s, plant step; dt_ctrl is an integer multiple of it
+    uav: tuple[UavSpec, ...]
+    target: tuple[TargetSpec, ...] = ()
+    seed: int = 0
+    quick_duration: float = 20.0  # s, the duration cap of --quick
+    arena: Arena = Arena()
+    sensing: SensingParams = SensingParams()
+    events: EventParams = EventParams()
+    metrics: MetricParams = MetricParams()
+    mission: MissionParams | None = None  # chapter 7: target selection and neutralisation by the mission
+    wind: GustParams | None = None  # chapter 5: a gust added to every UAV's ground velocity (5.7.3)
+    team: TeamSpec | None = None  # chapter 6: cameras, safety filter, cluster altitude, task assignment
+
+    def __post_init__(self) -> None:
+        val.positive("duration", self.duration)
+        dt_sim = val.positive("dt_sim", self.dt_sim)
+        dt_ctrl = val.positive("dt_ctrl", self.dt_ctrl)
+        ratio = dt_ctrl / dt_sim
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ValueError(f"dt_ctrl: must be an integer multiple of dt_sim ({dt_sim:g}), got {dt_ctrl:g}")
+        if self.duration < dt_ctrl:
+            raise ValueError(f"duration: must be >= dt_ctrl ({dt_ctrl:g}), got {self.duration:g}")
+        if self.seed < 0:
+            raise ValueError(f"seed: must be >= 0, got {self.seed}")
+        val.positive("quick_duration", self.quick_duration)
+        if not self.uav:
+            raise ValueError("uav: at least one UAV is required")
+        names = [a.name for a in (*self.uav, *self.target)]
+        duplicate = next((n for n in names if names.count(n) > 1), None)
+        if duplicate is not None:
+            raise ValueError(f"name: agent names must be unique, {duplicate!r} is repeated")
+        if self.mission is not None:
+            if len(self.uav) != 1:
+                raise ValueError(f"mission: needs exactly one UAV, got {len(self.uav)}")
+            if not self.target:
+                raise ValueError("mission: needs at least one target")
+            for key in ("capture_radius", "engage_radius"):
+                if getattr(self.events, key) is not None:
+                    raise ValueError(f"events.{key}: leave it unset with a [mission] (the mission neutralises)")
+        check_team(self)
+
+
+def _component(table_name: str, entries: dict[str, registry.Entry]):
+    def parse(table: Any, path: str) -> ComponentSpec:
+        if not isinstance(table, dict):
+            raise ValueError(f"{path}: must be a table with a 'type' key")
+        kind = table.get("type")
+        if kind is None:
+            raise ValueError(f"{join(path, 'type')}: required key missing (known: {', '.join(sorted(entries))})")
+        if kind not in entries:
+            known = ", ".join(sorted(entries))
+            raise ValueError(f"{join(path, 'type')}: unknown {table_name} {kind!r} (known: {known})")
+        params = build(entries[kind].params, {k: v for k, v in table.items() if k != "type"}, path, ignore={"type"})
+        return ComponentSpec(kind, params)
+    return parse
+
+
+def _agent(kind: str, table: Any, path: str, index: int) -> Any:
+    cls, models, component, entries, default_model = _KINDS[kind]
+    if not isinstance(table, dict):
+        raise ValueError(f"{path}: must be a table")
+    own = {f.name for f in dataclasses.fields(cls)} - {"params"}
+    custom = {component: _component(component, entries),
+              **{name: _component(name, table) for name, table in _LAYERS.get(kind, {}).items()}}
+    model = table.get("model", default_model)
+    if not isinstance(model, str) or model not in models:
+        raise ValueError(f"{join(path, 'model')}: unknown model {model!r} (known: {', '.join(sorted(models))})")
+    params = build(models[model].params, {k: v for k, v in table.items() if k not in own}, path, ignore=own)
+    mine = {"name": f"{kind}{index}", **{k: v for k, v in table.items() if k in own}}
+    spec = build(cls, mine, path, custom=custom, extra={"params": params})
+    if model == "ground" and spec.params.terrain is None and spec.vel[2] != 0:
+        raise ValueError(f"{join(path, 'vel')}: a ground target on flat ground needs vz = 0, got {spec.vel[2]:g}")
+    return spec
+
+
+# Per agent key: spec class, models, component key, component registry, default model.
+_KINDS: dict[str, tuple[type, dict, str, dict, str]] = {
+    "uav": (UavSpec, registry.UAV_MODELS, "controller", registry.CONTROLLERS, "fixed_wing"),
+    "target": (TargetSpec, registry.TARGET_MODELS, "behaviour", registry.BEHAVIOURS, "ground"),
+}
+# Per agent key: its optional components chosen by type, and their registries.
+_LAYERS: dict[str, dict[str, dict]] = {"uav": {"adaptive": registry.ADAPTERS}}
+
+
+def _agents(kind: str, value: Any, single: bool) -> tuple[Any, ...]:
+    items = value if isinstance(value, list) else [value]
+    return tuple(_agent(kind, item, kind if single else join(kind, i), i) for i, item in enumerate(items))
+
+
+def parse_scenario(table: dict[str, Any], singles: frozenset[str] = frozenset()) -> Scenario:
+    """Validate a parsed scenario table.
+
+    ``singles`` names the agent keys written as one table (``[uav]``) rather
+    than an array (``[[uav]]``); their messages say ``uav.r_min``, not ``uav[0].r_min``.
+    """
+    custom = {kind: (lambda value, path, kind=kind: _agents(kind, value, kind in singles)) for kind in AGENT_LISTS}
+    scenario = build(Scenario, table, "", custom=custom)
+    for kind in AGENT_LISTS:
+        for i, spec in enumerate(getattr(scenario, kind)):
+            if not scenario.arena.contains(spec.pos):
+                where = kind if kind in singles else join(kind, i)
+                raise ValueError(f"{where}.pos: {list(spec.pos)} lies outside the arena "
+                                 f"{list(scenario.arena.lo)} .. {list(scenario.arena.hi)}")
+    return scenario
+
+
+def data_dir() -> Path:
+    """The folder of the bundled scenario files."""
+    return Path(str(resources.files("chase.scenarios") / "data"))
+
+
+def scenario_names() -> list[tuple[str, str]]:
+    """``(name, description)`` of every bundled scenario, sorted by name."""
+    out = []
+    for path in sorted(data_dir().glob("*.toml")):
+        try:
+            with path.open("rb") as fh:
+                description = str(tomllib.load(fh).get("description", ""))
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            description = f"(unreadable: {exc})"
+        out.append((path.stem, description.strip().splitlines()[0] if description.strip() else ""))
+    return out
+
+
+def resolve_path(source: str | Path) -> Path:
+    """A bundled scenario's file from its name, or ``source`` itself when it is a path."""
+    text = str(source)
+    if text.endswith(".toml") or "/" in text or "\\" in text:
+        return Path(text)
+    path = data_dir() / f"{text}.toml"
+    if not path.is_file():
+        raise ValueError(f"unknown scenario {text!r} (`chase list` shows the scenarios; a file needs .toml)")
+    return path
+
+
+def load_scenario(source: str | Path, overrides: list[str] | tuple[str, ...] = (), *, seed: int | None = None,
+                  quick: bool = False) -> Scenario:
+    """Load, override and validate a scenario.
+
+    Parameters
+    ----------
+    source : str or Path
+        A bundled scenario name (``demo-pursuit``) or a path to a ``.toml`` file.
+    overrides : sequence of str
+        ``dotted.key=value`` items (see :mod:`chase.scenarios.config.overrides`), applied in order.
+    seed : int, optional
+        Replaces the file's ``seed``.
+    quick : bool
+        Cap ``duration`` at ``quick_duration`` (for tests and smoke runs).
+
+    Raises
+    ------
+    ValueError
+        A bad name, file content or value; the message is one line.
+    OSError
+        The file cannot be read.
+    """
+    path = resolve_path(source)
+    try:
+        with path.open("rb") as fh:
+            table = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    return scenario_from_table(table, overrides, seed=seed, quick=quick)
+
+
+def scenario_from_table(table: dict[str, Any], overrides: list[str] | tuple[str, ...] = (), *,
+                        seed: int | None = None, quick: bool = False) -> Scenario:
+    """:func:`load_scenario` for an already parsed TOML table (not modified)."""
+    table = copy.deepcopy(table)
+    campaign = table.pop("campaign", None)  # the Monte Carlo table is not part of one run,
+    if campaign is not None:  # but a broken one is an error of the file for `chase run` too
+        CampaignSpec.from_table(campaign)
+    apply_overrides(table, list(overrides))
+    if seed is not None:
+        table["seed"] = seed
+    singles = frozenset(k for k in AGENT_LISTS if isinstance(table.get(k), dict))
+    scenario = parse_scenario(table, singles)
+    if quick and scenario.duration > scenario.quick_duration:
+        scenario = dataclasses.replace(scenario, duration=max(scenario.quick_duration, scenario.dt_ctrl))
+    return scenario
+
+
+def scenario_table(scenario: Scenario) -> dict[str, Any]:
+    """The resolved scenario as a TOML table (every default explicit), loadable again."""
+    out = unparse(scenario, skip=AGENT_LISTS)
+    for kind, component in (("uav", "controller"), ("target", "behaviour")):
+        rows = []
+        layers = tuple(_LAYERS.get(kind, {}))
+        for spec in getattr(scenario, kind):
+            row = unparse(spec, skip=("params", component, *layers))
+            row.update(unparse(spec.params))
+            for name in (component, *layers):
+                part = getattr(spec, name)
+                if part is not None:
+                    row[name] = {"type": part.type, **unparse(part.params)}
+            rows.append(row)
+        if rows:
+            out[kind] = rows
+    return out
+

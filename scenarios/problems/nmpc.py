@@ -1,0 +1,90 @@
+"""``chase solve nmpc``: one NMPC problem of chapter 7 from JSON, solved from a cold start (SPEC 6).
+
+Input (every ``params`` key optional; the defaults are the canonical problem of
+the performance issue, :class:`chase.ocp.horizon.nmpc.NMPCParams`)::
+
+    {"uav": {"pos": [x, y, z], "vel": [vx, vy, vz]},
+     "target": {"pos": [..], "vel": [..]},
+     "params": {"N": 20, "dt": 0.1, "u_min": [-5, -5, -5], "u_max": [5, 5, 5], "v_max": 20,
+                "w_pos": 1, "w_u": 0.1, "w_final": 10},
+     "backend": "ipopt" | "fatrop" | "sqpmethod" | "sqpmethod:hpipm" ... | "osqp"}
+
+The target is predicted at constant velocity. Output: ``problem`` (``"nmpc"``),
+``u`` (first control, m/s^2), ``U`` (N x 3), ``X`` (N + 1 x 6), ``cost`` (eq.
+7.10), ``success``, ``status``, ``iterations``, ``solve_time`` (s) and ``backend``. Every input
+error is a ``ValueError`` whose one line names the key path.
+"""
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+from chase.ocp.horizon.nmpc import NMPCParams
+from chase.solvers.nmpc_osqp import make_nmpc
+
+TOP_KEYS = ("uav", "target", "params", "backend")
+PARAM_KEYS = ("N", "dt", "u_min", "u_max", "v_max", "w_pos", "w_u", "w_final")
+
+
+def _number(path: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{path}: must be a finite number, got {json.dumps(value)}")
+    return float(value)
+
+
+def _vector(path: str, value: Any) -> np.ndarray:
+    if not isinstance(value, list) or len(value) != 3:
+        raise ValueError(f"{path}: must be an array of 3 numbers, got {json.dumps(value)}")
+    return np.array([_number(f"{path}[{i}]", v) for i, v in enumerate(value)])
+
+
+def _object(path: str, value: Any, keys: tuple[str, ...], required: tuple[str, ...] = ()) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ValueError(f"{path}: must be an object, got {json.dumps(value)}")
+    unknown = sorted(set(value) - set(keys))
+    if unknown:
+        raise ValueError(f"{path}.{unknown[0]}: unknown key (allowed: {', '.join(keys)})")
+    missing = [k for k in required if k not in value]
+    if missing:
+        raise ValueError(f"{path}.{missing[0]}: required key missing")
+    return value
+
+
+def nmpc_problem(doc: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, NMPCParams]:
+    """``x0 (6,)``, target position and velocity ``(3,)`` and the validated :class:`NMPCParams` of ``doc``."""
+    doc = _object("input", doc, TOP_KEYS, ("uav", "target"))
+    states = {}
+    for who in ("uav", "target"):
+        table = _object(who, doc[who], ("pos", "vel"), ("pos", "vel"))
+        states[who] = [_vector(f"{who}.{k}", table[k]) for k in ("pos", "vel")]
+    given = _object("params", doc.get("params", {}), PARAM_KEYS)
+    kwargs: dict[str, Any] = {}
+    for key, value in given.items():
+        if key == "N":
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f"params.N: must be an integer >= 1, got {json.dumps(value)}")
+            kwargs[key] = value
+        elif key in ("u_min", "u_max"):
+            kwargs[key] = tuple(_vector(f"params.{key}", value))
+        else:
+            kwargs[key] = _number(f"params.{key}", value)
+    backend = doc.get("backend", "ipopt")
+    if not isinstance(backend, str):
+        raise ValueError(f"backend: must be a string, got {json.dumps(backend)}")
+    try:
+        params = NMPCParams(**kwargs, backend=backend)
+    except ValueError as exc:
+        field = str(exc).split(":", 1)[0]
+        prefix = "" if field.startswith("backend") else "params."
+        raise ValueError(f"{prefix}{exc}") from None
+    (p_a, v_a), (p_q, v_q) = states["uav"], states["target"]
+    return np.concatenate([p_a, v_a]), p_q, v_q, params
+
+
+def solve_nmpc_json(doc: Any) -> dict[str, Any]:
+    """Solve the problem of ``doc`` (module docstring) and return the JSON-ready output."""
+    x0, p_q, v_q, params = nmpc_problem(doc)
+    return {"problem": "nmpc", **make_nmpc(params).solve(x0, (p_q, v_q)).to_json()}

@@ -1,0 +1,84 @@
+"""The five ``chase solve`` problems: one OCP from its JSON input, answered as JSON.
+
+The answer is one JSON object: ``u``, ``cost``, ``success``,
+``status``, ``iterations``, ``solve_time``, ``solver``, the problem's extras
+(``theta`` for the min-max problems: the worst-case target heading for
+``minmax``, the UAV's best-response heading for ``evader``; ``U`` and ``X``
+for ``altitude``) and ``violation`` (largest constraint violation, m/s or
+m/s^2). A state from which no control satisfies every limit (say a speed band
+the acceleration box cannot reach in one step) is a valid question: the answer
+has ``success: false`` and the least-violating control. A malformed file, a
+missing or unknown key, a non-finite number or a structurally impossible limit
+(``v_min > v_max``, a box not containing 0) exits with status 2 and one line.
+Non-finite numbers in the answer are written as ``null`` (strict JSON).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from chase.ocp.altitude.problem import ALTITUDE_LAYOUT, AltitudeOCP, altitude_stage_problem
+from chase.ocp.nlp.solution import Solution
+from chase.scenarios.problems.coop import solve_coop_json
+from chase.scenarios.problems.inputs import PROBLEMS, ProblemInput
+from chase.scenarios.problems.nmpc import solve_nmpc_json
+from chase.solvers.sampling import SamplingParams, SamplingSolver, build_evader, build_tracker
+
+
+def _solve_altitude(inp: ProblemInput) -> Solution:
+    s, b = inp.state, inp.band
+    z_d = b["z_d"] if "z_d" in b else float(s.target_pos[2]) + b["h_d"]
+    values = {"z_a": float(s.uav_pos[2]), "v_z": float(s.uav_vel[2]), "z_d": z_d, "h": b["h"],
+              "v_xy": float(np.hypot(*s.uav_vel[:2])), "d": float(np.linalg.norm(s.uav_pos - s.target_pos))}
+    if inp.solver == "opti":
+        sol = AltitudeOCP(inp.altitude).solve(values["z_a"], values["v_z"], z_d=z_d, h=b["h"], v_xy=values["v_xy"],
+                                              d=values["d"])
+        return sol.replace(extra={**sol.extra, "z_d": z_d})
+    problem = altitude_stage_problem(inp.altitude)
+    # Ray bisection needs a 2D or 3D control; the altitude plan has N entries.
+    raw = SamplingSolver(problem, SamplingParams(n_rays=0)).solve(ALTITUDE_LAYOUT.pack(values))
+    plan = np.asarray(raw.u, dtype=float)
+    return raw.replace(u=plan[:1], U=plan[:, None], extra={"violation": raw.extra["violation"], "z_d": z_d})
+
+
+def solve_input(inp: ProblemInput) -> Solution:
+    """Solve a validated input with its solver (a fresh build; never raises on solver failure)."""
+    s = inp.state
+    if inp.problem == "altitude":
+        return _solve_altitude(inp)
+    if inp.problem == "minmax":
+        return build_tracker(inp.tracker, inp.solver).solve(s.uav_pos, s.uav_vel, s.target_pos, s.target_vel)
+    sol = build_evader(inp.evader, inp.solver).solve(s.uav_pos, s.uav_vel, s.target_pos, s.target_vel)
+    return sol.replace(extra={**sol.extra, "theta": sol.extra.get("theta_a")})
+
+
+JSON_PROBLEMS: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {"nmpc": solve_nmpc_json,
+                                                                       "coop": solve_coop_json}
+"""Problems of other chapters: ``name -> solve(doc) -> answer`` (each validates its own input,
+raising a one-line ``ValueError``); a chapter adds its problem here with one line."""
+
+
+def problem_names() -> tuple[str, ...]:
+    """Every ``PROBLEM`` that ``chase solve`` takes."""
+    return (*PROBLEMS, *JSON_PROBLEMS)
+
+
+def strict_json(value: Any) -> Any:
+    """JSON-ready: non-finite floats as ``None``, recursively."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return strict_json(value.item())
+    return value
+
+
+def answer(inp: ProblemInput, sol: Solution) -> dict[str, Any]:
+    """The JSON object ``chase solve`` prints."""
+    return strict_json({"problem": inp.problem, "solver": inp.solver, **sol.to_json()})

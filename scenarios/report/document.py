@@ -1,0 +1,353 @@
+"""The document of ``chase report``: markdown built from the jobs' output folders.
+
+One section per thesis experiment (scenarios grouped by the section their
+description names, "Thesis 5.8.2 ..."), each scenario with its status, its
+metrics (one column per UAV when there are several), a line of solver
+statistics and its figures, and its Monte Carlo campaign when it has one:
+the campaign's own tables (``table_5_1.md``, ``comparison.md``: Tables 5.1
+and 7.1 beside the thesis' numbers) and histograms. Then the solver
+statistics of every run, the deviations from the thesis (``docs/deviations.md``),
+the versions and the machine, and every job's wall and CPU time. Every path
+in the document is relative to the report folder.
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+from urllib.parse import quote
+
+import tomllib
+
+from chase.scenarios.analysis.metrics import unit as engine_unit
+from chase.scenarios.campaigns.summary import format_number
+from chase.scenarios.campaigns.table_5_1 import THESIS as TABLE_5_1
+from chase.scenarios.campaigns.table_7_1 import THESIS as TABLE_7_1
+from chase.scenarios.campaigns.table_7_1 import UNITS as MISSION_UNITS
+from chase.scenarios.campaigns.task import MAIN_METRICS
+from chase.scenarios.report.html import slug
+from chase.scenarios.report.jobs import JobResult
+from chase.scenarios.report.machine import machine, versions
+
+THESIS_SECTIONS = {
+    "3.5.1": "Bank angle and turn rate constraint assessment",
+    "3.5.2": "Non-manoeuvring target",
+    "3.5.3": "Simple manoeuvring target",
+    "3.5.4": "3D evasive target",
+    "4.4.1": "Altitude control using the flight-path angle",
+    "4.4.2": "Altitude control using the target's image size",
+    "4.4.4": "Selected altitude control strategy",
+    "5.6-5.7": "Adaptive optimisation and performance evaluation (Table 5.1)",
+    "5.8.1": "UAV tracking a target on predefined paths",
+    "5.8.2": "UAV tracking an evading aerial target",
+    "6.5": "Task assignment (break-away target)",
+    "6.6.1": "Multi-UAV tracking of a single target",
+    "6.6.2": "Multi-UAV tracking of multiple targets",
+    "7.6.1": "Target interception",
+    "7.6.2": "NMPC versus optimal control (Table 7.1)",
+    "7.6.3": "Projectile deployment",
+}
+"""Thesis experiment sections and their headings (``shared/thesis.txt``)."""
+THESIS_TABLES = {"5.6-5.7": ("Table 5.1", TABLE_5_1), "7.6.2": ("Table 7.1", TABLE_7_1)}
+"""The thesis' own numbers, shown when the campaign that reproduces them did not complete."""
+FIGURE_ORDER = ("trajectories", "distance", "states", "solve_time")
+CAMPAIGN_SOLVER = ("solver_failures", "fallbacks")
+"""Solver statistics shown for every campaign beside its own metrics (with the solve times of ``timing.json``)."""
+SOLVER_KEYS = re.compile(r"^(solve_time_|solver_|failures_|fallback)")
+_UAV_KEY = re.compile(r"^(uav\d+)\.(.+)$")
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One scenario as the report plans it.
+
+    Attributes
+    ----------
+    source : str
+        The scenario's name or file, as handed to ``chase run``.
+    name : str
+        Its name (file stem): the folder names inside the report.
+    description : str
+    section : str
+        The thesis section its description names (``"5.8.2"``), ``""`` for none.
+    campaign : bool
+        Whether it has a ``[campaign]`` table.
+    controllers : tuple of str
+        The controllers its campaign compares (``chase compare``): a mission whose variants are
+        controller choices; empty otherwise (``chase mc``).
+    variants : int
+        Campaign variants.
+    histograms : tuple of str
+        The campaign's histogram metrics (its table rows).
+    duration, quick_duration : float
+        s, the closed loop's length in a full and in a ``--quick`` report.
+    """
+
+    source: str
+    name: str
+    description: str
+    section: str
+    campaign: bool = False
+    controllers: tuple[str, ...] = ()
+    variants: int = 0
+    histograms: tuple[str, ...] = ()
+    duration: float = 0.0
+    quick_duration: float = 0.0
+
+
+def unit(metric: str) -> str:
+    """The unit of a metric: the engine's, else the chapter 7 mission's (7.20)."""
+    return engine_unit(metric) or MISSION_UNITS.get(metric.split(".")[-1], "")
+
+
+def _section_key(section: str) -> tuple[int, ...]:
+    return tuple(int(x) for x in re.findall(r"\d+", section.split("-")[0])) if section else (10**6,)
+
+
+def section_title(section: str) -> str:
+    """``"Thesis 5.8.2: UAV tracking ..."``, or the heading of the scenarios no thesis section names."""
+    if not section:
+        return "Other scenarios"
+    heading = THESIS_SECTIONS.get(section)
+    return f"Thesis {section}: {heading}" if heading else f"Thesis {section}"
+
+
+def cell(value: Any) -> str:
+    """A table cell: numbers compact, pipes escaped."""
+    if isinstance(value, bool):
+        text = str(value).lower()
+    elif isinstance(value, float):
+        text = format_number(value) if math.isfinite(value) else str(value)
+    else:
+        text = str(value)
+    return text.replace("|", "\\|")
+
+
+def table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    """A markdown pipe table."""
+    return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head),
+            *("| " + " | ".join(cell(v) for v in row) + " |" for row in rows)]
+
+
+def image(path: str, alt: str) -> str:
+    return f"![{alt}]({quote(path)})"
+
+
+def demote(markdown: str, levels: int) -> str:
+    """``markdown`` with every heading ``levels`` deeper (at most ``######``)."""
+    return re.sub(r"^(#{1,6})(?=\s)", lambda m: "#" * min(6, len(m.group(1)) + levels), markdown, flags=re.M)
+
+
+def _read_json(path: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _uav_names(folder: Path) -> list[str]:
+    """The UAVs' names from the run's resolved ``scenario.toml``."""
+    try:
+        with (folder / "scenario.toml").open("rb") as fh:
+            uavs = tomllib.load(fh).get("uav", [])
+    except (OSError, tomllib.TOMLDecodeError):
+        return []
+    return [str(u.get("name", f"uav{i}")) for i, u in enumerate(uavs if isinstance(uavs, list) else [uavs])]
+
+
+def metric_rows(metrics: Mapping[str, Any], uav_names: Sequence[str]) -> tuple[list[str], list[list[Any]]]:
+    """Head and rows of the metrics table: one row per metric, ``all`` then one column per UAV.
+
+    Solver statistics are left out (:func:`solver_line`); ``uavN.metric`` keys go to UAV ``N``'s column.
+    """
+    rows: dict[str, dict[str, Any]] = {}
+    columns: list[str] = []
+    for key, value in metrics.items():
+        if SOLVER_KEYS.match(key):
+            continue
+        m = _UAV_KEY.match(key)
+        column, name = (m.group(1), m.group(2)) if m else ("all", key)
+        if column not in columns:
+            columns.append(column)
+        rows.setdefault(name, {})[column] = value
+    columns = sorted(columns, key=lambda c: (c != "all", int(c[3:]) if c != "all" else 0))
+    names = {f"uav{i}": n for i, n in enumerate(uav_names)}
+    head = ["metric", "unit", *[names.get(c, c) for c in columns]]
+    return head, [[name, unit(name), *[values.get(c, "") for c in columns]] for name, values in rows.items()]
+
+
+def solver_line(metrics: Mapping[str, Any]) -> str:
+    """The run's solver statistics in one sentence."""
+    if "solver_solves" not in metrics:
+        return "No controller solves were recorded."
+    parts = [f"{metrics['solver_solves']} solves, {metrics.get('solver_failures', 0)} failed, "
+             f"{metrics.get('fallbacks', 0)} fallbacks"]
+    detail = [f"{k} {v}" for k, v in metrics.items() if (k.startswith(("failures_", "fallback_"))) and v]
+    if detail:
+        parts.append("(" + ", ".join(detail) + ")")
+    times = [f"{q} {1e3 * float(metrics[f'solve_time_{q}']):.3g} ms" for q in ("median", "p90", "max")
+             if isinstance(metrics.get(f"solve_time_{q}"), (int, float))]
+    text = "Solver statistics: " + " ".join(parts)
+    return text + ("; CPU time per solve " + ", ".join(times) if times else "") + "."
+
+
+def figures(root: Path, folder: str) -> list[str]:
+    """Every PNG of ``folder`` as an image, the engine's generic figures first."""
+    paths = sorted((root / folder).glob("*.png"),
+                   key=lambda p: (FIGURE_ORDER.index(p.stem) if p.stem in FIGURE_ORDER else len(FIGURE_ORDER),
+                                  not p.stem.startswith("fig"), p.name))
+    return [image(f"{folder}/{p.name}", p.stem.replace("_", " ")) for p in paths]
+
+
+def _status(result: JobResult | None) -> str:
+    if result is None:
+        return "not run"
+    if result.ok:
+        return f"**ok** in {result.wall_time:.1f} s (`chase {' '.join(result.job.argv)}`)"
+    return (f"**failed** after {result.wall_time:.1f} s (`chase {' '.join(result.job.argv)}`): "
+            f"`{result.error}`; its output is in [{result.job.log}]({quote(result.job.log)})")
+
+
+def run_block(root: Path, entry: Entry, result: JobResult | None) -> list[str]:
+    """A scenario's subsection: description, status, metrics, solver statistics, figures."""
+    lines = [f"### {entry.name}", "", entry.description or "(no description)", "", f"Run: {_status(result)}.", ""]
+    if result is None or not result.ok:
+        return lines
+    folder = result.job.out
+    metrics = _read_json(root / folder / "metrics.json") or {}
+    lines += [f"Output: [{folder}]({quote(folder)}/) (`metrics.json`, `log.npz`, `scenario.toml`, figures).", "",
+              solver_line(metrics), ""]
+    head, rows = metric_rows(metrics, _uav_names(root / folder))
+    lines += [f"#### Metrics of {entry.name}", "", *table(head, rows), ""]
+    lines += [f"#### Figures of {entry.name}", "", *figures(root, folder), ""]
+    return lines
+
+
+def _mean_cell(stats: Mapping[str, Any] | None) -> str:
+    if not stats or stats.get("mean") is None:
+        return "-"
+    spread = f" ± {format_number(stats['std'])}" if stats.get("std") is not None else ""
+    return f"{format_number(stats['mean'])}{spread} (n = {stats.get('n', 0)})"
+
+
+def campaign_table(summary: Mapping[str, Any], timing: Mapping[str, Any] | None,
+                   metrics: Sequence[str]) -> list[str]:
+    """Per variant: runs completed and failed, mean ± std of ``metrics`` and of the solver statistics."""
+    variants = list(summary.get("variants", {}))
+    stats = {v: summary["variants"][v].get("metrics", {}) for v in variants}
+    rows: list[list[Any]] = [["runs ok / failed", "",
+                              *[f"{summary['variants'][v]['ok']} / {summary['variants'][v]['failed']}"
+                                for v in variants]]]
+    rows += [[m, unit(m), *[_mean_cell(stats[v].get(m)) for v in variants]] for m in (*metrics, *CAMPAIGN_SOLVER)
+             if any(stats[v].get(m) for v in variants)]
+    for key, label in (("solve_time_median", "solve_time_median (of a run)"),
+                       ("solve_time_p90", "solve_time_p90 (of a run)"), ("wall_time", "wall time of a run")):
+        if timing and any(timing.get(v, {}).get(key) for v in variants):
+            rows.append([label, "s", *[_mean_cell(timing.get(v, {}).get(key)) for v in variants]])
+    return table(["metric", "unit", *variants], rows)
+
+
+def thesis_table(section: str) -> list[str]:
+    """The thesis' own table of ``section`` (Table 5.1 or 7.1), rows its algorithms."""
+    name, numbers = THESIS_TABLES[section]
+    columns = list(next(iter(numbers.values())))
+    return [f"The thesis' {name} (for reference):", "",
+            *table(["thesis", *columns], [[row, *[numbers[row][c] for c in columns]] for row in numbers]), ""]
+
+
+def campaign_block(root: Path, entry: Entry, result: JobResult | None) -> list[str]:
+    """A scenario's campaign: status, per-variant table, the campaign's own tables, histograms."""
+    runs = result.job.units // max(entry.variants, 1) if result else 0
+    lines = [f"#### Monte Carlo campaign of {entry.name}: {runs} runs per variant", "",
+             f"Campaign: {_status(result)}.", ""]
+    if result is None or not result.ok:
+        return lines + (thesis_table(entry.section) if entry.section in THESIS_TABLES else [])
+    folder = result.job.out
+    summary = _read_json(root / folder / "summary.json")
+    lines += [f"Output: [{folder}]({quote(folder)}/) (`runs.sqlite`, `runs.csv`, `summary.json`, `timing.json`).", ""]
+    if summary:
+        metrics = entry.histograms or MAIN_METRICS
+        lines += [*campaign_table(summary, _read_json(root / folder / "timing.json"), metrics), ""]
+    for md in sorted((root / folder).glob("*.md")):
+        lines += [demote(md.read_text().strip(), 4), ""]
+    lines += [*figures(root, folder), ""]
+    return lines
+
+
+def solver_overview(entries: Sequence[Entry], runs: Mapping[str, JobResult], root: Path) -> list[str]:
+    """One row per closed loop: solves, failures, fallbacks, CPU time per solve."""
+    rows = []
+    for e in entries:
+        result = runs.get(e.name)
+        m = (_read_json(root / result.job.out / "metrics.json") or {}) if result and result.ok else {}
+        ms = [f"{1e3 * float(m[k]):.3g}" if isinstance(m.get(k), (int, float)) else "-"
+              for k in ("solve_time_median", "solve_time_p90", "solve_time_max")]
+        rows.append([e.name, m.get("solver_solves", "-"), m.get("solver_failures", "-"), m.get("fallbacks", "-"),
+                     *ms])
+    return table(["scenario", "solves", "failures", "fallbacks", "median [ms]", "p90 [ms]", "max [ms]"], rows)
+
+
+def deviations() -> list[str]:
+    """``docs/deviations.md`` of the source tree, its headings below the report's section."""
+    path = Path(__file__).resolve().parents[2] / "docs" / "deviations.md"
+    try:
+        text = path.read_text()
+    except OSError:
+        return [f"`docs/deviations.md` was not found beside the installed package ({path}); it is in the "
+                "repository."]
+    body = re.sub(r"\A#\s.*\n", "", text.strip() + "\n")
+    return [demote(body.strip(), 1)]
+
+
+def _outcome(result: JobResult | None) -> str:
+    return "-" if result is None else "ok" if result.ok else "**failed**"
+
+
+def render_markdown(root: Path, entries: Sequence[Entry], results: Sequence[JobResult],
+                    settings: Mapping[str, Any]) -> str:
+    """The whole report as markdown (see the module docstring)."""
+    runs = {r.job.name: r for r in results if r.job.kind == "run"}
+    campaigns = {r.job.name: r for r in results if r.job.kind != "run"}
+    failed = [r for r in results if not r.ok]
+    sections: dict[str, list[Entry]] = {}
+    for e in sorted(entries, key=lambda e: _section_key(e.section)):
+        sections.setdefault(e.section, []).append(e)
+    titles = [section_title(s) for s in sections]
+    fixed = ["Summary", "Solver statistics", "Deviations from the thesis", "Versions and machine", "Run times"]
+    mode = ("a quick report: closed loops shortened as by `chase run --quick` and "
+            f"{settings['runs']} runs per campaign variant, so its numbers are not the thesis' full experiments"
+            if settings["quick"] else f"a full report: full-length closed loops and {settings['runs']} runs per "
+            "campaign variant")
+    lines = ['# chase: reproduction of "Fixed-wing UAV Tracking of Evasive Targets in 3-Dimensional Space"', "",
+             f"`{settings['command']}` started {settings['started']} and took {settings['wall_time'] / 60:.1f} min "
+             f"on {machine()['cpu']} ({settings['jobs']} jobs at a time): {len(runs)} closed loops and "
+             f"{len(campaigns)} Monte Carlo campaigns, {len(failed)} failed. This is {mode}.", "",
+             "## Contents", "", *[f"- [{t}](#{slug(t)})" for t in [fixed[0], *titles, *fixed[1:]]], "",
+             "## Summary", ""]
+    lines += table(["scenario", "thesis", "closed loop", "campaign"],
+                   [[f"[{e.name}](#{slug(e.name)})", e.section or "-", _outcome(runs.get(e.name)),
+                     _outcome(campaigns.get(e.name))] for e in entries])
+    lines.append("")
+    for section, members in sections.items():
+        lines += [f"## {section_title(section)}", ""]
+        for e in members:
+            lines += run_block(root, e, runs.get(e.name))
+            if e.campaign:
+                lines += campaign_block(root, e, campaigns.get(e.name))
+    lines += ["## Solver statistics", "", "Every closed loop's controller solves: CPU time per solve, failed solves "
+              "and the receding-horizon driver's fallbacks.", "", *solver_overview(entries, runs, root), "",
+              "## Deviations from the thesis", "", *deviations(), "",
+              "## Versions and machine", "", *table(["item", "value"], [*versions().items(), *machine().items()]),
+              "", "## Run times", ""]
+    lines += table(["job", "status", "wall time [s]", "CPU time [s]"],
+                   [[f"chase {' '.join(r.job.argv)}", "ok" if r.ok else "failed", r.wall_time, r.cpu_time]
+                    for r in results])
+    spent = sum(r.cpu_time for r in results if math.isfinite(r.cpu_time))
+    lines += ["", f"In all {spent / 60:.1f} CPU minutes in {settings['wall_time'] / 60:.1f} wall minutes on "
+              f"{settings['jobs']} jobs (CPU time includes each job's worker processes; the wall time depends on "
+              "what else the machine ran)."]
+    return "\n".join(lines) + "\n"

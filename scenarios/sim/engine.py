@@ -1,0 +1,319 @@
+"""The closed loop: pursuers and evaders stepped at fixed rates, logged into preallocated arrays.
+
+Three rates: the plant advances every ``dt_sim`` (exact zero-order hold of the
+held acceleration, so it is at least as accurate as any controller's
+prediction; the rigid-body quadrotor target sub-steps its attitude cascade
+and RK4 inside, :mod:`chase.scenarios.sim.quadrotor_plant`), decisions are made every
+``dt_ctrl`` (an integer multiple of ``dt_sim``), and each controller predicts
+with its own interval inside its problem. At a control update every agent
+decides on the same snapshot: the sensor turns the targets' true states into
+the pursuers' estimates, each pursuer's receding-horizon driver returns a
+command, each active target's behaviour another; the commands are held until
+the next update.
+
+Sample ``k`` is time ``t_k = k dt_sim``. ``uav_acc[k]`` is the acceleration
+applied on ``[t_k, t_{k+1})``, so the last row is NaN (no step follows it);
+``solve_time[k]`` is NaN where no update happened.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from chase.scenarios.mission.loop import MissionLog, MissionSupervisor
+from chase.scenarios.sim.agents import Agent
+from chase.scenarios.sim.behaviours import Behaviour
+from chase.scenarios.sim.events import Event, EventMonitor
+from chase.scenarios.sim.sensing import TargetSensor
+from chase.scenarios.team.coordinator import TeamCoordinator, TeamLog
+from chase.solvers.observation import Observation
+from chase.solvers.receding_horizon import SOURCES, DriverStats, RecedingHorizonDriver
+
+
+class SimulationError(RuntimeError):
+    """The simulation cannot continue (a non-finite state); one line naming agent and step."""
+
+
+@dataclass(frozen=True)
+class Pursuer:
+    """A UAV: its plant, the driver of its controller and the controller's layers.
+
+    ``layers`` are the wrappers around the controller (the chapter 5 safety and
+    adaptive layers) whose ``counts() -> dict[str, int]`` the result reports.
+    """
+
+    agent: Agent
+    driver: RecedingHorizonDriver
+    layers: tuple[Any, ...] = ()
+
+
+@dataclass(frozen=True)
+class Evader:
+    """A target: its plant and its behaviour."""
+
+    agent: Agent
+    behaviour: Behaviour
+
+
+@dataclass(frozen=True)
+class ClosedLoopResult:
+    """Everything a run produced; arrays are indexed by sample ``k`` (``T`` samples).
+
+    Attributes
+    ----------
+    t : (T,) s
+    uav_pos, uav_vel, uav_acc, uav_cmd : (T, Nu, 3)
+        Position (m), velocity (m/s), applied and commanded (pre-saturation)
+        acceleration (m/s^2) of each UAV.
+    target_pos, target_vel, target_acc : (T, Nq, 3)
+        The targets' true states and applied accelerations.
+    target_est_pos, target_est_vel : (T, Nq, 3)
+        What the pursuers saw at the last update (equal to the truth at
+        update samples when sensing is perfect).
+    target_active : (T, Nq) bool
+        Whether the target was in the mission on reaching sample ``k``
+        (True at the sample of its neutralisation, False after).
+    control_update : (T,) bool
+        Samples at which the agents decided.
+    solve_time : (T, Nu)
+        CPU time of each controller solve, s (NaN between updates).
+    success : (T, Nu) bool
+        Whether the command in force came from a usable controller solve.
+    source : (T, Nu) int8
+        Index into :data:`chase.solvers.receding_horizon.SOURCES` of the command in force.
+    events : tuple of Event
+    termination : str
+        ``"duration"`` or the stop condition that ended the run.
+    stats : tuple of DriverStats
+        Each UAV's driver counters.
+    uav_names, target_names : tuple of str
+    dt_sim, dt_ctrl : float
+        s.
+    mission : MissionLog or None
+        What the chapter 7 mission decided (tracked target, projectile,
+        events with the decision scores), when the scenario has one.
+    wind : (T, 3) or None
+        Wind velocity (m/s) added to every UAV's ground velocity on
+        ``[t_k, t_{k+1})`` (last row NaN), when the scenario has wind.
+    team : TeamLog or None
+        What the chapter 6 team layer did (commands before its safety
+        filter, assignments, cluster geometry), when the scenario has a ``[team]``.
+    layer_counts : tuple of dict
+        Per UAV, the counters of its controller layers (e.g.
+        ``safety_activations``, ``adaptive_updates``); empty dicts without layers.
+    """
+
+    t: np.ndarray
+    uav_pos: np.ndarray
+    uav_vel: np.ndarray
+    uav_acc: np.ndarray
+    uav_cmd: np.ndarray
+    target_pos: np.ndarray
+    target_vel: np.ndarray
+    target_acc: np.ndarray
+    target_est_pos: np.ndarray
+    target_est_vel: np.ndarray
+    target_active: np.ndarray
+    control_update: np.ndarray
+    solve_time: np.ndarray
+    success: np.ndarray
+    source: np.ndarray
+    events: tuple[Event, ...]
+    termination: str
+    stats: tuple[DriverStats, ...]
+    uav_names: tuple[str, ...]
+    target_names: tuple[str, ...]
+    dt_sim: float
+    dt_ctrl: float
+    mission: MissionLog | None = None
+    wind: np.ndarray | None = None
+    team: TeamLog | None = None
+    layer_counts: tuple[dict[str, int], ...] = ()
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The log as plain arrays (no objects), for ``numpy.savez`` without pickling."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if isinstance(getattr(self, f.name), np.ndarray)}
+        out.update(
+            uav_names=np.array(self.uav_names, dtype=str),
+            target_names=np.array(self.target_names, dtype=str),
+            termination=np.array(self.termination),
+            dt_sim=np.array(self.dt_sim),
+            dt_ctrl=np.array(self.dt_ctrl),
+            sources=np.array(SOURCES),
+            event_t=np.array([e.t for e in self.events], dtype=float),
+            event_step=np.array([e.step for e in self.events], dtype=int),
+            event_kind=np.array([e.kind for e in self.events], dtype=str),
+            event_agents=np.array([",".join(e.agents) for e in self.events], dtype=str),
+            event_detail=np.array([e.detail for e in self.events], dtype=str),
+        )
+        if self.mission is not None:
+            out.update(self.mission.arrays())
+        if self.team is not None:
+            out.update(self.team.arrays())
+        return out
+
+
+class _Log:
+    """Preallocated arrays for ``T`` samples."""
+
+    def __init__(self, T: int, nu: int, nq: int, wind: bool = False) -> None:
+        nan = np.nan
+        self.t = np.full(T, nan)
+        if wind:
+            self.wind = np.full((T, 3), nan)
+        for name in ("uav_pos", "uav_vel", "uav_acc", "uav_cmd"):
+            setattr(self, name, np.full((T, nu, 3), nan))
+        for name in ("target_pos", "target_vel", "target_acc", "target_est_pos", "target_est_vel"):
+            setattr(self, name, np.full((T, nq, 3), nan))
+        self.target_active = np.zeros((T, nq), dtype=bool)
+        self.control_update = np.zeros(T, dtype=bool)
+        self.solve_time = np.full((T, nu), nan)
+        self.success = np.zeros((T, nu), dtype=bool)
+        self.source = np.zeros((T, nu), dtype=np.int8)
+
+    def truncated(self, T: int) -> dict[str, np.ndarray]:
+        return {k: v[:T].copy() for k, v in vars(self).items()}
+
+
+class ClosedLoop:
+    """Pursuers against evaders at fixed rates.
+
+    Parameters
+    ----------
+    pursuers, evaders : sequence
+        :class:`Pursuer` and :class:`Evader` entries (at least one pursuer).
+    duration, dt_ctrl, dt_sim : float
+        Length of the run and the two fixed rates, s; ``dt_ctrl`` must be an
+        integer multiple of ``dt_sim``.
+    sensor : TargetSensor
+    monitor : EventMonitor
+    mission : MissionSupervisor, optional
+        The chapter 7 mission: stepped at every sample, it chooses the one
+        target the pursuer sees, takes targets out of the monitor's active set,
+        makes neutralised ones fall and ends the run when none is left.
+    wind : callable, optional
+        ``wind(k) -> w`` (m/s, ``(3,)``), the wind on step ``k``
+        (:class:`chase.scenarios.sim.wind.WindField`): after its plant step each
+        UAV drifts by ``w dt_sim`` (``agent.drift``), thesis 5.7.3.
+    team : TeamCoordinator, optional
+        The chapter 6 team layer: at each update it takes every UAV's
+        command, applies the team's safety filter, logs and broadcasts the
+        commands flown (the cooperative controllers read it).
+    """
+
+    def __init__(self, pursuers: list[Pursuer], evaders: list[Evader], *, duration: float, dt_ctrl: float,
+                 dt_sim: float, sensor: TargetSensor, monitor: EventMonitor,
+                 mission: MissionSupervisor | None = None,
+                 wind: Callable[[int], np.ndarray] | None = None, team: TeamCoordinator | None = None) -> None:
+        if not pursuers:
+            raise ValueError("pursuers: at least one is needed")
+        ratio = dt_ctrl / dt_sim
+        if dt_sim <= 0 or ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ValueError(f"dt_ctrl: must be a positive integer multiple of dt_sim ({dt_sim:g}), got {dt_ctrl:g}")
+        self.pursuers, self.evaders = list(pursuers), list(evaders)
+        self.n_steps = int(round(duration / dt_sim))
+        self.every = int(round(ratio))
+        self.dt_sim, self.dt_ctrl = float(dt_sim), float(dt_ctrl)
+        self.sensor, self.monitor = sensor, monitor
+        self.mission = mission
+        self.wind = wind
+        self.team = team
+
+    def _states(self, agents: list[Agent]) -> tuple[np.ndarray, np.ndarray]:
+        pos = np.array([a.position for a in agents], dtype=float).reshape(-1, 3)
+        vel = np.array([a.velocity for a in agents], dtype=float).reshape(-1, 3)
+        return pos, vel
+
+    def run(self) -> ClosedLoopResult:
+        """Simulate until the duration ends or a stop condition holds.
+
+        Raises
+        ------
+        SimulationError
+            When an agent's state becomes NaN or infinite.
+        """
+        uavs = [p.agent for p in self.pursuers]
+        targets = [e.agent for e in self.evaders]
+        nu, nq = len(uavs), len(targets)
+        log = _Log(self.n_steps + 1, nu, nq, wind=self.wind is not None)
+        cmd_u, cmd_q = np.zeros((nu, 3)), np.zeros((nq, 3))
+        est_p, est_v = self._states(targets)
+        success, source = np.zeros(nu, dtype=bool), np.zeros(nu, dtype=np.int8)
+        termination = "duration"
+        stop = None
+        # A target counts at the sample where it is neutralised (the capture
+        # range is a distance of the run), so log activity before the events.
+        arrived_active = self.monitor.active.copy()
+        if self.mission is not None:
+            stop = self.mission.update(0, 0.0, uavs, targets, self.monitor)
+            termination = stop or termination
+        for k in range(self.n_steps + 1):
+            t = k * self.dt_sim
+            up, uv = self._states(uavs)
+            qp, qv = self._states(targets)
+            log.t[k], log.uav_pos[k], log.uav_vel[k], log.target_pos[k], log.target_vel[k] = t, up, uv, qp, qv
+            log.target_active[k] = arrived_active
+            if k == self.n_steps or stop is not None:
+                break
+            if k % self.every == 0:
+                log.control_update[k] = True
+                est_p, est_v = self.sensor.observe(t, qp, qv)
+                active = self.monitor.active.copy() if self.mission is None else self.mission.tracked_mask
+                decisions = []
+                for i, pursuer in enumerate(self.pursuers):
+                    decision = pursuer.driver.step(Observation(t, i, up, uv, est_p, est_v, active))
+                    cmd_u[i] = decision.u
+                    log.solve_time[k, i] = decision.cpu_time
+                    success[i], source[i] = decision.success, SOURCES.index(decision.source)
+                    decisions.append(decision)
+                if self.team is not None:
+                    cmd_u = self.team.commands(k, t, up, uv, est_p, est_v, active, cmd_u, decisions)
+                for j, evader in enumerate(self.evaders):
+                    if self.monitor.active[j]:
+                        cmd_q[j] = evader.behaviour.command(Observation(t, j, qp, qv, up, uv, np.ones(nu, bool)))
+            log.uav_cmd[k], log.success[k], log.source[k] = cmd_u, success, source
+            log.target_est_pos[k], log.target_est_vel[k] = est_p, est_v
+            w = None if self.wind is None else np.asarray(self.wind(k), dtype=float)
+            if w is not None:
+                log.wind[k] = w
+            for i, agent in enumerate(uavs):
+                log.uav_acc[k, i] = agent.step(cmd_u[i], self.dt_sim)
+                if w is not None:
+                    agent.drift(w * self.dt_sim)
+                self._check(agent, "uav", i, k)
+            for j, agent in enumerate(targets):
+                if self.monitor.active[j]:
+                    log.target_acc[k, j] = agent.step(cmd_q[j], self.dt_sim)
+                    self._check(agent, "target", j, k)
+                else:
+                    log.target_acc[k, j] = 0.0
+                    if self.mission is not None:
+                        self.mission.fall(j, agent, self.dt_sim)
+            arrived_active = self.monitor.active.copy()
+            stop = self.monitor.check(k + 1, t + self.dt_sim, self.dt_sim,
+                                      self._states(uavs)[0], self._states(targets)[0])
+            if self.mission is not None:
+                stop = stop or self.mission.update(k + 1, t + self.dt_sim, uavs, targets, self.monitor)
+            termination = stop or termination
+        T = k + 1
+        arrays = log.truncated(T)
+        # The sample after the last step has no command of its own: carry the one in force.
+        for name in ("uav_cmd", "target_est_pos", "target_est_vel", "success", "source"):
+            arrays[name][-1] = arrays[name][-2]
+        return ClosedLoopResult(
+            **arrays, events=tuple(self.monitor.events), termination=termination,
+            stats=tuple(p.driver.stats for p in self.pursuers),
+            uav_names=tuple(a.name for a in uavs), target_names=tuple(a.name for a in targets),
+            dt_sim=self.dt_sim, dt_ctrl=self.dt_ctrl, mission=None if self.mission is None else self.mission.log(T),
+            team=None if self.team is None else self.team.log(T, arrays["control_update"]),
+            layer_counts=tuple({k: v for layer in p.layers for k, v in layer.counts().items()}
+                               for p in self.pursuers))
+
+    def _check(self, agent: Agent, kind: str, index: int, k: int) -> None:
+        if not np.all(np.isfinite(agent.state)):
+            raise SimulationError(
+                f"{kind}[{index}] '{agent.name}': non-finite state after step {k} "
+                f"(t = {(k + 1) * self.dt_sim:.3f} s): {np.asarray(agent.state).tolist()}")

@@ -1,0 +1,53 @@
+"""The wind of a run, sampled once per plant step (thesis 5.7.3, SPEC 2.6).
+
+The scenario's ``[wind]`` table is a :class:`chase.models.GustParams`. The engine
+adds the wind to every UAV's ground velocity, ``p_a(t + dt) = p_a' + w_k dt``
+after the plant's own step to ``p_a'``: the air mass carries the aircraft
+while its autopilot's velocity state (the air-relative velocity) is
+unchanged. ``w_k`` is the gust at the step's midpoint ``(k + 1/2) dt`` (the
+midpoint rule for the displacement ``int w dt``, exact to ``O(dt^3)`` on the
+smooth ramps) plus the seeded Gauss-Markov turbulence sample ``k``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from chase.models import _validate as val
+from chase.models.wind import GustParams, coloured_noise, gust_velocity
+
+
+class WindField:
+    """The per-step wind of one run, precomputed.
+
+    Parameters
+    ----------
+    params : GustParams
+    dt : float
+        Plant step, s.
+    n_steps : int
+        Number of plant steps.
+    rng : numpy.random.Generator
+        The turbulence's own stream.
+
+    Attributes
+    ----------
+    samples : numpy.ndarray
+        ``(n_steps, 3)`` wind velocity ``w_k`` (m/s, ENU) applied on ``[t_k, t_k+1)``.
+    """
+
+    def __init__(self, params: GustParams, dt: float, n_steps: int, rng: np.random.Generator) -> None:
+        self.params = params
+        dt = val.positive("dt", dt)
+        midpoints = (np.arange(n_steps) + 0.5) * dt
+        gust = np.asarray(gust_velocity(params).map(n_steps)(midpoints.reshape(1, -1)), dtype=float).T
+        self.samples = gust + coloured_noise(params, dt, n_steps, rng)
+        self.samples.flags.writeable = False
+
+    def __call__(self, k: int) -> np.ndarray:
+        """``w_k``, m/s, shape ``(3,)``."""
+        return self.samples[k]
+
+    @property
+    def window(self) -> tuple[float, float]:
+        """The gust's time window ``[t_0, t_0 + T]``, s."""
+        return self.params.t_start, self.params.t_start + self.params.duration

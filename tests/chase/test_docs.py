@@ -1,0 +1,68 @@
+"""The docs pages: every scenario key documented, the models page's thesis numbers, the links."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from chase.scenarios.config.schema_doc import MARKER, campaign_table, key_tables, markdown
+from chase.scenarios.report.html import markdown_to_html
+
+from tests.support import ROOT
+
+DOCS = ROOT / "docs"
+REGENERATE = "python -m chase.scenarios.config.schema_doc docs/scenario-format.md"
+
+
+def _sections(text: str) -> dict[str, str]:
+    """``### `heading``` -> the text of its section."""
+    parts = re.split(r"^### `(.+)`$", text, flags=re.M)
+    return dict(zip(parts[1::2], parts[2::2]))
+
+
+def test_every_schema_key_is_documented():
+    """Every field of every schema dataclass (and of [campaign]) has its row under its table's heading."""
+    documented = _sections((DOCS / "scenario-format.md").read_text())
+    missing = [f"{t.heading}: {key}" for t in [*key_tables(), campaign_table()] for key, *_ in t.rows
+               if t.heading not in documented or f"| `{key}` |" not in documented[t.heading]]
+    assert not missing, f"undocumented scenario keys (regenerate with `{REGENERATE}`): {missing}"
+
+
+def test_no_documented_key_is_stale():
+    documented = _sections((DOCS / "scenario-format.md").read_text())
+    current = {t.heading: {key for key, *_ in t.rows} for t in [*key_tables(), campaign_table()]}
+    stale = [heading for heading in documented if heading not in current]
+    stale += [f"{heading}: {key}" for heading, body in documented.items() if heading in current
+              for key in re.findall(r"^\| `([^`]+)` \|", body, flags=re.M) if key not in current[heading]]
+    assert not stale, f"keys the loader no longer has (regenerate with `{REGENERATE}`): {stale}"
+
+
+def test_generated_reference_renders_as_tables():
+    html = markdown_to_html(markdown(key_tables()))
+    assert html.count("<table>") == len(key_tables())
+    assert "<td><code>r_min</code></td>" in html
+
+
+def test_the_prose_is_kept_above_the_marker():
+    text = (DOCS / "scenario-format.md").read_text()
+    prose, _, generated = text.partition(MARKER)
+    assert "## Rules" in prose and "## Every key" in generated
+
+
+@pytest.mark.parametrize("number", ["957.2", "800.2", "10.5", "0.92", "0.086", "3.738e-4", "u_pmax = 10"])
+def test_models_page_carries_the_thesis_numbers(number):
+    assert number in (DOCS / "models.md").read_text()
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/models.md", "docs/scenario-format.md"])
+def test_deviations_are_referenced(page):
+    assert "deviations.md" in (ROOT / page).read_text()
+
+
+@pytest.mark.parametrize("page", ["docs/models.md", "docs/scenario-format.md"])
+def test_relative_links_resolve(page):
+    path = ROOT / page
+    links = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", path.read_text())
+    broken = [link for link in links if "://" not in link and not (path.parent / link).exists()]
+    assert links and not broken

@@ -1,0 +1,117 @@
+"""The thesis' chapter 5 indices on hand-made tracks: energy (5.30-5.34), score (5.35), wind score (5.36)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from chase.scenarios.analysis.ch5.indices import (
+    relative_distance,
+    thesis_energy,
+    thesis_score,
+    thesis_score_steps,
+    wind_score,
+)
+
+
+def _straight_leg(speed: float = 8.0, d0: float = 100.0, dt: float = 0.5, steps: int = 9):
+    """UAV flying straight at a constant speed toward a target hovering d0 ahead."""
+    t = np.arange(steps + 1) * dt
+    uav_pos = np.column_stack([speed * t, np.zeros_like(t), np.full_like(t, 20.0)])
+    uav_vel = np.tile([speed, 0.0, 0.0], (t.size, 1))
+    target_pos = np.tile([d0, 0.0, 20.0], (t.size, 1))
+    return t, uav_pos, uav_vel, target_pos
+
+
+def test_energy_of_a_constant_speed_straight_leg():
+    """v_max 10, u_max 5: t_stp = 2 s, d_dec = 10 m; r_tgt 10 m; d_k = 100 - 8 t_k."""
+    t, uav_pos, uav_vel, target_pos = _straight_leg()
+    e = thesis_energy(uav_pos, uav_vel, target_pos, v_max=10.0, u_max=5.0, r_tgt=10.0)
+    d = 100.0 - 8.0 * t
+    cruise = d - 10.0 - 10.0  # all positive on this leg (d >= 64 m)
+    np.testing.assert_allclose(e.e_vmax, 50.0)
+    np.testing.assert_allclose(e.e_dec, 50.0)
+    np.testing.assert_allclose(e.e_trv, 5.0 * cruise)
+    np.testing.assert_allclose(e.e_tgt, 50.0)
+    np.testing.assert_allclose(e.e_step, 150.0 + 5.0 * cruise)
+    np.testing.assert_allclose(e.t_tot, 2.0 + d / 8.0 + cruise / 10.0)
+    assert e.total == pytest.approx(np.sum(150.0 + 5.0 * cruise))
+    assert e.mean == pytest.approx(e.total / t.size)
+
+
+def test_energy_cruise_term_vanishes_inside_the_braking_distance():
+    _, uav_pos, uav_vel, target_pos = _straight_leg(d0=15.0, speed=1.0, steps=3)
+    e = thesis_energy(uav_pos, uav_vel, target_pos, v_max=10.0, u_max=5.0, r_tgt=10.0)
+    np.testing.assert_array_equal(e.e_trv, 0.0)  # d_rem - d_dec - r_tgt < 0: no cruise (5.33b)
+    np.testing.assert_allclose(e.e_step, 150.0)
+
+
+def test_energy_grows_with_the_distance_kept():
+    """Staying farther from the target costs more, by u_max per metre per sample."""
+    _, uav_pos, uav_vel, target_pos = _straight_leg()
+    near = thesis_energy(uav_pos, uav_vel, target_pos, v_max=10.0, u_max=5.0)
+    far = thesis_energy(uav_pos, uav_vel, target_pos + [30.0, 0.0, 0.0], v_max=10.0, u_max=5.0)
+    assert far.total - near.total == pytest.approx(5.0 * 30.0 * uav_pos.shape[0])
+
+
+def test_score_at_constant_distance_is_the_speed_utilisation():
+    """Circling a hovering target at a constant 50 m and 8 m/s, v_max 10: every step scores 0.8."""
+    t = np.linspace(0.0, 30.0, 301)
+    omega = 8.0 / 50.0
+    uav_pos = np.column_stack([50 * np.cos(omega * t), 50 * np.sin(omega * t), np.zeros_like(t)])
+    uav_vel = np.column_stack([-8 * np.sin(omega * t), 8 * np.cos(omega * t), np.zeros_like(t)])
+    target = np.zeros_like(uav_pos)
+    for variant in ("text", "printed"):
+        assert thesis_score(uav_pos, uav_vel, target, v_max=10.0, variant=variant) == pytest.approx(0.8)
+
+
+def test_score_steps_by_hand():
+    """d: 100 -> 90 (closing), 90 -> 99 (opening by 10 %), 99 -> 99; speeds 10, 5, 12 with v_max 10."""
+    uav_pos = np.array([[0.0, 0, 0], [10.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0]])
+    uav_vel = np.array([[10.0, 0, 0], [10.0, 0, 0], [5.0, 0, 0], [12.0, 0, 0]])
+    target = np.tile([100.0, 0.0, 0.0], (4, 1))
+    text = thesis_score_steps(uav_pos, uav_vel, target, v_max=10.0)
+    np.testing.assert_allclose(text, [1.0 * 1.0, 0.9 * 0.5, 1.0 * 1.0])
+    printed = thesis_score_steps(uav_pos, uav_vel, target, v_max=10.0, variant="printed")
+    np.testing.assert_allclose(printed, [0.9 * 1.0, 1.0 * 0.5, 1.0 * 1.0])  # rewards opening: the misprint
+    score = thesis_score(uav_pos, uav_vel, target, v_max=10.0)
+    assert score == pytest.approx((1.0 + 0.45 + 1.0) / 3)
+    assert 0.0 <= score <= 1.0
+
+
+def test_score_stays_in_the_unit_interval(rng):
+    uav_pos, uav_vel, target = rng.normal(0, 30, (50, 3)), rng.normal(0, 15, (50, 3)), rng.normal(0, 30, (50, 3))
+    steps = thesis_score_steps(uav_pos, uav_vel, target, v_max=10.0)
+    assert steps.shape == (49,)
+    assert np.all((0.0 <= steps) & (steps <= 1.0))
+    assert steps.min() < 0.5  # the random ranges open fast somewhere: not a constant
+
+
+def test_wind_score_over_the_window():
+    t, uav_pos, uav_vel, target_pos = _straight_leg(speed=8.0, d0=100.0, dt=0.5, steps=9)
+    ratio = (100.0 - 8.0 * t) / 8.0
+    assert wind_score(t, uav_pos, uav_vel, target_pos) == pytest.approx(ratio.mean())
+    in_window = (t >= 1.0) & (t <= 3.0)
+    assert wind_score(t, uav_pos, uav_vel, target_pos, window=(1.0, 3.0)) == pytest.approx(ratio[in_window].mean())
+
+
+def test_relative_distance():
+    np.testing.assert_allclose(relative_distance([[0, 0, 0], [1, 1, 1]], [[3, 4, 0], [1, 1, 1]]), [5.0, 0.0])
+
+
+@pytest.mark.parametrize(("call", "field"), [
+    (lambda a: thesis_energy(a, a, a, v_max=0.0, u_max=5.0), "v_max"),
+    (lambda a: thesis_energy(a, a, a, v_max=10.0, u_max=-1.0), "u_max"),
+    (lambda a: thesis_energy(a, a, a, v_max=10.0, u_max=5.0, r_tgt=-1.0), "r_tgt"),
+    (lambda a: thesis_energy(a, a[:2], a, v_max=10.0, u_max=5.0), "uav_vel"),
+    (lambda a: thesis_score(a, a, a[:, 0], v_max=10.0), "target_pos"),
+    (lambda a: thesis_score(a, a, a, v_max=10.0, variant="best"), "variant"),
+    (lambda a: thesis_score(a[:1], a[:1], a[:1], v_max=10.0), "uav_pos"),
+    (lambda a: wind_score(np.arange(4.0), a, a, a, window=(5.0, 2.0)), "window"),
+    (lambda a: wind_score(np.arange(4.0), a, a, a, window=(10.0, 20.0)), "window"),
+    (lambda a: wind_score(np.arange(3.0), a, a, a), "t"),
+])
+def test_invalid_inputs_name_the_argument(call, field):
+    arrays = np.ones((4, 3))
+    with pytest.raises(ValueError, match=rf"^{field}: ") as info:
+        call(arrays)
+    assert "\n" not in str(info.value)

@@ -1,0 +1,228 @@
+"""The chase command line: list, run, the output folder contract and the error contract."""
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import logging
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomllib
+
+from chase.scenarios.analysis import output
+from chase.scenarios.cli.main import main
+from chase.scenarios.config.scenario import load_scenario, scenario_from_table
+from tests.support.doubles import register
+
+from tests.support import ROOT
+
+DEMO = "demo-pursuit"
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+@dataclass(frozen=True)
+class Completed:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory):
+    """One full `chase run demo-pursuit --out DIR` (about 3 s)."""
+    out = tmp_path_factory.mktemp("run") / "demo"
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = main(["run", DEMO, "--out", str(out)])
+    return Completed(code, stdout.getvalue(), stderr.getvalue()), out
+
+
+def test_list_prints_names_then_descriptions(capsys):
+    assert main(["list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    demo = next(line for line in lines if line.split()[0] == DEMO)
+    assert "PN pursuer" in demo
+
+
+def test_console_script_is_installed():
+    proc = subprocess.run([str(Path(sys.executable).with_name("chase")), "list"], capture_output=True, text=True)
+    assert proc.returncode == 0 and DEMO in proc.stdout
+
+
+def test_run_prints_a_summary_and_writes_every_output(demo_run):
+    proc, out = demo_run
+    assert proc.returncode == 0, proc.stderr
+    assert "all_neutralised" in proc.stdout and "dist_min" in proc.stdout and "solver_failures" in proc.stdout
+    assert {"metrics.json", "log.npz", "scenario.toml"} <= {p.name for p in out.iterdir()}
+    assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]  # no temporary left
+
+
+def test_log_has_the_documented_keys_and_shapes(demo_run):
+    _, out = demo_run
+    with np.load(out / "log.npz", allow_pickle=False) as log:
+        T = log["t"].shape[0]
+        for key in ("uav_pos", "uav_vel", "uav_acc"):
+            assert log[key].shape == (T, 1, 3)
+        for key in ("target_pos", "target_vel"):
+            assert log[key].shape == (T, 1, 3)
+        for key in ("solve_time", "success"):
+            assert log[key].shape == (T, 1)
+        assert log["success"].dtype == bool and str(log["termination"]) == "all_neutralised"
+        assert list(log["event_kind"]) == ["capture", "neutralised"]
+        assert all(log[k].dtype != object for k in log.files)
+
+
+def test_metrics_json_is_flat_and_strict(demo_run):
+    _, out = demo_run
+    metrics = json.loads((out / "metrics.json").read_text(), parse_constant=lambda c: pytest.fail(c))
+    assert all(isinstance(v, (int, float, str)) for v in metrics.values())
+    assert metrics["termination"] == "all_neutralised" and metrics["dist_min"] <= 2.0
+    assert metrics["solver_failures"] == 0 and metrics["fallbacks"] == 0
+
+
+def test_resolved_scenario_reloads_to_the_same_configuration(demo_run):
+    _, out = demo_run
+    assert load_scenario(out / "scenario.toml") == load_scenario(DEMO)
+
+
+def test_plots_are_pngs(demo_run):
+    _, out = demo_run
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert {"distance.png", "solve_time.png", "states.png", "trajectories.png"} <= set(pngs)  # chapters add more
+    for name in pngs:
+        assert (out / name).read_bytes()[:8] == PNG
+
+
+def test_help_explains_every_option(capsys):
+    for argv in (["--help"], ["run", "--help"]):
+        with pytest.raises(SystemExit) as info:
+            main(argv)
+        assert info.value.code == 0
+    text = capsys.readouterr().out
+    for option in ("list", "run", "--out", "--seed", "--quick", "--set", "NAME", "--verbose"):
+        assert option in text
+
+
+def _bad_file(tmp_path: Path) -> Path:
+    path = tmp_path / "broken.toml"
+    path.write_text("name = 'x'\nduration = [\n")
+    return path
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["run", "no-such-scenario"], "unknown scenario 'no-such-scenario'"),
+    (["run", "missing/file.toml"], "cannot read missing/file.toml: No such file"),
+    (["run", "BROKEN"], "not valid TOML"),
+    (["run", DEMO, "--set", "uav.wingspan=3"], "uav.wingspan: unknown key"),
+    (["run", DEMO, "--set", "sensing.typo.deep=3"], "sensing.typo: unknown key"),
+    (["run", DEMO, "--set", "uav.r_min='big'"], "uav.r_min: must be a number, got str 'big'"),
+    (["run", DEMO, "--set", "dt_sim=0"], "dt_sim: must be > 0, got 0"),
+    (["run", DEMO, "--set", "dt_sim=-1"], "dt_sim: must be > 0, got -1"),
+    (["run", DEMO, "--set", "uav.v_min=25"], "uav.v_min: must be <= v_max (20), got 25"),
+    (["run", DEMO, "--set", "uav.r_min=-3"], "uav.r_min: must be > 0, got -3"),
+    (["run", DEMO, "--set", "noequals"], "--set noequals: expected dotted.key=value"),
+    (["run", DEMO, "--set", "uav.pos=[1,"], "is not a TOML value"),
+    (["run", DEMO, "--seed", "x"], "argument --seed: invalid int value"),
+    (["run"], "the following arguments are required: NAME"),
+    (["fly"], "invalid choice: 'fly'"),
+])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch, argv, fragment):
+    monkeypatch.chdir(tmp_path)
+    argv = [str(_bad_file(tmp_path)) if a == "BROKEN" else a for a in argv]
+    before = set(tmp_path.iterdir())
+    try:
+        code = main([*argv, "--out", str(tmp_path / "out")] if argv[0] == "run" and len(argv) > 1 else argv)
+    except SystemExit as exc:  # argparse's own usage errors
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and fragment in err, err
+    assert "Traceback" not in err
+    assert set(tmp_path.iterdir()) == before  # no output folder, no temporary
+
+
+def test_out_that_is_not_a_run_is_refused_untouched(tmp_path, capsys):
+    foreign = tmp_path / "thesis"
+    foreign.mkdir()
+    (foreign / "chapter.tex").write_text("precious")
+    assert main(["run", DEMO, "--quick", "--out", str(foreign)]) == 2
+    assert "does not hold a chase run" in capsys.readouterr().err
+    assert [p.name for p in foreign.iterdir()] == ["chapter.tex"]
+
+
+def test_a_previous_run_is_replaced(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", DEMO, "--quick", "--out", str(out), "--set", "duration=2"]) == 0
+    assert main(["run", DEMO, "--quick", "--out", str(out), "--set", "duration=3"]) == 0
+    assert json.loads((out / "metrics.json").read_text())["duration"] == pytest.approx(3.0)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_failing_controller_run_counts_failures_and_fallbacks(tmp_path, monkeypatch, caplog):
+    register(monkeypatch)
+    out = tmp_path / "flaky"
+    argv = ["run", DEMO, "--quick", "--out", str(out), "--set",
+            "uav.controller={type = 'flaky', fail_every = 5, mode = 'raise'}", "--set", "uav.driver.reference=pn"]
+    assert main(argv) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    solves = metrics["solver_solves"]
+    assert solves == 200  # 20 s at 0.1 s
+    assert metrics["solver_failures"] == metrics["failures_exceptions"] == solves // 5
+    assert metrics["fallback_reference"] == metrics["fallbacks"] == solves // 5
+    with np.load(out / "log.npz", allow_pickle=False) as log:
+        assert (~log["success"][log["control_update"]]).sum() == solves // 5
+    warnings = [r for r in caplog.records if r.levelno == logging.WARNING and "scripted failure" in r.message]
+    assert len(warnings) == 1  # the first exception is a warning, the rest are counted
+
+
+def test_nan_state_exits_1_naming_agent_and_step(tmp_path, monkeypatch, capsys):
+    register(monkeypatch)
+    out = tmp_path / "nan"
+    code = main(["run", DEMO, "--out", str(out), "--set", "target.behaviour={type = 'diverging', after = 0.5}"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1
+    assert "target[0] 'car': non-finite state after step 25" in err[0]
+    assert not out.exists()
+
+
+def test_interrupted_run_leaves_no_folder(tmp_path, monkeypatch, capsys):
+    register(monkeypatch)
+    out = tmp_path / "stopped"
+    code = main(["run", DEMO, "--out", str(out), "--set", "uav.controller={type = 'flaky', fail_every = 40, "
+                 "mode = 'interrupt'}"])
+    assert code == 130 and "interrupted" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_interrupt_while_writing_removes_the_partial_folder(tmp_path, monkeypatch):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(output, "save_plots", interrupted)
+    out = tmp_path / "half"
+    assert main(["run", DEMO, "--quick", "--out", str(out)]) == 130
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_user_code_is_never_executed(tmp_path, capsys):
+    marker = tmp_path / "pwned"
+    for value in (f"__import__('pathlib').Path('{marker}').touch()", f"!!python/object:os.system '{marker}'"):
+        assert main(["run", DEMO, "--quick", "--out", str(tmp_path / "o"), "--set", f"name={value}"]) == 2
+    assert not marker.exists()
+    capsys.readouterr()
+
+
+def test_name_may_be_a_path(tmp_path, capsys):
+    table = tomllib.loads((ROOT / "scenarios" / "data" / f"{DEMO}.toml").read_text())
+    table["name"] = "copy"
+    scenario_from_table(table)  # still valid
+    path = tmp_path / "copy.toml"
+    path.write_text((ROOT / "scenarios" / "data" / f"{DEMO}.toml").read_text()
+                    .replace('name = "demo-pursuit"', 'name = "copy"'))
+    assert main(["run", str(path), "--quick", "--out", str(tmp_path / "o")]) == 0
+    assert "copy: duration" in capsys.readouterr().out

@@ -1,0 +1,67 @@
+"""Test doubles registered into the scenario registry: a controller that fails on chosen solves
+and a behaviour whose command turns NaN. Real components otherwise (PN guidance, real plants)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from chase.scenarios.config import registry
+from chase.scenarios.pursuers.baselines import ProportionalNavigation, ProportionalNavigationParams
+
+
+@dataclass(frozen=True)
+class FlakyParams:
+    fail_every: int = 3  # every n-th solve fails (1: all of them)
+    mode: Literal["unsuccessful", "raise", "nan", "interrupt"] = "unsuccessful"
+    plan_dt: float = 0.0  # s, claimed prediction interval; 0: the control interval
+
+    def __post_init__(self) -> None:
+        if self.fail_every < 1:
+            raise ValueError(f"fail_every: must be >= 1, got {self.fail_every}")
+
+
+class Flaky:
+    """PN guidance whose every ``fail_every``-th solve fails in the chosen way."""
+
+    def __init__(self, params: FlakyParams, model, dt: float) -> None:
+        self.params = params
+        self.inner = ProportionalNavigation(ProportionalNavigationParams(), model, dt)
+        self.plan_dt = params.plan_dt or dt
+        self.calls = 0
+        self.failed_at: list[float] = []
+
+    def solve(self, obs, time_limit=None):
+        self.calls += 1
+        sol = self.inner.solve(obs, time_limit)
+        if self.calls % self.params.fail_every:
+            return sol
+        self.failed_at.append(obs.t)
+        if self.params.mode == "raise":
+            raise RuntimeError("scripted failure")
+        if self.params.mode == "interrupt":
+            raise KeyboardInterrupt
+        if self.params.mode == "nan":
+            return sol.replace(u=np.full(3, np.nan))
+        return sol.replace(success=False, status="scripted failure")
+
+
+@dataclass(frozen=True)
+class DivergingParams:
+    after: float = 1.0  # s, from when the command is NaN
+
+
+class Diverging:
+    def __init__(self, params: DivergingParams) -> None:
+        self.params = params
+
+    def command(self, obs):
+        return np.full(3, np.nan) if obs.t >= self.params.after else np.zeros(3)
+
+
+def register(monkeypatch) -> None:
+    """Add ``flaky`` and ``diverging`` to the registry for one test."""
+    monkeypatch.setitem(registry.CONTROLLERS, "flaky",
+                        registry.Entry(FlakyParams, lambda p, ctx: Flaky(p, ctx.model, ctx.dt_ctrl)))
+    monkeypatch.setitem(registry.BEHAVIOURS, "diverging", registry.Entry(DivergingParams, lambda p, ctx: Diverging(p)))
