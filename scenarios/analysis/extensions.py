@@ -1,7 +1,7 @@
 """Chapter extensions of a run's outputs: metrics and figures beyond the engine's generic ones.
 
 ``chase run`` (and ``chase compare``) add :func:`extra_metrics` to
-``metrics.json`` and write :func:`extra_plots` beside the engine's figures;
+``metrics.json`` (:func:`run_metrics` is both) and write :func:`extra_plots` beside the engine's figures;
 ``chase mc`` adds the metrics to every run (a campaign's own reports are
 :mod:`chase.scenarios.campaigns.reports`). Each entry of :data:`METRICS` / :data:`PLOTS`
 decides from the scenario what applies to it
@@ -20,10 +20,12 @@ from chase.scenarios.analysis.ch5.plots import chapter5_plots
 from chase.scenarios.analysis.ch6.metrics import chapter6_metrics
 from chase.scenarios.analysis.ch6.plots import team_plots
 from chase.scenarios.analysis.ch7.plots import mission_outputs
+from chase.scenarios.analysis.ch7.run_files import chapter7_metrics
+from chase.scenarios.analysis.metrics import compute_metrics
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 METRICS: tuple[Callable[[Any, ClosedLoopResult], dict[str, float | int | str]], ...] = (
-    chapter_metrics, chapter5_metrics, chapter6_metrics)
+    chapter7_metrics, chapter_metrics, chapter5_metrics, chapter6_metrics)
 PLOTS: tuple[Callable[[Any, ClosedLoopResult, Path], list[Path]], ...] = (
     chapter_plots, chapter5_plots, mission_outputs, team_plots)
 
@@ -34,6 +36,11 @@ def extra_metrics(scenario: Any, result: ClosedLoopResult) -> dict[str, float | 
     for metrics in METRICS:
         out.update(metrics(scenario, result))
     return out
+
+
+def run_metrics(scenario: Any, result: ClosedLoopResult) -> dict[str, float | int | str]:
+    """Everything ``metrics.json`` holds: the generic metrics, then every extension's (which win on a clash)."""
+    return {**compute_metrics(result, scenario.metrics), **extra_metrics(scenario, result)}
 
 
 def extra_plots(scenario: Any, result: ClosedLoopResult, folder: Path) -> list[Path]:

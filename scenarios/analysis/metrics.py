@@ -17,7 +17,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from chase.models import _validate as val
-from chase.scenarios.analysis.ch7.run_files import mission_summary
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 
@@ -146,7 +145,7 @@ def compute_metrics(result: ClosedLoopResult, params: MetricParams) -> dict[str,
 
     Per-UAV quantities aggregate over UAVs by :func:`_aggregate`; with several
     UAVs each also appears as ``uavN.<name>``; ``targetN.path_length`` per target.
-    A run with a chapter 7 mission adds :func:`chase.scenarios.analysis.ch7.run_files.mission_summary`.
+    A run's chapter metrics are added by :func:`chase.scenarios.analysis.extensions.run_metrics`.
     """
     d = tracking_distance(result)
     fov = in_field_of_view(result, params.fov_half_angle)
@@ -173,6 +172,4 @@ def compute_metrics(result: ClosedLoopResult, params: MetricParams) -> dict[str,
         for j in range(len(result.target_names)):
             out[f"target{j}.path_length"] = _path_length(result.target_pos[:, j])
     out.update(_solver(result))
-    if result.mission is not None:
-        out.update(mission_summary(result))
     return out

@@ -32,8 +32,7 @@ import tomllib
 from matplotlib.figure import Figure
 
 from chase.ocp.nlp.solution import Solution
-from chase.scenarios.analysis.extensions import extra_metrics
-from chase.scenarios.analysis.metrics import compute_metrics
+from chase.scenarios.analysis.extensions import run_metrics
 from chase.scenarios.analysis.output import json_ready
 from chase.scenarios.analysis.plots import UAV_COLOURS, palette_colour, save_figure
 from chase.scenarios.config import registry
@@ -229,7 +228,7 @@ def compare(source: str, names: tuple[str, str], *, runs: int = 1, seed: int | N
         for r in range(runs):
             scenario = dataclasses.replace(scenarios[name], seed=scenarios[name].seed + r)
             result = build_loop(scenario).run()
-            per_run.append({**compute_metrics(result, scenario.metrics), **extra_metrics(scenario, result)})
+            per_run.append(run_metrics(scenario, result))
         metrics[name] = _mean_metrics(per_run)
     records: list[StepRecord] = []
     if all(n in BACKENDS for n in names):

@@ -254,7 +254,7 @@ def plot_compare_trajectories(results: Mapping[str, ClosedLoopResult], path: Pat
             inside = r.target_active[:, j]
             ax3.plot(*r.target_pos[inside, j].T, color=palette_colour(TARGET_COLOURS, j), lw=0.9,
                      ls="-" if i == 0 else "--", label=f"{target}, {name}" if i == 0 or j == 0 else None)
-        tracked = r.mission.tracked
+        tracked = r.extensions["mission"].tracked
         rows = np.arange(len(r.t))
         d = np.where(tracked >= 0, np.linalg.norm(r.uav_pos[:, 0] - r.target_pos[rows, np.maximum(tracked, 0)],
                                                    axis=1), np.nan)

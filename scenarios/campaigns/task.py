@@ -13,8 +13,7 @@ from typing import Any
 
 import tomllib
 
-from chase.scenarios.analysis.extensions import extra_metrics
-from chase.scenarios.analysis.metrics import compute_metrics
+from chase.scenarios.analysis.extensions import run_metrics
 from chase.scenarios.config import toml_writer
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.campaign import CampaignSpec, Override
@@ -53,7 +52,7 @@ def run_engine(source: str, overrides: tuple[Override, ...], seed: int, quick: b
     """One campaign run: the scenario with ``overrides`` and ``seed``, closed loop, metrics (as ``chase run``'s)."""
     scenario = _scenario(source, overrides, seed, quick)
     result = run_scenario(scenario)
-    return {**compute_metrics(result, scenario.metrics), **extra_metrics(scenario, result)}
+    return run_metrics(scenario, result)
 
 
 def check_variants(source: str, spec: CampaignSpec, seed: int, quick: bool) -> None:

@@ -230,7 +230,7 @@ def _update_costs(table: dict[str, Any], seed: int, quick: bool) -> np.ndarray:
     """CPU time (s) of every control update of a run: the UAVs' solves plus the team's safety filter."""
     result = run_scenario(scenario_from_table(table, seed=seed, quick=quick))
     updates = result.control_update
-    return np.nansum(result.solve_time[updates], axis=1) + np.nan_to_num(result.team.filter_time[updates])
+    return np.nansum(result.solve_time[updates], axis=1) + np.nan_to_num(result.extensions["team"].filter_time[updates])
 
 
 def bench_cooperative(quick: bool, name: str = "ch6-coop-single") -> list[Row]:

@@ -14,8 +14,8 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
-from chase.scenarios.analysis.extensions import extra_metrics
-from chase.scenarios.analysis.metrics import compute_metrics, unit
+from chase.scenarios.analysis.extensions import run_metrics
+from chase.scenarios.analysis.metrics import unit
 from chase.scenarios.analysis.output import check_out, write_run
 from chase.scenarios.cli.bench import add_bench_parser
 from chase.scenarios.cli.compare import add_compare_parser
@@ -85,7 +85,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     except SimulationError as exc:
         print(f"chase: simulation stopped: {exc}", file=sys.stderr)
         return 1
-    metrics = {**compute_metrics(result, scenario.metrics), **extra_metrics(scenario, result)}
+    metrics = run_metrics(scenario, result)
     try:
         write_run(out, scenario, result, metrics)
     except (ValueError, OSError) as exc:

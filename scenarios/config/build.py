@@ -18,6 +18,7 @@ from chase.scenarios.config.scenario import Scenario, TargetSpec, UavSpec
 from chase.scenarios.mission.loop import MissionSupervisor
 from chase.scenarios.sim.engine import ClosedLoop, ClosedLoopResult, Evader, Pursuer
 from chase.scenarios.sim.events import EventMonitor
+from chase.scenarios.sim.extension import LoopExtension
 from chase.scenarios.sim.sensing import TargetSensor
 from chase.scenarios.sim.wind import WindField
 from chase.scenarios.team.coordinator import TeamCoordinator
@@ -77,15 +78,18 @@ def build_loop(scenario: Scenario) -> ClosedLoop:
     sensor = TargetSensor(scenario.sensing, len(evaders), np.random.default_rng(sensing))
     monitor = EventMonitor(scenario.events, scenario.arena, [s.name for s in scenario.uav],
                            [s.name for s in scenario.target])
-    mission = None
+    # The loop's extensions, in the order the engine calls them: the wind moves the UAVs after
+    # their steps, the team filters the commands, the mission decides on the true states.
+    extensions: list[LoopExtension] = []
+    if scenario.wind is not None:
+        extensions.append(WindField(scenario.wind, scenario.dt_sim, n_steps, np.random.default_rng(wind_seq)))
+    if scenario.team is not None:
+        extensions.append(shared["team"])
     if scenario.mission is not None:
-        mission = MissionSupervisor(scenario.mission, scenario.uav[0].name, [s.name for s in scenario.target],
-                                    int(round(scenario.duration / scenario.dt_sim)) + 1)
-    wind = None if scenario.wind is None else WindField(scenario.wind, scenario.dt_sim, n_steps,
-                                                         np.random.default_rng(wind_seq))
+        extensions.append(MissionSupervisor(scenario.mission, scenario.uav[0].name,
+                                            [s.name for s in scenario.target], n_steps + 1))
     return ClosedLoop(pursuers, evaders, duration=scenario.duration, dt_ctrl=scenario.dt_ctrl,
-                      dt_sim=scenario.dt_sim, sensor=sensor, monitor=monitor, mission=mission, wind=wind,
-                      team=shared.get("team"))
+                      dt_sim=scenario.dt_sim, sensor=sensor, monitor=monitor, extensions=extensions)
 
 
 def run_scenario(scenario: Scenario) -> ClosedLoopResult:

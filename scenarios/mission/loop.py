@@ -1,7 +1,7 @@
 """The chapter 7 mission inside the closed loop (thesis 7.2, 7.6; SPEC 3.7).
 
-:class:`MissionSupervisor` is what :class:`chase.scenarios.sim.engine.ClosedLoop` calls when
-a scenario has a ``[mission]`` table. It steps a
+:class:`MissionSupervisor` is the closed loop's
+:class:`~chase.scenarios.sim.extension.LoopExtension` when a scenario has a ``[mission]`` table. It steps a
 :class:`chase.scenarios.mission.Mission` at every plant sample (so the 5 s dwell, the
 2 m capture and the projectile are resolved at ``dt_sim``, not at the slower
 control rate), and keeps the engine's own bookkeeping in step with it:
@@ -30,6 +30,7 @@ from chase.scenarios.mission import Mission, MissionEvent, MissionParams, ballis
 from chase.scenarios.mission.events import LAUNCH, NEUTRALISED, REACHED_FACILITY
 from chase.scenarios.sim.agents import Agent
 from chase.scenarios.sim.events import Event, EventMonitor
+from chase.scenarios.sim.extension import LoopExtension
 
 COMPLETE = "mission_complete"
 """The termination of a run whose mission has no target left."""
@@ -85,7 +86,7 @@ class MissionLog:
         }
 
 
-class MissionSupervisor:
+class MissionSupervisor(LoopExtension):
     """Runs a :class:`~chase.scenarios.mission.Mission` for one UAV inside the closed loop.
 
     Parameters
@@ -96,6 +97,8 @@ class MissionSupervisor:
     n_samples : int
         Samples of the run (``n_steps + 1``), for the preallocated log.
     """
+
+    key = "mission"
 
     def __init__(self, params: MissionParams, uav_name: str, target_names: list[str], n_samples: int) -> None:
         self.params = params
@@ -114,7 +117,11 @@ class MissionSupervisor:
         """``(Nq,)`` bool, true only at the tracked target: the pursuer's ``opponent_active``."""
         return self.mission.tracked_mask
 
-    def update(self, step: int, t: float, uavs: list[Agent], targets: list[Agent],
+    def opponents_seen(self, active: np.ndarray) -> np.ndarray:
+        """The pursuer sees only the tracked target (:attr:`tracked_mask`)."""
+        return self.tracked_mask
+
+    def sample(self, step: int, t: float, uavs: list[Agent], targets: list[Agent],
                monitor: EventMonitor) -> str | None:
         """Advance the mission to sample ``step`` (time ``t``, s) on the agents' true states.
 
@@ -149,7 +156,7 @@ class MissionSupervisor:
             monitor.events.append(Event(t, step, "capture", (self.uav_name, name), f"range {e.distance:.2f} m"))
         monitor.events.append(Event(t, step, "neutralised", (name,), f"{e.detail} by {self.uav_name}"))
 
-    def fall(self, j: int, agent: Agent, dt: float) -> None:
+    def inactive_target_step(self, j: int, agent: Agent, dt: float) -> None:
         """Move target ``j``, out of the mission, over one plant step of ``dt`` s.
 
         A neutralised target falls ballistically to the ground; one that
@@ -158,7 +165,7 @@ class MissionSupervisor:
         if self.mission.neutralised[j] and np.size(agent.state) == 6:
             agent.state = ballistic_fall(agent.state, dt, ground=self.ground)
 
-    def log(self, n_samples: int) -> MissionLog:
+    def log(self, n_samples: int, control_update: np.ndarray | None = None) -> MissionLog:
         """The log of the first ``n_samples`` samples (the run may end early)."""
         return MissionLog(self._tracked[:n_samples].copy(), self._neutralised[:n_samples].copy(),
                           self._projectile[:n_samples].copy(), self._shot[:n_samples].copy(), self.mission.events,

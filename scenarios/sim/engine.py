@@ -14,21 +14,23 @@ the next update.
 Sample ``k`` is time ``t_k = k dt_sim``. ``uav_acc[k]`` is the acceleration
 applied on ``[t_k, t_{k+1})``, so the last row is NaN (no step follows it);
 ``solve_time[k]`` is NaN where no update happened.
+
+What a chapter adds to every step (a team's safety filter, a mission, the wind) plugs in as a
+:class:`~chase.scenarios.sim.extension.LoopExtension`; the engine knows none of them.
 """
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, fields
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 
-from chase.scenarios.mission.loop import MissionLog, MissionSupervisor
 from chase.scenarios.sim.agents import Agent
 from chase.scenarios.sim.behaviours import Behaviour
 from chase.scenarios.sim.events import Event, EventMonitor
+from chase.scenarios.sim.extension import LoopExtension
 from chase.scenarios.sim.sensing import TargetSensor
-from chase.scenarios.team.coordinator import TeamCoordinator, TeamLog
 from chase.solvers.observation import Observation
 from chase.solvers.receding_horizon import SOURCES, DriverStats, RecedingHorizonDriver
 
@@ -92,15 +94,11 @@ class ClosedLoopResult:
     uav_names, target_names : tuple of str
     dt_sim, dt_ctrl : float
         s.
-    mission : MissionLog or None
-        What the chapter 7 mission decided (tracked target, projectile,
-        events with the decision scores), when the scenario has one.
-    wind : (T, 3) or None
-        Wind velocity (m/s) added to every UAV's ground velocity on
-        ``[t_k, t_{k+1})`` (last row NaN), when the scenario has wind.
-    team : TeamLog or None
-        What the chapter 6 team layer did (commands before its safety
-        filter, assignments, cluster geometry), when the scenario has a ``[team]``.
+    extensions : mapping of str to log
+        What each :class:`~chase.scenarios.sim.extension.LoopExtension` recorded, by its key:
+        ``"mission"`` (:class:`~chase.scenarios.mission.loop.MissionLog`, the chapter 7 mission's
+        decisions), ``"team"`` (:class:`~chase.scenarios.team.coordinator.TeamLog`, the chapter 6
+        team layer), ``"wind"`` (:class:`~chase.scenarios.sim.wind.WindLog`), when the scenario has them.
     layer_counts : tuple of dict
         Per UAV, the counters of its controller layers (e.g.
         ``safety_activations``, ``adaptive_updates``); empty dicts without layers.
@@ -128,9 +126,7 @@ class ClosedLoopResult:
     target_names: tuple[str, ...]
     dt_sim: float
     dt_ctrl: float
-    mission: MissionLog | None = None
-    wind: np.ndarray | None = None
-    team: TeamLog | None = None
+    extensions: Mapping[str, Any] = field(default_factory=dict)
     layer_counts: tuple[dict[str, int], ...] = ()
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -149,21 +145,17 @@ class ClosedLoopResult:
             event_agents=np.array([",".join(e.agents) for e in self.events], dtype=str),
             event_detail=np.array([e.detail for e in self.events], dtype=str),
         )
-        if self.mission is not None:
-            out.update(self.mission.arrays())
-        if self.team is not None:
-            out.update(self.team.arrays())
+        for log in self.extensions.values():
+            out.update(log.arrays())
         return out
 
 
 class _Log:
     """Preallocated arrays for ``T`` samples."""
 
-    def __init__(self, T: int, nu: int, nq: int, wind: bool = False) -> None:
+    def __init__(self, T: int, nu: int, nq: int) -> None:
         nan = np.nan
         self.t = np.full(T, nan)
-        if wind:
-            self.wind = np.full((T, 3), nan)
         for name in ("uav_pos", "uav_vel", "uav_acc", "uav_cmd"):
             setattr(self, name, np.full((T, nu, 3), nan))
         for name in ("target_pos", "target_vel", "target_acc", "target_est_pos", "target_est_vel"):
@@ -190,24 +182,15 @@ class ClosedLoop:
         integer multiple of ``dt_sim``.
     sensor : TargetSensor
     monitor : EventMonitor
-    mission : MissionSupervisor, optional
-        The chapter 7 mission: stepped at every sample, it chooses the one
-        target the pursuer sees, takes targets out of the monitor's active set,
-        makes neutralised ones fall and ends the run when none is left.
-    wind : callable, optional
-        ``wind(k) -> w`` (m/s, ``(3,)``), the wind on step ``k``
-        (:class:`chase.scenarios.sim.wind.WindField`): after its plant step each
-        UAV drifts by ``w dt_sim`` (``agent.drift``), thesis 5.7.3.
-    team : TeamCoordinator, optional
-        The chapter 6 team layer: at each update it takes every UAV's
-        command, applies the team's safety filter, logs and broadcasts the
-        commands flown (the cooperative controllers read it).
+    extensions : sequence of LoopExtension
+        Loop-wide layers called at fixed points of every sample, in this
+        order (:mod:`chase.scenarios.sim.extension`): the wind field, the
+        chapter 6 team layer, the chapter 7 mission.
     """
 
     def __init__(self, pursuers: list[Pursuer], evaders: list[Evader], *, duration: float, dt_ctrl: float,
                  dt_sim: float, sensor: TargetSensor, monitor: EventMonitor,
-                 mission: MissionSupervisor | None = None,
-                 wind: Callable[[int], np.ndarray] | None = None, team: TeamCoordinator | None = None) -> None:
+                 extensions: Sequence[LoopExtension] = ()) -> None:
         if not pursuers:
             raise ValueError("pursuers: at least one is needed")
         ratio = dt_ctrl / dt_sim
@@ -218,9 +201,10 @@ class ClosedLoop:
         self.every = int(round(ratio))
         self.dt_sim, self.dt_ctrl = float(dt_sim), float(dt_ctrl)
         self.sensor, self.monitor = sensor, monitor
-        self.mission = mission
-        self.wind = wind
-        self.team = team
+        self.extensions = list(extensions)
+        keys = [e.key for e in self.extensions]
+        if len(set(keys)) != len(keys) or not all(keys):
+            raise ValueError(f"extensions: each needs its own non-empty key, got {keys}")
 
     def _states(self, agents: list[Agent]) -> tuple[np.ndarray, np.ndarray]:
         pos = np.array([a.position for a in agents], dtype=float).reshape(-1, 3)
@@ -238,7 +222,7 @@ class ClosedLoop:
         uavs = [p.agent for p in self.pursuers]
         targets = [e.agent for e in self.evaders]
         nu, nq = len(uavs), len(targets)
-        log = _Log(self.n_steps + 1, nu, nq, wind=self.wind is not None)
+        log = _Log(self.n_steps + 1, nu, nq)
         cmd_u, cmd_q = np.zeros((nu, 3)), np.zeros((nq, 3))
         est_p, est_v = self._states(targets)
         success, source = np.zeros(nu, dtype=bool), np.zeros(nu, dtype=np.int8)
@@ -247,9 +231,8 @@ class ClosedLoop:
         # A target counts at the sample where it is neutralised (the capture
         # range is a distance of the run), so log activity before the events.
         arrived_active = self.monitor.active.copy()
-        if self.mission is not None:
-            stop = self.mission.update(0, 0.0, uavs, targets, self.monitor)
-            termination = stop or termination
+        stop = self._sample(0, 0.0, uavs, targets, None)
+        termination = stop or termination
         for k in range(self.n_steps + 1):
             t = k * self.dt_sim
             up, uv = self._states(uavs)
@@ -261,7 +244,9 @@ class ClosedLoop:
             if k % self.every == 0:
                 log.control_update[k] = True
                 est_p, est_v = self.sensor.observe(t, qp, qv)
-                active = self.monitor.active.copy() if self.mission is None else self.mission.tracked_mask
+                active = self.monitor.active.copy()
+                for ext in self.extensions:
+                    active = ext.opponents_seen(active)
                 decisions = []
                 for i, pursuer in enumerate(self.pursuers):
                     decision = pursuer.driver.step(Observation(t, i, up, uv, est_p, est_v, active))
@@ -269,20 +254,17 @@ class ClosedLoop:
                     log.solve_time[k, i] = decision.cpu_time
                     success[i], source[i] = decision.success, SOURCES.index(decision.source)
                     decisions.append(decision)
-                if self.team is not None:
-                    cmd_u = self.team.commands(k, t, up, uv, est_p, est_v, active, cmd_u, decisions)
+                for ext in self.extensions:
+                    cmd_u = ext.commands(k, t, up, uv, est_p, est_v, active, cmd_u, decisions)
                 for j, evader in enumerate(self.evaders):
                     if self.monitor.active[j]:
                         cmd_q[j] = evader.behaviour.command(Observation(t, j, qp, qv, up, uv, np.ones(nu, bool)))
             log.uav_cmd[k], log.success[k], log.source[k] = cmd_u, success, source
             log.target_est_pos[k], log.target_est_vel[k] = est_p, est_v
-            w = None if self.wind is None else np.asarray(self.wind(k), dtype=float)
-            if w is not None:
-                log.wind[k] = w
             for i, agent in enumerate(uavs):
                 log.uav_acc[k, i] = agent.step(cmd_u[i], self.dt_sim)
-                if w is not None:
-                    agent.drift(w * self.dt_sim)
+                for ext in self.extensions:
+                    ext.after_uav_step(k, agent, self.dt_sim)
                 self._check(agent, "uav", i, k)
             for j, agent in enumerate(targets):
                 if self.monitor.active[j]:
@@ -290,13 +272,12 @@ class ClosedLoop:
                     self._check(agent, "target", j, k)
                 else:
                     log.target_acc[k, j] = 0.0
-                    if self.mission is not None:
-                        self.mission.fall(j, agent, self.dt_sim)
+                    for ext in self.extensions:
+                        ext.inactive_target_step(j, agent, self.dt_sim)
             arrived_active = self.monitor.active.copy()
             stop = self.monitor.check(k + 1, t + self.dt_sim, self.dt_sim,
                                       self._states(uavs)[0], self._states(targets)[0])
-            if self.mission is not None:
-                stop = stop or self.mission.update(k + 1, t + self.dt_sim, uavs, targets, self.monitor)
+            stop = self._sample(k + 1, t + self.dt_sim, uavs, targets, stop)
             termination = stop or termination
         T = k + 1
         arrays = log.truncated(T)
@@ -307,10 +288,16 @@ class ClosedLoop:
             **arrays, events=tuple(self.monitor.events), termination=termination,
             stats=tuple(p.driver.stats for p in self.pursuers),
             uav_names=tuple(a.name for a in uavs), target_names=tuple(a.name for a in targets),
-            dt_sim=self.dt_sim, dt_ctrl=self.dt_ctrl, mission=None if self.mission is None else self.mission.log(T),
-            team=None if self.team is None else self.team.log(T, arrays["control_update"]),
+            dt_sim=self.dt_sim, dt_ctrl=self.dt_ctrl,
+            extensions={e.key: log for e in self.extensions if (log := e.log(T, arrays["control_update"])) is not None},
             layer_counts=tuple({k: v for layer in p.layers for k, v in layer.counts().items()}
                                for p in self.pursuers))
+
+    def _sample(self, k: int, t: float, uavs: list[Agent], targets: list[Agent], stop: str | None) -> str | None:
+        # A stop condition already met ends the run before later extensions see the sample.
+        for ext in self.extensions:
+            stop = stop or ext.sample(k, t, uavs, targets, self.monitor)
+        return stop
 
     def _check(self, agent: Agent, kind: str, index: int, k: int) -> None:
         if not np.all(np.isfinite(agent.state)):

@@ -10,14 +10,36 @@ smooth ramps) plus the seeded Gauss-Markov turbulence sample ``k``.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from chase.models import _validate as val
 from chase.models.wind import GustParams, coloured_noise, gust_velocity
+from chase.scenarios.sim.agents import Agent
+from chase.scenarios.sim.extension import LoopExtension
 
 
-class WindField:
-    """The per-step wind of one run, precomputed.
+@dataclass(frozen=True)
+class WindLog:
+    """The wind of a run, ``T`` samples.
+
+    Attributes
+    ----------
+    velocity : (T, 3)
+        Wind velocity (m/s, ENU) added to every UAV's ground velocity on ``[t_k, t_{k+1})``
+        (last row NaN: no step follows it).
+    """
+
+    velocity: np.ndarray
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """``wind`` for ``log.npz``."""
+        return {"wind": self.velocity}
+
+
+class WindField(LoopExtension):
+    """The per-step wind of one run, precomputed; in the closed loop, each UAV drifts by ``w_k dt`` after its step.
 
     Parameters
     ----------
@@ -43,6 +65,8 @@ class WindField:
         self.samples = gust + coloured_noise(params, dt, n_steps, rng)
         self.samples.flags.writeable = False
 
+    key = "wind"
+
     def __call__(self, k: int) -> np.ndarray:
         """``w_k``, m/s, shape ``(3,)``."""
         return self.samples[k]
@@ -51,3 +75,13 @@ class WindField:
     def window(self) -> tuple[float, float]:
         """The gust's time window ``[t_0, t_0 + T]``, s."""
         return self.params.t_start, self.params.t_start + self.params.duration
+
+    def after_uav_step(self, k: int, agent: Agent, dt: float) -> None:
+        """The air mass carries the UAV by ``w_k dt`` (its air-relative velocity state is unchanged)."""
+        agent.drift(self.samples[k] * dt)
+
+    def log(self, n_samples: int, control_update: np.ndarray) -> WindLog:
+        """The wind on the first ``n_samples - 1`` steps and a NaN last row."""
+        velocity = np.full((n_samples, 3), np.nan)
+        velocity[:n_samples - 1] = self.samples[:n_samples - 1]
+        return WindLog(velocity)

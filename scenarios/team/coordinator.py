@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from chase.models.fixed_wing import FixedWingParams
+from chase.scenarios.sim.extension import LoopExtension
 from chase.scenarios.team.cluster import ClusterGeometry, cluster_geometry
 from chase.scenarios.team.spec import TeamSpec
 from chase.scenarios.team.task_assignment import Assignment, assign_pursuit, detect_breakaway
@@ -161,7 +162,7 @@ class TeamLog:
         return {f"team_{f.name}": getattr(self, f.name) for f in fields(self)}
 
 
-class TeamCoordinator:
+class TeamCoordinator(LoopExtension):
     """The team layer of one closed loop (see the module docstring).
 
     Parameters
@@ -175,6 +176,8 @@ class TeamCoordinator:
     n_samples : int
         Samples of the run, for the preallocated log.
     """
+
+    key = "team"
 
     def __init__(self, spec: TeamSpec, n_uav: int, n_target: int, airframe: FixedWingParams, dt_ctrl: float,
                  n_samples: int) -> None:

@@ -2,13 +2,11 @@
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pytest
 
 from chase.scenarios.config.schema_doc import MARKER, campaign_table, key_tables, markdown
 from chase.scenarios.report.html import markdown_to_html
-
 from tests.support import ROOT
 
 DOCS = ROOT / "docs"

@@ -8,13 +8,11 @@ from __future__ import annotations
 
 import re
 import shlex
-from pathlib import Path
 
 import pytest
 import tomllib
 
 from chase.scenarios.cli.main import build_parser
-
 from tests.support import ROOT
 
 README = (ROOT / "README.md").read_text()

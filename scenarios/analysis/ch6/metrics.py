@@ -79,7 +79,7 @@ def _quantiles(prefix: str, x: np.ndarray) -> dict[str, float]:
 def cluster_members(result: ClosedLoopResult) -> np.ndarray:
     """``(T, Nq)`` bool: the targets tracked as the cluster (active, not the one being pursued)."""
     members = result.target_active.copy()
-    pursued = result.team.pursued
+    pursued = result.extensions["team"].pursued
     rows = np.flatnonzero(pursued >= 0)
     members[rows, pursued[rows]] = False
     return members
@@ -90,7 +90,7 @@ def in_camera_view(result: ClosedLoopResult) -> np.ndarray:
     rel = result.target_pos[:, None, :, :] - result.uav_pos[:, :, None, :]
     below = -rel[..., 2]
     horizontal = np.linalg.norm(rel[..., :2], axis=3)
-    tan = np.tan(result.team.fov_half_angles)[None, :, None]
+    tan = np.tan(result.extensions["team"].fov_half_angles)[None, :, None]
     return (below > 0) & (horizontal <= below * tan)
 
 
@@ -106,7 +106,7 @@ def _altitude(result: ClosedLoopResult, members: np.ndarray) -> dict[str, float]
     has = members.any(axis=1)
     h_c = np.full(len(result.t), np.nan)
     h_c[has] = np.nanmean(z[has], axis=1)
-    lo, hi = h_c + result.team.band[0], h_c + result.team.band[1]
+    lo, hi = h_c + result.extensions["team"].band[0], h_c + result.extensions["team"].band[1]
     fracs, firsts = [], []
     for i in range(len(result.uav_names)):
         zi = result.uav_pos[:, i, 2]
@@ -124,7 +124,7 @@ def _altitude(result: ClosedLoopResult, members: np.ndarray) -> dict[str, float]
 
 
 def _breakaway(result: ClosedLoopResult, members: np.ndarray) -> dict[str, float]:
-    team = result.team
+    team = result.extensions.get("team")
     assigned = np.flatnonzero(team.pursued >= 0)
     if assigned.size == 0:
         return {"breakaway_detected": 0.0, "breakaway_intercepted": 0.0}
@@ -155,7 +155,7 @@ def chapter6_metrics(scenario: Any, result: ClosedLoopResult) -> dict[str, float
 
 def team_metrics(result: ClosedLoopResult, params: MetricParams) -> dict[str, float]:
     """The chapter 6 metrics of the module docstring; empty without a team log."""
-    team = result.team
+    team = result.extensions.get("team")
     if team is None:
         return {}
     out: dict[str, float] = {}

@@ -35,11 +35,11 @@ def _target_style(result: ClosedLoopResult, j: int) -> dict[str, Any]:
 
 def _break_away(result: ClosedLoopResult) -> tuple[int, int, int] | None:
     """``(first assigned sample, pursuer, pursued)`` or ``None``."""
-    rows = np.flatnonzero(result.team.pursued >= 0)
+    rows = np.flatnonzero(result.extensions["team"].pursued >= 0)
     if rows.size == 0:
         return None
     k = int(rows[0])
-    return k, int(result.team.pursuer[k]), int(result.team.pursued[k])
+    return k, int(result.extensions["team"].pursuer[k]), int(result.extensions["team"].pursued[k])
 
 
 def plot_team_trajectories(result: ClosedLoopResult, path: Path, title: str) -> Path:
@@ -47,7 +47,7 @@ def plot_team_trajectories(result: ClosedLoopResult, path: Path, title: str) -> 
     fig = Figure(figsize=(13.0, 5.8), layout="constrained")
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax2 = fig.add_subplot(1, 2, 2)
-    team = result.team
+    team = result.extensions.get("team")
     for j in range(len(result.target_names)):
         p = result.target_pos[:, j]
         style = _target_style(result, j)
@@ -122,8 +122,8 @@ def plot_separations(result: ClosedLoopResult, path: Path, title: str, d_uav: fl
         rel = np.linalg.norm(result.uav_pos[:, :, None] - result.target_pos[:, None, :], axis=3)
         ba = _break_away(result)
         kept = np.broadcast_to(result.target_active[:, None, :], rel.shape).copy()
-        rows = np.flatnonzero(result.team.pursued >= 0)
-        kept[rows, result.team.pursuer[rows], result.team.pursued[rows]] = False  # the interception pair
+        rows = np.flatnonzero(result.extensions["team"].pursued >= 0)
+        kept[rows, result.extensions["team"].pursuer[rows], result.extensions["team"].pursued[rows]] = False  # the interception pair
         ax.plot(result.t, np.where(kept, rel, np.inf).min(axis=(1, 2)), color="C3", lw=1.4,
                 label="closest UAV-target pair" + (" (pursuit pair excluded)" if ba is not None else ""))
         ax.axhline(d_target, color="C3", ls=":", lw=1.0, label=f"UAV-target limit {d_target:g} m")
@@ -145,11 +145,11 @@ def plot_altitude_band(result: ClosedLoopResult, path: Path, title: str) -> Path
     has = members.any(axis=1)
     h_c = np.full(len(result.t), np.nan)
     h_c[has] = np.nanmean(z[has], axis=1)
-    lo, hi = result.team.band
+    lo, hi = result.extensions["team"].band
     ax.fill_between(result.t, h_c + lo, h_c + hi, color="0.85", lw=0, label=f"band h_c + {lo:g} .. {hi:g} m")
     ax.plot(result.t, h_c, color="k", lw=1.0, ls="--", label="cluster altitude h_c")
     for i, name in enumerate(result.uav_names):
-        focal = result.team.focal_lengths[i] * 1e3
+        focal = result.extensions["team"].focal_lengths[i] * 1e3
         ax.plot(result.t, result.uav_pos[:, i, 2], color=palette_colour(UAV_COLOURS, i), lw=1.4,
                 label=f"{name} ({focal:g} mm)")
     ax.set_xlabel("time [s]")
@@ -164,13 +164,13 @@ def plot_altitude_cost(result: ClosedLoopResult, path: Path, title: str) -> Path
     """Histogram of each UAV's altitude cost J_h over the run (log-spaced bins)."""
     fig = Figure(figsize=(7.0, 4.0), layout="constrained")
     ax = fig.add_subplot()
-    cost = result.team.alt_cost
+    cost = result.extensions["team"].alt_cost
     finite = cost[np.isfinite(cost) & (cost > 0)]
     bins = np.geomspace(finite.min(), finite.max(), 40) if finite.max() > finite.min() else 10
     for i, name in enumerate(result.uav_names):
         col = cost[:, i]
         col = col[np.isfinite(col) & (col > 0)]
-        focal = result.team.focal_lengths[i] * 1e3
+        focal = result.extensions["team"].focal_lengths[i] * 1e3
         ax.hist(col, bins=bins, color=palette_colour(UAV_COLOURS, i), alpha=0.55,
                 label=f"{name} ({focal:g} mm): median {np.median(col):.3g}")
     if isinstance(bins, np.ndarray):
@@ -185,7 +185,7 @@ def plot_altitude_cost(result: ClosedLoopResult, path: Path, title: str) -> Path
 
 def team_plots(scenario: Any, result: ClosedLoopResult, folder: Path) -> list[Path]:
     """The figures of the module docstring that apply to ``result`` (none without a team log)."""
-    if result.team is None:
+    if "team" not in result.extensions:
         return []
     folder, title = Path(folder), scenario.name
     thesis = SafetyFilterParams()  # the hard limits of thesis 6.6.1: 6 m between UAVs, 10 m to a target
@@ -198,8 +198,8 @@ def team_plots(scenario: Any, result: ClosedLoopResult, folder: Path) -> list[Pa
                    result.target_acc, "acceleration [m/s$^2$]", steps=True),
         plot_separations(result, folder / "separations.png", title, *limits),
     ]
-    if np.all(np.isfinite(result.team.band)):
+    if np.all(np.isfinite(result.extensions["team"].band)):
         out.append(plot_altitude_band(result, folder / "altitude_band.png", title))
-    if np.isfinite(result.team.alt_cost).any():
+    if np.isfinite(result.extensions["team"].alt_cost).any():
         out.append(plot_altitude_cost(result, folder / "altitude_cost.png", title))
     return out

@@ -39,7 +39,7 @@ def _in_mission(result: ClosedLoopResult, j: int) -> np.ndarray:
 
 def plot_mission_trajectories(result: ClosedLoopResult, path: Path, title: str) -> Path:
     """Fig. 7.3: 3D tracks, neutralisations, selections, facility and projectiles."""
-    log = result.mission
+    log = result.extensions.get("mission")
     fig = Figure(figsize=(8.0, 6.5))
     ax = fig.add_subplot(projection="3d")
     p_u = result.uav_pos[:, 0]
@@ -80,7 +80,7 @@ def plot_mission_trajectories(result: ClosedLoopResult, path: Path, title: str) 
 
 def plot_mission_distances(result: ClosedLoopResult, path: Path, title: str, params: Any) -> Path:
     """Figs. 7.4-7.5: UAV-target distances, the tracked target shaded, selections with their scores."""
-    log = result.mission
+    log = result.extensions.get("mission")
     fig = Figure(figsize=(9.0, 4.8), layout="constrained")
     ax = fig.add_subplot()
     t = result.t
@@ -146,7 +146,7 @@ def plot_mission_states(result: ClosedLoopResult, path: Path, title: str, band: 
 
 def plot_projectile(result: ClosedLoopResult, path: Path, title: str, capture_radius: float) -> Path:
     """Fig. 7.8: every projectile flight against its target, and the range over time."""
-    log = result.mission
+    log = result.extensions.get("mission")
     fig = Figure(figsize=(11.0, 4.8), layout="constrained")
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax_r = fig.add_subplot(1, 2, 2)
@@ -210,7 +210,7 @@ def mission_outputs(scenario: Any, result: ClosedLoopResult, folder: Path) -> li
 
     The signature of :data:`chase.scenarios.analysis.extensions.PLOTS` entries.
     """
-    if result.mission is None or scenario.mission is None:
+    if "mission" not in result.extensions or scenario.mission is None:
         return []
     uav = scenario.uav[0].params
     return [write_events(folder, result),

@@ -50,7 +50,7 @@ def shots(result: ClosedLoopResult) -> list[tuple[int, int, float, str]]:
     miss it is an upper bound of the true closest approach, which is above the
     deployment range.
     """
-    log = result.mission
+    log = result.extensions.get("mission")
     launches = [e for e in log.events if e.kind == LAUNCH]
     out = []
     for n, launch in enumerate(launches):
@@ -76,9 +76,14 @@ def _facility_distance(result: ClosedLoopResult, facility: np.ndarray) -> float:
     return float(d.min()) if np.isfinite(d).any() else math.nan
 
 
+def chapter7_metrics(scenario: Any, result: ClosedLoopResult) -> dict[str, float | str]:
+    """:func:`mission_summary` of a run with a chapter 7 mission; nothing for any other run."""
+    return mission_summary(result) if "mission" in result.extensions else {}
+
+
 def mission_summary(result: ClosedLoopResult) -> dict[str, float | str]:
     """The mission's metrics (module docstring) of a one-UAV run whose ``mission`` log is set."""
-    log = result.mission
+    log = result.extensions.get("mission")
     if log is None:
         raise ValueError("result: has no mission log")
     out: dict[str, float | str] = dict(mission_metrics(result.t, result.uav_pos[:, 0], result.target_pos,
@@ -121,12 +126,12 @@ def events_table(result: ClosedLoopResult) -> dict[str, Any]:
         "events": [{"t": e.t, "step": e.step, "kind": e.kind, "agents": list(e.agents), "detail": e.detail}
                    for e in result.events],
     }
-    if result.mission is not None:
+    if "mission" in result.extensions:
         table["mission"] = [{
             "t": e.t, "kind": e.kind, "target": None if e.target is None else names[e.target],
             "scores": {n: number(s) for n, s in zip(names, e.scores)} if e.scores else None,
             "detail": e.detail, "distance": number(e.distance),
-        } for e in result.mission.events]
+        } for e in result.extensions["mission"].events]
     return table
 
 

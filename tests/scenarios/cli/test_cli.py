@@ -17,9 +17,8 @@ import tomllib
 from chase.scenarios.analysis import output
 from chase.scenarios.cli.main import main
 from chase.scenarios.config.scenario import load_scenario, scenario_from_table
-from tests.support.doubles import register
-
 from tests.support import ROOT
+from tests.support.doubles import register
 
 DEMO = "demo-pursuit"
 PNG = b"\x89PNG\r\n\x1a\n"

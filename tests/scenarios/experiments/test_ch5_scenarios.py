@@ -18,8 +18,7 @@ import tomllib
 
 from chase.models.wind import GustParams
 from chase.scenarios.analysis.ch5.indices import thesis_energy, thesis_score
-from chase.scenarios.analysis.extensions import extra_metrics
-from chase.scenarios.analysis.metrics import compute_metrics
+from chase.scenarios.analysis.extensions import extra_metrics, run_metrics
 from chase.scenarios.cli.main import main
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.scenario import load_scenario, resolve_path, scenario_from_table, scenario_table
@@ -36,7 +35,7 @@ def _table(name: str) -> dict:
 
 
 def _metrics(scenario, result) -> dict:
-    return {**compute_metrics(result, scenario.metrics), **extra_metrics(scenario, result)}
+    return run_metrics(scenario, result)
 
 
 # ------------------------------------------------------------------ the quadrotor plant
@@ -132,7 +131,7 @@ def _windy_pn(**gust) -> tuple:
 def test_wind_drifts_the_uav_by_w_dt_on_top_of_its_own_motion():
     scenario, result = _windy_pn(velocity=[4.0, -2.0, 0.5], t_start=5.0, duration=5.0, ramp_time=1.0)
     dt = scenario.dt_sim
-    p, v, u, w = result.uav_pos[:, 0], result.uav_vel[:, 0], result.uav_acc[:, 0], result.wind
+    p, v, u, w = result.uav_pos[:, 0], result.uav_vel[:, 0], result.uav_acc[:, 0], result.extensions["wind"].velocity
     own = v[:-1] * dt + 0.5 * u[:-1] * dt**2  # exact ZOH of the held acceleration
     assert np.allclose(p[1:] - p[:-1] - own, w[:-1] * dt, atol=1e-9)
     assert np.allclose(v[1:] - v[:-1], u[:-1] * dt, atol=1e-9)  # the air-relative velocity never sees it

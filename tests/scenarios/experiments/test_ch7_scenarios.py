@@ -14,7 +14,7 @@ import pytest
 
 from chase.scenarios.analysis.ch7.plots import mission_outputs
 from chase.scenarios.analysis.ch7.run_files import shots
-from chase.scenarios.analysis.metrics import compute_metrics
+from chase.scenarios.analysis.extensions import run_metrics
 from chase.scenarios.campaigns.runner import run_campaign
 from chase.scenarios.campaigns.store import RunStore
 from chase.scenarios.campaigns.task import read_scenario_file, run_engine
@@ -30,14 +30,14 @@ FACILITY = np.array([40.0, 120.0, 0.0])
 def countermeasure():
     scenario = load_scenario("ch7-countermeasure")
     result = run_scenario(scenario)
-    return scenario, result, compute_metrics(result, scenario.metrics)
+    return scenario, result, run_metrics(scenario, result)
 
 
 @pytest.fixture(scope="module")
 def projectile():
     scenario = load_scenario("ch7-projectile")
     result = run_scenario(scenario)
-    return scenario, result, compute_metrics(result, scenario.metrics)
+    return scenario, result, run_metrics(scenario, result)
 
 
 def scores_by_hand(uav, q, v, p, active):
@@ -64,7 +64,7 @@ def test_countermeasure_neutralises_all_three_and_none_reaches_the_facility(coun
     assert m["t_tot"] == pytest.approx(m["t_mission"])
     by = m["neutralised_by"].split(",")
     assert set(by) <= {"dwell", "capture"}
-    for e in r.mission.events:
+    for e in r.extensions["mission"].events:
         if e.kind == "neutralised":
             limit = scenario.mission.capture_radius if e.detail == "capture" else scenario.mission.d_eng
             assert e.distance <= limit
@@ -72,7 +72,7 @@ def test_countermeasure_neutralises_all_three_and_none_reaches_the_facility(coun
 
 def test_countermeasure_order_is_the_decision_score_order(countermeasure):
     scenario, r, m = countermeasure
-    selects = [e for e in r.mission.events if e.kind == "select" and e.target is not None]
+    selects = [e for e in r.extensions["mission"].events if e.kind == "select" and e.target is not None]
     assert len(selects) == 3
     active = np.ones(3, dtype=bool)
     for e in selects:
@@ -81,18 +81,18 @@ def test_countermeasure_order_is_the_decision_score_order(countermeasure):
         np.testing.assert_allclose(e.scores, expected, rtol=1e-12)
         assert e.target == int(np.argmin(expected))
         active[e.target] = False  # the next selection is made when this one has left
-    order = [e.target for e in r.mission.events if e.kind == "neutralised"]
+    order = [e.target for e in r.extensions["mission"].events if e.kind == "neutralised"]
     assert order == [e.target for e in selects] == [0, 1, 2]  # the thesis' order (7.6.1)
     assert m["selection_order"] == m["neutralised_order"] == "0,1,2"
 
 
 def test_the_pursuer_tracks_the_selected_target_until_it_leaves(countermeasure):
     _, r, _ = countermeasure
-    events = [e for e in r.mission.events if e.kind in ("select", "neutralised")]
+    events = [e for e in r.extensions["mission"].events if e.kind in ("select", "neutralised")]
     for e in (e for e in events if e.kind == "select" and e.target is not None):
         start = int(round(e.t / r.dt_sim))
         end = next(int(round(n.t / r.dt_sim)) for n in events if n.kind == "neutralised" and n.target == e.target)
-        assert np.all(r.mission.tracked[start:end] == e.target)
+        assert np.all(r.extensions["mission"].tracked[start:end] == e.target)
 
 
 def test_mission_files_hold_the_scores_and_figures(countermeasure, tmp_path):
@@ -128,7 +128,7 @@ def test_projectile_nets_every_intruder_within_2m(projectile):
     assert m["mission_complete"] == 1.0 and m["neutralised_by"] == "net,net,net"
     assert m["net_launches"] == m["net_hits"] == 3 and m["net_misses"] == 0 and m["net_success_rate"] == 1.0
     assert m["net_hit_range_max"] <= p.capture_radius
-    launches = [e for e in r.mission.events if e.kind == "launch"]
+    launches = [e for e in r.extensions["mission"].events if e.kind == "launch"]
     assert all(e.distance <= p.launch_range for e in launches)
     assert launches[0].distance > 0.9 * p.launch_range  # the UAV flew in and launched at the range, not later
     for start, j, closest, outcome in shots(r):
@@ -139,7 +139,7 @@ def test_a_slow_projectile_misses_and_its_miss_distance_is_reported():
     scenario = load_scenario("ch7-projectile", ["mission.projectile.u_pmax=1.0", "mission.projectile.v_launch=2.0",
                                                 "duration=60.0"])
     r = run_scenario(scenario)
-    m = compute_metrics(r, scenario.metrics)
+    m = run_metrics(scenario, r)
     record = shots(r)
     misses = [closest for _, _, closest, outcome in record if outcome == "miss"]
     assert m["net_misses"] == len(misses) >= 2

@@ -11,7 +11,7 @@ import copy
 import numpy as np
 import pytest
 
-from chase.scenarios.analysis.metrics import compute_metrics
+from chase.scenarios.analysis.extensions import run_metrics
 from chase.scenarios.config import registry
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.scenario import scenario_from_table
@@ -64,8 +64,8 @@ def test_pursuer_sees_only_the_tracked_target(run):
     for t, mask in seen:
         k = int(round(t / r.dt_sim))
         expected = np.zeros(len(r.target_names), bool)
-        if r.mission.tracked[k] >= 0:
-            expected[r.mission.tracked[k]] = True
+        if r.extensions["mission"].tracked[k] >= 0:
+            expected[r.extensions["mission"].tracked[k]] = True
         np.testing.assert_array_equal(mask, expected)
 
 
@@ -79,8 +79,8 @@ def test_targets_leave_the_monitor_and_the_run_ends_with_the_mission(run):
     for e in left:
         j = r.target_names.index(e.agents[0])
         assert r.target_active[e.step, j] and not r.target_active[e.step + 1:, j].any()
-        assert r.mission.neutralised[e.step, j] == (e.kind == "neutralised")
-        assert not r.mission.neutralised[e.step - 1, j]
+        assert r.extensions["mission"].neutralised[e.step, j] == (e.kind == "neutralised")
+        assert not r.extensions["mission"].neutralised[e.step - 1, j]
     reached = next(e for e in left if e.kind == "reached_facility")
     j = r.target_names.index(reached.agents[0])
     assert np.linalg.norm(r.target_pos[reached.step, j] - [40.0, 120.0, 0.0]) <= 5.0
@@ -105,7 +105,7 @@ def test_a_neutralised_target_falls_ballistically_then_rests(run):
 
 def test_metrics_and_log_carry_the_mission(run):
     scenario, r, _ = run
-    m = compute_metrics(r, scenario.metrics)
+    m = run_metrics(scenario, r)
     assert m["mission_complete"] == 0.0 and m["targets_neutralised"] == 2 and m["targets_reached_facility"] == 1
     assert m["selection_order"].startswith(m["neutralised_order"])
     times = [m[f"target{j}.t_neutralised"] for j in range(3)]
@@ -122,7 +122,7 @@ def test_a_run_without_a_mission_has_no_mission_log():
     del table["mission"]
     table["duration"] = 2.0
     r = run_scenario(scenario_from_table(table))
-    assert r.mission is None and "s_utot" not in compute_metrics(r, scenario_from_table(table).metrics)
+    assert "mission" not in r.extensions and "s_utot" not in run_metrics(scenario_from_table(table), r)
 
 
 @pytest.mark.parametrize("change, message", [

@@ -10,7 +10,7 @@ from chase.models import FixedWing, FixedWingParams
 from chase.ocp.horizon.adaptive_weights import adapt_weights
 from chase.ocp.horizon.nmpc import NMPC, NMPCParams
 from chase.ocp.horizon.tracking import TrackingWeights, constant_velocity, tracking_cost
-from chase.scenarios.analysis.metrics import compute_metrics
+from chase.scenarios.analysis.extensions import run_metrics
 from chase.scenarios.cli.main import main
 from chase.scenarios.config import registry
 from chase.scenarios.config.build import run_scenario
@@ -214,7 +214,7 @@ def test_solver_failures_mid_mission_are_counted_and_the_mission_goes_on(monkeyp
         NMPCPursuerParams, lambda p, ctx: FailingEvery(NMPCPursuer(p, ctx.model), 4)))
     scenario = load_scenario("ch7-countermeasure", ["uav.controller.type=failing_nmpc"])
     result = run_scenario(scenario)
-    m = compute_metrics(result, scenario.metrics)
+    m = run_metrics(scenario, result)
     assert m["solver_failures"] == m["solver_solves"] // 4 > 10
     assert m["fallback_previous_plan"] == m["solver_failures"]  # the shifted plan always covers one miss
     assert m["mission_complete"] == 1.0 and m["targets_reached_facility"] == 0
@@ -223,7 +223,7 @@ def test_solver_failures_mid_mission_are_counted_and_the_mission_goes_on(monkeyp
 def test_iteration_cap_of_one_fails_every_solve_and_the_reference_takes_over():
     scenario = load_scenario("ch7-countermeasure", ["uav.controller.max_iter=1", "duration=2.0"])
     result = run_scenario(scenario)
-    m = compute_metrics(result, scenario.metrics)
+    m = run_metrics(scenario, result)
     assert m["solver_failures"] == m["solver_solves"] == 10
     assert m["fallback_reference"] == 10 and m["fallback_safe_hold"] == 0  # no successful plan to shift
     assert result.termination == "duration" and result.t[-1] == pytest.approx(2.0)
