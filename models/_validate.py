@@ -72,3 +72,10 @@ def vector(name: str, value: Sequence[float], size: int | tuple[int, ...]) -> np
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name}: must be finite, got {arr.tolist()}")
     return arr.copy()
+
+
+def count(name: str, value: object, lo: int) -> int:
+    """Require an integer ``>= lo`` (one-line ValueError naming the field)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
+        raise ValueError(f"{name}: must be an integer >= {lo}, got {value!r}")
+    return int(value)

@@ -3,34 +3,10 @@ bounds and a speed band (SPEC 2.4), for evaders whose attitude loop is not of
 interest (thesis chapters 5-7) and for fast Monte Carlo runs."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from chase.models import _validate as val
 from chase.models.discretise import double_integrator, euler, zoh
-
-
-@dataclass(frozen=True)
-class AgileTargetParams:
-    """Limits of the agile target; defaults are thesis section 5.8.2's quadrotor."""
-
-    a_min: tuple[float, float, float] = (-2.0, -2.0, -0.2)  # m/s^2, per world axis
-    a_max: tuple[float, float, float] = (5.0, 2.0, 0.4)  # m/s^2, per world axis
-    v_min: float = 0.0  # m/s, speed band lower bound (0: may hover)
-    v_max: float = 7.0  # m/s, speed band upper bound
-
-    def __post_init__(self) -> None:
-        lo = val.vector("a_min", self.a_min, 3)
-        hi = val.vector("a_max", self.a_max, 3)
-        for i, axis in enumerate("xyz"):
-            val.interval(f"a[{axis}]", (lo[i], hi[i]), contains_zero=True)
-        object.__setattr__(self, "a_min", tuple(lo.tolist()))
-        object.__setattr__(self, "a_max", tuple(hi.tolist()))
-        v_min = val.nonnegative("v_min", self.v_min)
-        v_max = val.positive("v_max", self.v_max)
-        if v_min > v_max:
-            raise ValueError(f"v_min: must be <= v_max ({v_max:g}), got {v_min:g}")
+from chase.models.params import AgileTargetParams
 
 
 class AgileTarget:

@@ -8,60 +8,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from chase.models import _validate as val
 from chase.models import kinematics as kin
 from chase.models.constraint import Constraint
 from chase.models.discretise import double_integrator, euler, zoh
-
-
-@dataclass(frozen=True)
-class FixedWingParams:
-    """Limits of the fixed-wing UAV; defaults are thesis section 3.5.2's aircraft.
-
-    Every optional limit is switched off by ``None``. Sources: thesis Table of
-    section 3.5 (speed band, box, ``r_min``), (3.10a) for ``bank_max = pi/4``
-    [257], chapter 4 for the flight-path-angle limit ``0.06 rad``.
-    """
-
-    dim: int = 3  # 2 (planar, thesis 3.2) or 3
-    v_min: float = 10.0  # m/s, planar speed lower bound, (3.9a)
-    v_max: float = 20.0  # m/s, planar speed upper bound, (3.9a)
-    ux: tuple[float, float] = (-5.0, 6.0)  # m/s^2, tangential (body x) box, (3.9b)
-    uy: tuple[float, float] = (-5.0, 5.0)  # m/s^2, normal (body y) box, (3.9c)
-    uz: tuple[float, float] = (-0.5, 0.5)  # m/s^2, vertical box, (3.7c)
-    r_min: float | None = 100.0  # m, minimum turn radius, (3.9e); None: no curvature limit
-    bank_max: float | None = math.pi / 4  # rad, bank-angle limit folded into r_eff, (3.10a)
-    turn_rate_max: float | None = None  # rad/s, (3.10b)
-    sigma_max: float | None = None  # rad, flight-path-angle limit (chapter 4: 0.06)
-    g: float = 9.81  # m/s^2
-
-    def __post_init__(self) -> None:
-        if self.dim not in (2, 3):
-            raise ValueError(f"dim: must be 2 or 3, got {self.dim!r}")
-        v_min = val.positive("v_min", self.v_min)
-        v_max = val.positive("v_max", self.v_max)
-        if v_min > v_max:
-            raise ValueError(f"v_min: must be <= v_max ({v_max:g}), got {v_min:g}")
-        for name in ("ux", "uy", "uz"):
-            object.__setattr__(self, name, val.interval(name, getattr(self, name), contains_zero=True))
-        if self.r_min is not None:
-            val.positive("r_min", self.r_min)
-        if self.bank_max is not None:
-            val.in_range("bank_max", self.bank_max, 0.0, math.pi / 2, open_lo=True)
-            if self.bank_max >= math.pi / 2:
-                raise ValueError(f"bank_max: must be in (0, pi/2), got {self.bank_max!r}")
-        if self.turn_rate_max is not None:
-            val.positive("turn_rate_max", self.turn_rate_max)
-        if self.sigma_max is not None:
-            val.in_range("sigma_max", self.sigma_max, 0.0, math.pi / 2, open_lo=True)
-        val.positive("g", self.g)
-
+from chase.models.params import FixedWingParams
 
 _BOUND_KEYS = ("v_min", "v_max", "ux", "uy", "uz", "r_min", "bank_max", "turn_rate_max", "sigma_max")
 

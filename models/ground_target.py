@@ -8,38 +8,16 @@ altitude following an optional terrain ``z = h(x, y)``.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from chase.models import _validate as val
 from chase.models import kinematics as kin
 from chase.models.constraint import Constraint
 from chase.models.discretise import double_integrator, euler, zoh
-from chase.models.terrain import Terrain
-
-
-@dataclass(frozen=True)
-class GroundTargetParams:
-    """Limits of the ground target; defaults are thesis section 3.5.3's vehicle."""
-
-    dim: int = 3  # 2 or 3 (3: altitude from terrain)
-    v_gmax: float = 12.5  # m/s, planar speed limit, (3.9d)
-    ax: tuple[float, float] = (-4.0, 6.0)  # m/s^2, tangential box, (3.18b)
-    ay: tuple[float, float] = (-4.0, 6.0)  # m/s^2, normal box, (3.18c)
-    turn_rate_max: float | None = None  # rad/s, (3.18e)
-    terrain: Terrain | None = None  # None: flat ground at the initial altitude
-
-    def __post_init__(self) -> None:
-        if self.dim not in (2, 3):
-            raise ValueError(f"dim: must be 2 or 3, got {self.dim!r}")
-        val.positive("v_gmax", self.v_gmax)
-        for name in ("ax", "ay"):
-            object.__setattr__(self, name, val.interval(name, getattr(self, name), contains_zero=True))
-        if self.turn_rate_max is not None:
-            val.positive("turn_rate_max", self.turn_rate_max)
+from chase.models.params import GroundTargetParams
+from chase.models.terrain import terrain_function
 
 
 class GroundTarget:
@@ -62,7 +40,7 @@ class GroundTarget:
         self.dynamics = double_integrator(d, name="ground_target")
         self.euler = euler(self.dynamics, name="ground_target_euler")
         self.zoh = zoh(d, name="ground_target_zoh")
-        self.terrain = params.terrain.function() if params.terrain is not None else None
+        self.terrain = terrain_function(params.terrain) if params.terrain is not None else None
 
     def constraints(self, v: Any, a: Any, dt: Any, bounds: Mapping[str, Any] | None = None) -> list[Constraint]:
         """Speed limit on the next-step planar velocity, body box and turn rate.
@@ -117,4 +95,3 @@ class GroundTarget:
             x[2] = float(h)
             x[5] = float(ca.dot(grad, ca.DM(x[3:5])))
         return x
-

@@ -46,46 +46,14 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from chase.models._validate import in_range, nonnegative, positive, vector
+from chase.models._validate import positive, vector
 from chase.models.discretise import rk4
+from chase.models.params import ProjectileParams
 
 # Squared-length guards (m^2, m^2/s^2): keep |r| -> 0 and |v_p| -> 0 finite and
 # differentiable; far below any length that matters at a 2 m capture radius.
 _EPS_R2 = 1e-6
 _EPS_V2 = 1e-6
-
-
-@dataclass(frozen=True)
-class ProjectileParams:
-    """Limits and gains of the net-carrying projectile (thesis 7.5, 7.6.3).
-
-    ``u_pmax``, ``v_pmax``, the 2 m deployment radius and the 50 m launch range are
-    the thesis' numbers (7.6.3, 7.5). ``N_p``, ``k_pr`` and ``d_slow`` are not
-    given by the thesis; see the module docstring for how they were chosen.
-    ``v_launch`` is ours: the thesis launches with the UAV's own velocity, which
-    can point away from the target; :func:`launch` adds a muzzle velocity of at
-    most ``v_launch`` aimed at the collision course (``v_launch = 0`` reproduces
-    the thesis).
-    """
-
-    u_pmax: float = 10.0  # m/s^2, acceleration norm limit (7.6.3)
-    v_pmax: float = 20.0  # m/s, speed limit (7.6.3)
-    N_p: float = 4.0  # -, navigation constant, 3..5
-    k_pr: float = 1.5  # 1/s^2, retardation gain (7.18)
-    d_slow: float = 12.0  # m, range at which the retardation starts (7.18's d_eng)
-    capture_radius: float = 2.0  # m, net deployment and success radius (7.5)
-    launch_range: float = 50.0  # m, launch when the target is this close (7.6.3)
-    v_launch: float = 20.0  # m/s, largest muzzle speed relative to the UAV
-
-    def __post_init__(self) -> None:
-        positive("u_pmax", self.u_pmax)
-        positive("v_pmax", self.v_pmax)
-        in_range("N_p", self.N_p, 3.0, 5.0)
-        nonnegative("k_pr", self.k_pr)
-        nonnegative("d_slow", self.d_slow)
-        positive("capture_radius", self.capture_radius)
-        positive("launch_range", self.launch_range)
-        nonnegative("v_launch", self.v_launch)
 
 
 def _saturate(a: ca.SX, limit: float) -> ca.SX:

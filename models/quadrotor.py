@@ -15,52 +15,18 @@ their guesses strictly inside the box, where its derivative is defined.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Union
-
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from chase.models._validate import positive, vector
+from chase.models._validate import vector
 from chase.models.discretise import rk4
+from chase.models.params import QuadrotorParams
 
 STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r")
 CONTROL_NAMES = ("F1", "F2", "F3", "F4")
 
-Expr = Union[ca.SX, ca.MX, ca.DM, float]  # symbolic or numeric, as Opti and simulation use them
-
-
-@dataclass(frozen=True)
-class QuadrotorParams:
-    """Physical parameters of the quadrotor, thesis section 5.2 and SPEC 2.3.
-
-    The defaults are the thesis' vehicle (the 0.18 kg frame of its reference
-    [368]). The body axes are principal axes, so the inertia is diagonal.
-    """
-
-    mass: float = 0.18  # kg
-    arm: float = 0.086  # L, m: centre of mass to rotor axis
-    inertia: tuple[float, float, float] = (2.5e-4, 2.32e-4, 3.738e-4)  # (Ixx, Iyy, Izz), kg m^2
-    drag_ratio: float = 0.01  # delta = k_M / k_F, m: rotor drag moment per unit thrust
-    f_max: float = 2.5  # N, per rotor
-    g: float = 9.81  # m/s^2
-
-    def __post_init__(self) -> None:
-        for name in ("mass", "arm", "drag_ratio", "f_max", "g"):
-            object.__setattr__(self, name, positive(name, getattr(self, name)))
-        inertia = vector("inertia", self.inertia, 3)
-        for i, value in enumerate(inertia):
-            positive(f"inertia[{i}]", value)
-        object.__setattr__(self, "inertia", tuple(float(v) for v in inertia))
-        hover = self.mass * self.g / 4.0
-        if self.f_max <= hover:
-            raise ValueError(f"f_max: must be > m g / 4 = {hover:g} N so the rotors can hover, got {self.f_max!r}")
-
-    @property
-    def hover_force(self) -> float:
-        """Per-rotor force at hover, ``F_i0 = m g / 4`` (5.8), N."""
-        return self.mass * self.g / 4.0
+Expr = ca.SX | ca.MX | ca.DM | float  # symbolic or numeric, as Opti and simulation use them
 
 
 def rotation_matrix(roll: Expr, pitch: Expr, yaw: Expr) -> Expr:

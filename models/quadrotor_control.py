@@ -13,53 +13,11 @@ Every evader behaviour outputs a desired acceleration (SPEC 2.4), so
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import ArrayLike
 
-from chase.models._validate import positive, vector
+from chase.models.params import CascadeGains
 from chase.models.quadrotor import Quadrotor
-
-PATH_ERRORS = ("full", "cross_track")
-
-
-@dataclass(frozen=True)
-class CascadeGains:
-    """Gains of the position and attitude PD loops.
-
-    Both loops are written per unit of inertia (accelerations), so each axis is
-    the second-order system ``e'' + kd e' + kp e = 0`` with natural frequency
-    ``sqrt(kp)`` and damping ratio ``kd / (2 sqrt(kp))``. The defaults: position
-    ``omega_n = 2.5 rad/s``, ``zeta = 1`` (no overshoot); roll and pitch
-    ``omega_n = 20 rad/s``, ``zeta = 0.9``, eight times faster than the position
-    loop so the cascade separates, and slow enough for a 100 Hz controller;
-    yaw ``omega_n = 10 rad/s``, ``zeta = 0.9``, as the rotor drag moment gives
-    little yaw authority (``delta = 0.01 m``).
-    """
-
-    kp_pos: tuple[float, float, float] = (6.25, 6.25, 6.25)  # 1/s^2
-    kd_pos: tuple[float, float, float] = (5.0, 5.0, 5.0)  # 1/s
-    kp_att: tuple[float, float, float] = (400.0, 400.0, 100.0)  # roll, pitch, yaw; 1/s^2
-    kd_att: tuple[float, float, float] = (36.0, 36.0, 18.0)  # roll, pitch, yaw; 1/s
-    tilt_max: float = 0.6  # rad: desired roll and pitch are clipped to +-tilt_max
-    path_error: str = "full"  # "full" (5.13) or "cross_track" (5.18a)
-    compensate_tilt: bool = False  # divide the thrust by cos(roll) cos(pitch); thesis: no
-
-    def __post_init__(self) -> None:
-        for name in ("kp_pos", "kd_pos", "kp_att", "kd_att"):
-            gains = vector(name, getattr(self, name), 3)
-            for i, value in enumerate(gains):
-                positive(f"{name}[{i}]", value)
-            object.__setattr__(self, name, tuple(float(v) for v in gains))
-        tilt = positive("tilt_max", self.tilt_max)
-        if tilt >= 0.5 * np.pi:
-            raise ValueError(f"tilt_max: must be in (0, pi/2) rad, got {self.tilt_max!r}")
-        object.__setattr__(self, "tilt_max", tilt)
-        if not isinstance(self.compensate_tilt, bool):
-            raise ValueError(f"compensate_tilt: must be True or False, got {self.compensate_tilt!r}")
-        if self.path_error not in PATH_ERRORS:
-            raise ValueError(f"path_error: must be one of {PATH_ERRORS}, got {self.path_error!r}")
 
 
 def desired_attitude(acc_des: ArrayLike, yaw_des: float, mass: float, g: float,

@@ -19,38 +19,11 @@ what ``w`` is:
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import casadi as ca
 import numpy as np
 
-from chase.models._validate import nonnegative, positive, vector
-
-
-@dataclass(frozen=True)
-class GustParams:
-    """A wind gust and its turbulence (thesis 5.7.3: a 5 s gust).
-
-    The thesis gives only the duration; the speed, start, ramp and turbulence
-    numbers are ours and belong in the scenario file.
-    """
-
-    velocity: tuple[float, float, float] = (5.0, 0.0, 0.0)  # m/s, ENU gust vector w_0
-    t_start: float = 0.0  # s, start of the gust window t_0
-    duration: float = 5.0  # s, window length T, ramps included (5.7.3)
-    ramp_time: float = 1.0  # s, cosine ramp up and down T_r, at most T / 2
-    noise_std: float = 0.0  # m/s, turbulence standard deviation per axis sigma
-    correlation_time: float = 1.0  # s, turbulence correlation time tau = L / V
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "velocity", tuple(vector("velocity", self.velocity, 3).tolist()))
-        nonnegative("t_start", self.t_start)
-        duration = positive("duration", self.duration)
-        ramp = nonnegative("ramp_time", self.ramp_time)
-        if ramp > duration / 2:
-            raise ValueError(f"ramp_time: must be in [0, duration / 2 = {duration / 2:g}], got {self.ramp_time!r}")
-        nonnegative("noise_std", self.noise_std)
-        positive("correlation_time", self.correlation_time)
+from chase.models._validate import positive
+from chase.models.params import GustParams
 
 
 def _ramp(s: ca.SX, ramp_time: float) -> ca.SX:

@@ -1,1 +1,1 @@
-"""Symbolic optimisation problems built once as CasADi Opti problems: a general NLP layer and the thesis' problem families."""
+"""Optimisation problems built once as CasADi Opti problems: a general NLP layer and the thesis' problem families."""

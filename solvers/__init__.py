@@ -1,1 +1,1 @@
-"""Solvers that are not an Opti backend: the sampling reference, gradient OC, OSQP sequential QPs, safety, the driver."""
+"""Solvers that are not an Opti backend: the sampling reference, gradient OC, OSQP sequential QPs, safety, driver."""

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from chase.models import _validate as val
+from chase.models._validate import count
 from chase.ocp.nlp.solution import Solution
 from chase.solvers.observation import Observation
 
@@ -41,13 +42,6 @@ def _initial_band(v_min: float, v_max: float, r_min: float) -> tuple[float, floa
     if v_min > v_max:
         raise ValueError(f"v_min: must be <= v_max ({v_max:g}), got {v_min:g}")
     return v_min, v_max, val.positive("r_min", r_min)
-
-
-def _count(name: str, value: Any, minimum: int) -> int:
-    """Require an integer ``>= minimum`` (sample counts and their steps)."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name}: must be an integer >= {minimum}, got {value!r}")
-    return int(value)
 
 
 def _speed_band(v_min: float, v_max: float, v_stall: float, v_max_limit: float) -> tuple[float, float]:
@@ -92,8 +86,8 @@ class HeuristicAdaptiveParams:
         ceiling = val.positive("r_min_ceiling", self.r_min_ceiling)
         if floor > ceiling:
             raise ValueError(f"r_min_floor: must be <= r_min_ceiling ({ceiling:g}), got {floor:g}")
-        _count("dn", self.dn, 0)
-        if _count("n_sam_min", self.n_sam_min, 1) > _count("n_sam_max", self.n_sam_max, 1):
+        count("dn", self.dn, 0)
+        if count("n_sam_min", self.n_sam_min, 1) > count("n_sam_max", self.n_sam_max, 1):
             raise ValueError(f"n_sam_min: must be <= n_sam_max ({self.n_sam_max}), got {self.n_sam_min}")
         if not isinstance(self.cumulative, bool):
             raise ValueError(f"cumulative: must be True or False, got {self.cumulative!r}")
@@ -126,7 +120,7 @@ class HeuristicAdaptive:
                  n_sam: int = 1000) -> None:
         self.params = params
         v_min, v_max, r_min = _initial_band(v_min, v_max, r_min)
-        self.initial = {"v_min": v_min, "v_max": v_max, "r_min": r_min, "n_sam": _count("n_sam", n_sam, 1)}
+        self.initial = {"v_min": v_min, "v_max": v_max, "r_min": r_min, "n_sam": count("n_sam", n_sam, 1)}
         self.reset()
 
     def reset(self) -> None:

@@ -13,15 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from chase.ocp.cooperative.problem import (
-    CooperativeParams,
-    CooperativeReport,
-    CooperativeSolver,
-    CooperativeTracker,
-    cooperative_problem,
-)
+from chase.ocp.cooperative.params import CooperativeParams
+from chase.ocp.cooperative.problem import CooperativeReport, CooperativeSolver, CooperativeTracker, cooperative_problem
 from chase.ocp.nlp.solution import Solution
-from chase.solvers.sampling import SOLVERS, SamplingParams, SamplingSolver
+from chase.solvers.params import SamplingParams
+from chase.solvers.sampling import SOLVERS, SamplingSolver
 
 
 class SamplingCooperative(CooperativeSolver):

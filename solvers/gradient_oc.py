@@ -26,65 +26,21 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from chase.models._validate import in_range, nonnegative, positive, vector
+from chase.models._validate import vector
 from chase.models.discretise import zoh
-from chase.ocp.horizon.tracking import TrackingProblem, TrackingWeights, target_trajectory, tracking_cost, weights_array
+from chase.ocp.horizon.cost import tracking_cost
+from chase.ocp.horizon.tracking import TrackingWeights, target_trajectory, weights_array
 from chase.ocp.nlp.solution import Solution
+from chase.solvers.params import GradientOCParams
 
 log = logging.getLogger(__name__)
 
 _STEP_MIN = 1e-16  # below this the Armijo backtracking has failed (rounding, not progress)
-
-
-@dataclass(frozen=True)
-class GradientOCParams(TrackingProblem):
-    """Gradient-descent options on top of the tracking problem.
-
-    Attributes
-    ----------
-    speed_penalty : float
-        ``mu`` of the speed-limit penalty (cost units, >= 0; 0 drops the limit).
-    max_iter : int
-        Iteration cap per plan (>= 1).
-    eps : float
-        Relative cost-change tolerance ``|dJ| / (1 + |J|)`` (>= 0).
-    pg_tol : float
-        Projected-gradient step tolerance, ``|P(U - g) - U|_inf`` in m/s^2 (>= 0).
-    armijo_c : float
-        Sufficient-decrease constant ``c`` in (0, 1).
-    armijo_beta : float
-        Backtracking factor in (0, 1).
-    step_max : float
-        Largest trial step ``a`` (> 0).
-    """
-
-    speed_penalty: float = 1e5
-    max_iter: int = 2000
-    eps: float = 1e-9
-    pg_tol: float = 1e-6  # m/s^2
-    armijo_c: float = 1e-4
-    armijo_beta: float = 0.5
-    step_max: float = 1e3
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        object.__setattr__(self, "speed_penalty", nonnegative("speed_penalty", self.speed_penalty))
-        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, (int, np.integer)) or self.max_iter < 1:
-            raise ValueError(f"max_iter: must be an integer >= 1, got {self.max_iter!r}")
-        object.__setattr__(self, "eps", nonnegative("eps", self.eps))
-        object.__setattr__(self, "pg_tol", nonnegative("pg_tol", self.pg_tol))
-        for name in ("armijo_c", "armijo_beta"):
-            value = in_range(name, getattr(self, name), 0.0, 1.0, open_lo=True)
-            if value >= 1.0:
-                raise ValueError(f"{name}: must be in (0, 1), got {value!r}")
-            object.__setattr__(self, name, value)
-        object.__setattr__(self, "step_max", positive("step_max", self.step_max))
 
 
 class GradientOC:

@@ -29,74 +29,19 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from chase.models._validate import in_range, nonnegative, positive, vector
+from chase.models._validate import vector
 from chase.models.discretise import zoh_matrices
-from chase.ocp.horizon.tracking import TrackingProblem, TrackingWeights, solve_limits, target_trajectory, weights_array
+from chase.ocp.horizon.tracking import TrackingWeights, solve_limits, target_trajectory, weights_array
 from chase.ocp.nlp.solution import Solution
+from chase.solvers.params import RandomShootingParams
 
 log = logging.getLogger(__name__)
 
 _FEASIBLE_TOL = 1e-6  # m/s: speed excess still counted as feasible
-
-
-def _count(name: str, value: int, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-        raise ValueError(f"{name}: must be an integer >= {lo}, got {value!r}")
-    return int(value)
-
-
-@dataclass(frozen=True)
-class RandomShootingParams(TrackingProblem):
-    """Cross-entropy options on top of the tracking problem.
-
-    Attributes
-    ----------
-    n_samples : int
-        Candidates per iteration ``M`` (>= 2).
-    n_elite : int
-        Elite plans whose statistics the next iteration samples from (2 ..  n_samples).
-    n_iter : int
-        Iteration cap (>= 1).
-    smoothing : float
-        Weight in (0, 1] of the elite statistics in the new mean and spread (1: no memory).
-    std_init : float
-        Initial spread of a cold start, as a fraction of the box half-width (> 0).
-    std_warm : float
-        Initial spread of a warm start, same units (> 0).
-    std_tol : float
-        Stop once every entry's spread is below this, m/s^2 (>= 0).
-    speed_penalty : float
-        ``mu`` of the L1 speed-limit penalty, cost units per m/s (>= 0).
-    """
-
-    n_samples: int = 400
-    n_elite: int = 20
-    n_iter: int = 60
-    smoothing: float = 0.7
-    std_init: float = 0.5
-    std_warm: float = 0.2
-    std_tol: float = 1e-3  # m/s^2
-    speed_penalty: float = 1e5
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        n = _count("n_samples", self.n_samples, 2)
-        object.__setattr__(self, "n_samples", n)
-        elite = _count("n_elite", self.n_elite, 2)
-        if elite > n:
-            raise ValueError(f"n_elite: must be <= n_samples ({n}), got {elite}")
-        object.__setattr__(self, "n_elite", elite)
-        object.__setattr__(self, "n_iter", _count("n_iter", self.n_iter, 1))
-        object.__setattr__(self, "smoothing", in_range("smoothing", self.smoothing, 0.0, 1.0, open_lo=True))
-        object.__setattr__(self, "std_init", positive("std_init", self.std_init))
-        object.__setattr__(self, "std_warm", positive("std_warm", self.std_warm))
-        object.__setattr__(self, "std_tol", nonnegative("std_tol", self.std_tol))
-        object.__setattr__(self, "speed_penalty", nonnegative("speed_penalty", self.speed_penalty))
 
 
 def lifted_zoh(N: int, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -34,72 +34,25 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from chase.models._validate import in_range, positive
 from chase.ocp.minmax.evader import EvaderMaximiser, EvaderParams, EvaderStage
 from chase.ocp.minmax.tracker import MinMaxTracker, TrackerParams
 from chase.ocp.minmax.tracker_stage import TrackerStage
 from chase.ocp.nlp.adversary import AdversarySearch, directions
 from chase.ocp.nlp.batch_eval import BatchFunction, correctly_rounded
-from chase.ocp.nlp.minmax_nlp import count
 from chase.ocp.nlp.solution import Solution
 from chase.ocp.nlp.stage_problem import StageProblem
+from chase.solvers.params import SamplingParams
 
 SOLVERS = ("opti", "sampling")
 _BISECT = 24  # points per bisection round (resolution 1/24^rounds of the segment)
 _TRIALS = 8  # at most this many Armijo backtracking steps projected and evaluated in one batch
 _FRAC = np.linspace(0.0, 1.0, _BISECT + 1)[1:]  # the bisection round's points as fractions of the bracket
-
-
-@dataclass(frozen=True)
-class SamplingParams:
-    """Sample counts and descent settings of the sampling reference.
-
-    Defaults follow the reference implementation: 100 samples per edge of the
-    feasible set and ``n_sam = 1000`` interior points.
-    """
-
-    n_sam: int = 1000  # interior samples (the thesis' n_sam)
-    n_edge: int | None = None  # boundary samples per edge or arc; None: n_sam // 10
-    n_rays: int = 64  # boundary points by ray bisection (0: none)
-    n_adversary: int = 72  # adversary grid: circle points (2D) or sphere points (3D)
-    n_report: int = 720  # adversary grid (Newton-polished) for the reported cost
-    max_iter: int = 50  # projected-gradient iterations
-    armijo_c: float = 1e-4  # sufficient-decrease constant
-    armijo_beta: float = 0.5  # backtracking factor
-    step_tol: float = 1e-9  # m/s^2 (control units): stop when an accepted step is shorter
-    feas_tol: float = 1e-9  # a control is feasible when every g <= feas_tol
-    closed_form_inner: bool = False  # inner optimum by the problem's closed form (where it has one), not the grid
-    bisect_rounds: int = 3  # rounds of the bisection to a constraint crossing (resolution 1/24^rounds)
-
-    def __post_init__(self) -> None:
-        count("n_sam", self.n_sam, 1)
-        if self.n_edge is not None:
-            count("n_edge", self.n_edge, 2)
-        count("n_rays", self.n_rays, 0)
-        count("n_adversary", self.n_adversary, 4)
-        count("n_report", self.n_report, 8)
-        count("max_iter", self.max_iter, 0)
-        count("bisect_rounds", self.bisect_rounds, 1)
-        for name in ("armijo_c", "armijo_beta"):
-            value = getattr(self, name)
-            if in_range(name, value, 0.0, 1.0, open_lo=True) == 1.0:
-                raise ValueError(f"{name}: must be in (0, 1), got {value!r}")
-        positive("step_tol", self.step_tol)
-        positive("feas_tol", self.feas_tol)
-        if not isinstance(self.closed_form_inner, bool):
-            raise ValueError(f"closed_form_inner: must be True or False, got {self.closed_form_inner!r}")
-
-    @property
-    def edge(self) -> int:
-        """Boundary samples per edge or arc."""
-        return self.n_edge if self.n_edge is not None else max(2, self.n_sam // 10)
 
 
 def kronecker(n: int, d: int) -> np.ndarray:
@@ -338,7 +291,8 @@ rounds), for about a tenth less time.
 
 
 class SamplingTracker:
-    """The min-max tracker solved by the sampling reference; ``solve`` as :class:`chase.ocp.minmax.tracker.MinMaxTracker`.
+    """The min-max tracker solved by the sampling reference; ``solve`` as
+    :class:`chase.ocp.minmax.tracker.MinMaxTracker`.
 
     ``sampling`` defaults to :data:`TRACKER_SAMPLING`.
     """
@@ -350,7 +304,8 @@ class SamplingTracker:
 
     def solve(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
               bounds: Mapping[str, Any] | None = None) -> Solution:
-        """As :meth:`chase.ocp.minmax.tracker.MinMaxTracker.solve`; ``cost`` the exact worst case at the sampled ``u``."""
+        """As :meth:`chase.ocp.minmax.tracker.MinMaxTracker.solve`; ``cost`` the exact worst case at the sampled
+        ``u``."""
         st = self.stage.state(uav_pos, uav_vel, target_pos, target_vel, bounds)
         raw = self.solver.solve(st.p)
         return self.stage.solution(st, raw.u, raw.extra["w"], violation=raw.extra["violation"],
@@ -360,7 +315,8 @@ class SamplingTracker:
 
 
 class SamplingEvader:
-    """The evader solved by the sampling reference; same ``solve`` as :class:`chase.ocp.minmax.evader.EvaderMaximiser`."""
+    """The evader solved by the sampling reference; same ``solve`` as
+    :class:`chase.ocp.minmax.evader.EvaderMaximiser`."""
 
     def __init__(self, params: EvaderParams | None = None, sampling: SamplingParams | None = None) -> None:
         self.stage = EvaderStage(params)
@@ -392,5 +348,3 @@ def build_evader(params: EvaderParams | None = None, solver: str = "opti",
     if solver not in SOLVERS:
         raise ValueError(f"solver: must be one of {', '.join(SOLVERS)}, got {solver!r}")
     return EvaderMaximiser(params) if solver == "opti" else SamplingEvader(params, sampling)
-
-

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from chase.models import _validate as val
-from chase.models.fixed_wing import FixedWingParams
+from chase.models.params import FixedWingParams
 
 # Keeps option 2's division by the speed defined at rest; far below any flight speed.
 _EPS = 1e-9

@@ -43,14 +43,13 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
 from chase.models import _validate as val
-from chase.ocp.nlp.backend import Backend, as_backend
+from chase.ocp.altitude.params import MultiTargetAltitudeParams
 from chase.ocp.nlp.compiled import CompiledOpti, Raw
 from chase.ocp.nlp.solution import Solution
 
@@ -59,71 +58,6 @@ log = logging.getLogger(__name__)
 # IPOPT's tolerances are absolute; J_h is of order 1e-4..1 with a curvature of
 # order 1e-6 per (m/s^2)^2, so the objective is scaled up for the solver.
 _OBJ_SCALE = 1e4
-
-
-@dataclass(frozen=True)
-class MultiTargetAltitudeParams:
-    """Settings of one UAV's multi-target altitude problem (thesis 6.6.2).
-
-    Attributes
-    ----------
-    n_targets : int
-        Target slots (``>= 1``); fewer targets are passed with a mask.
-    f_c : float
-        This UAV's focal length, m (6.6.2: 0.05, 0.06, 0.07).
-    rho_lim : float
-        Worst admissible off-vertical angle, rad (70 deg).
-    pr_ratio : float
-        ``p_rmax / p_rlim`` (30), used when ``p_rlim`` is ``None``.
-    p_rlim : float or None
-        A fixed calibration constant instead of ``p_rmax / pr_ratio``.
-    lookahead : float
-        ``T``, s.
-    uz : tuple of float
-        Vertical acceleration box, m/s^2, containing 0.
-    w_band : float
-        Exact penalty on the band slack, per m and per m^2 (far above the
-        band's multiplier, ``|dJ_h/dh|``, of order 1e-3..1 per m).
-    band_checks : int
-        Points along the look-ahead at which the band holds (1: at ``T`` only, as printed).
-    dz_floor : float
-        Smoothing of ``dz`` in ``tan^2 = l^2 / (dz^2 + dz_floor^2)``, m.
-    backend : Backend or str
-        NLP backend (IPOPT by default).
-    """
-
-    n_targets: int = 7
-    f_c: float = 0.05  # m
-    rho_lim: float = math.radians(70.0)  # rad
-    pr_ratio: float = 30.0
-    p_rlim: float | None = None
-    lookahead: float = 2.0  # s
-    uz: tuple[float, float] = (-2.0, 2.0)  # m/s^2
-    w_band: float = 100.0  # 1/m, 1/m^2 (J_h is dimensionless)
-    band_checks: int = 1
-    dz_floor: float = 0.01  # m
-    backend: Backend | str = field(default_factory=lambda: Backend(tol=1e-10))
-
-    def __post_init__(self) -> None:
-        if isinstance(self.n_targets, bool) or not isinstance(self.n_targets, (int, np.integer)) \
-                or self.n_targets < 1:
-            raise ValueError(f"n_targets: must be an integer >= 1, got {self.n_targets!r}")
-        val.positive("f_c", self.f_c)
-        rho = val.in_range("rho_lim", self.rho_lim, 0.0, math.pi / 2, open_lo=True)
-        if rho >= math.pi / 2:
-            raise ValueError(f"rho_lim: must be in (0, pi/2), got {self.rho_lim!r}")
-        if val.finite("pr_ratio", self.pr_ratio) <= 1.0:
-            raise ValueError(f"pr_ratio: must be > 1, got {self.pr_ratio!r}")
-        if self.p_rlim is not None:
-            val.positive("p_rlim", self.p_rlim)
-        val.positive("lookahead", self.lookahead)
-        object.__setattr__(self, "uz", val.interval("uz", self.uz, contains_zero=True))
-        val.positive("w_band", self.w_band)
-        if isinstance(self.band_checks, bool) or not isinstance(self.band_checks, (int, np.integer)) \
-                or self.band_checks < 1:
-            raise ValueError(f"band_checks: must be an integer >= 1, got {self.band_checks!r}")
-        val.positive("dz_floor", self.dz_floor)
-        object.__setattr__(self, "backend", as_backend(self.backend))
 
 
 class MultiTargetAltitude:

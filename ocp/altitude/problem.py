@@ -44,7 +44,6 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -52,7 +51,7 @@ import numpy as np
 
 from chase.models import _validate as val
 from chase.models.discretise import zoh, zoh_matrices
-from chase.ocp.nlp.backend import Backend, as_backend
+from chase.ocp.altitude.params import AltitudeParams
 from chase.ocp.nlp.compiled import CompiledOpti, Raw
 from chase.ocp.nlp.layout import Layout
 from chase.ocp.nlp.solution import Solution
@@ -60,82 +59,11 @@ from chase.ocp.nlp.stage_problem import StageProblem
 
 log = logging.getLogger(__name__)
 
-MIDDLE_TERMS = ("fpa", "printed")
 # The parameter vector of the altitude StageProblem, in the order of AltitudeOCP.solve.
 ALTITUDE_LAYOUT = Layout([("z_a", 1), ("v_z", 1), ("z_d", 1), ("h", 1), ("v_xy", 1), ("d", 1)])
 # Floor of the UAV-target distance in the middle term, m: keeps 1/d^2 finite
 # when the UAV passes over the target at its own altitude (a collision anyway).
 D_FLOOR = 1.0
-
-
-@dataclass(frozen=True)
-class AltitudeParams:
-    """Horizon, limits and weights of the altitude problem.
-
-    Defaults: the vertical box and FPA limit of chapter 4 (4.4); the thesis
-    prints no values for ``lambda_a, lambda_v``, ours make the FPA term matter
-    within a few hundred metres of the target and weigh 1 m/s of climb like
-    1 m of altitude error.
-
-    Attributes
-    ----------
-    N : int
-        Horizon length in stages (>= 1).
-    dt : float
-        Stage length, s (> 0).
-    uz : tuple of float
-        Vertical acceleration box ``(lo, hi)``, m/s^2, containing 0.
-    sigma_max : float
-        FPA limit, rad, in ``(0, pi/2)``.
-    lambda_a : float
-        Weight of the middle term, m^2 (>= 0).
-    lambda_v : float
-        Weight of ``v_z^2``, s^2 (>= 0).
-    w_band : float
-        Penalty on the band slack, per m and per m^2 (> 0).
-    middle_term : str
-        ``"fpa"`` (default) or ``"printed"``, see the module docstring.
-    backend : Backend or str
-        ``"ipopt"`` or ``"sqpmethod"`` with ``qrqp`` or ``osqp``; see
-        :mod:`chase.ocp.nlp.backend`. The default is IPOPT with ``tol = 1e-10``: without a
-        control penalty (6.16) is nearly flat along the timing of the braking
-        manoeuvre, and at ``1e-8`` IPOPT stops up to ``1e-3`` m/s^2 away from
-        the optimum there. The slacks are declared after the stages, which the
-        structure-exploiting fatrop and hpipm cannot take (30-odd variables do
-        not need them).
-    """
-
-    N: int = 10
-    dt: float = 1.0  # s
-    uz: tuple[float, float] = (-2.0, 3.0)  # m/s^2
-    sigma_max: float = 0.06  # rad
-    lambda_a: float = 1e4  # m^2
-    lambda_v: float = 1.0  # s^2
-    w_band: float = 1e3  # 1/m, 1/m^2 (cost units m^2)
-    middle_term: str = "fpa"
-    backend: Backend | str = Backend(tol=1e-10)
-
-    def __post_init__(self) -> None:
-        if isinstance(self.N, bool) or not isinstance(self.N, (int, np.integer)) or self.N < 1:
-            raise ValueError(f"N: must be an integer >= 1, got {self.N!r}")
-        object.__setattr__(self, "N", int(self.N))
-        object.__setattr__(self, "dt", val.positive("dt", self.dt))
-        object.__setattr__(self, "uz", val.interval("uz", self.uz, contains_zero=True))
-        sigma = val.in_range("sigma_max", self.sigma_max, 0.0, math.pi / 2, open_lo=True)
-        if sigma >= math.pi / 2:
-            raise ValueError(f"sigma_max: must be in (0, pi/2), got {self.sigma_max!r}")
-        object.__setattr__(self, "sigma_max", sigma)
-        for name in ("lambda_a", "lambda_v"):
-            object.__setattr__(self, name, val.nonnegative(name, getattr(self, name)))
-        object.__setattr__(self, "w_band", val.positive("w_band", self.w_band))
-        if self.middle_term not in MIDDLE_TERMS:
-            raise ValueError(f"middle_term: must be one of {', '.join(MIDDLE_TERMS)}, got {self.middle_term!r}")
-        backend = as_backend(self.backend)
-        if backend.name == "fatrop" or (backend.name == "sqpmethod" and backend.qpsol == "hpipm"):
-            chosen = backend.name if backend.name == "fatrop" else "sqpmethod:hpipm"
-            raise ValueError("backend: must be ipopt or sqpmethod with qrqp or osqp (the band slacks "
-                             f"break the stage structure fatrop and hpipm need), got {chosen}")
-        object.__setattr__(self, "backend", backend)
 
 
 def _stage_cost(z: Any, v: Any, z_d: Any, d: Any, params: AltitudeParams) -> Any:

@@ -36,14 +36,8 @@ from numpy.typing import ArrayLike
 
 from chase.models._validate import positive, vector
 from chase.models.discretise import zoh, zoh_matrices
-from chase.ocp.horizon.tracking import (
-    TrackingProblem,
-    TrackingWeights,
-    solve_limits,
-    target_trajectory,
-    tracking_cost,
-    weights_array,
-)
+from chase.ocp.horizon.cost import tracking_cost
+from chase.ocp.horizon.tracking import TrackingProblem, TrackingWeights, solve_limits, target_trajectory, weights_array
 from chase.ocp.nlp.backend import Backend, as_backend
 from chase.ocp.nlp.codegen import PLUGINS_WITH_LIBRARIES
 from chase.ocp.nlp.compiled import CompiledOpti, Raw

@@ -16,7 +16,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -110,22 +109,6 @@ def constant_velocity(target_pos: ArrayLike, target_vel: ArrayLike, N: int, dt: 
     """Predicted target positions ``r_k = p + k dt v``, ``k = 0..N``, shape ``(N + 1, 3)`` (m)."""
     p, v = vector("target_pos", target_pos, 3), vector("target_vel", target_vel, 3)
     return p + np.outer(np.arange(N + 1) * positive("dt", dt), v)
-
-
-def tracking_cost(N: int, dt: float) -> ca.Function:
-    """Cost of eq. (7.10) as ``Function("tracking_cost", [P, U, R, w], [J])``.
-
-    Inputs are ``P`` (3 x N+1 UAV positions, m), ``U`` (3 x N controls, m/s^2),
-    ``R`` (3 x N+1 predicted target positions, m) and ``w = [w_pos, w_u, w_final]``.
-    Built once per horizon and used symbolically (inside Opti, in the
-    single-shooting gradient) and numerically alike.
-    """
-    P, U, R = ca.SX.sym("P", 3, N + 1), ca.SX.sym("U", 3, N), ca.SX.sym("R", 3, N + 1)
-    w = ca.SX.sym("w", 3)
-    e = P - R
-    stage = w[0] * ca.sumsqr(e[:, :N]) + w[1] * ca.sumsqr(U)
-    J = stage * positive("dt", dt) + w[2] * ca.sumsqr(e[:, N])
-    return ca.Function("tracking_cost", [P, U, R, w], [J], ["P", "U", "R", "w"], ["J"])
 
 
 def target_trajectory(target: ArrayLike | tuple[ArrayLike, ArrayLike], N: int, dt: float) -> np.ndarray:

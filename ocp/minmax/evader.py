@@ -23,12 +23,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from chase.models import _validate as val
-from chase.models.ground_target import GroundTargetParams
+from chase.models._validate import count
+from chase.models.params import GroundTargetParams
 from chase.ocp.minmax import two_step as ts
 from chase.ocp.minmax.evader_problem import LAYOUT, TARGET_MODELS, evader_problem
 from chase.ocp.nlp.adversary import AdversarySearch
 from chase.ocp.nlp.backend import Backend, as_backend
-from chase.ocp.nlp.minmax_nlp import MinMaxNLP, count, validate_settings
+from chase.ocp.nlp.minmax_nlp import MinMaxNLP, validate_settings
 from chase.ocp.nlp.solution import Solution
 from chase.ocp.nlp.stage_problem import StageProblem
 

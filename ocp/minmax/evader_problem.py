@@ -21,7 +21,8 @@ import casadi as ca
 import numpy as np
 
 from chase.models import kinematics as kin
-from chase.models.ground_target import GroundTarget, GroundTargetParams
+from chase.models.ground_target import GroundTarget
+from chase.models.params import GroundTargetParams
 from chase.ocp.minmax import two_step as ts
 from chase.ocp.minmax.feasible_boundary import rectangle_annulus_boundary
 from chase.ocp.nlp.layout import Layout

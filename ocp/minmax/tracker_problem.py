@@ -23,7 +23,8 @@ import casadi as ca
 import numpy as np
 
 from chase.models import kinematics as kin
-from chase.models.fixed_wing import FixedWing, FixedWingParams
+from chase.models.fixed_wing import FixedWing
+from chase.models.params import FixedWingParams
 from chase.ocp.minmax import two_step as ts
 from chase.ocp.minmax.feasible_boundary import rectangle_annulus_boundary
 from chase.ocp.nlp.layout import Layout

@@ -22,13 +22,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from chase.models import _validate as val
-from chase.models.fixed_wing import FixedWing, FixedWingParams
+from chase.models._validate import count
+from chase.models.fixed_wing import FixedWing
+from chase.models.params import FixedWingParams
 from chase.ocp.minmax import two_step as ts
 from chase.ocp.minmax.moving_frame import moving_frame
 from chase.ocp.minmax.tracker_problem import TARGET_MODELS, tracker_layout, tracker_problem, uav_constraint_rows
 from chase.ocp.nlp.adversary import AdversarySearch
 from chase.ocp.nlp.backend import Backend, as_backend
-from chase.ocp.nlp.minmax_nlp import count, validate_settings
+from chase.ocp.nlp.minmax_nlp import validate_settings
 from chase.ocp.nlp.solution import Solution
 from chase.ocp.nlp.stage_problem import StageProblem
 

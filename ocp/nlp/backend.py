@@ -32,8 +32,6 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
-import casadi as ca
-
 from chase.models._validate import positive
 
 BACKENDS = ("ipopt", "fatrop", "sqpmethod", "osqp")
@@ -164,21 +162,3 @@ def solver_options(backend: Backend | str, equality: Sequence[bool] | None = Non
                 "print_status": False}
     opts.update(b.options)
     return b.name, opts
-
-
-def equality_rows(opti: ca.Opti) -> list[bool]:
-    """Which constraint rows of ``opti`` are equalities (same lower and upper bound expression)."""
-    lbg, ubg = opti.lbg, opti.ubg
-    return [bool(ca.is_equal(lbg[i], ubg[i], 2)) for i in range(opti.ng)]
-
-
-def configure(opti: ca.Opti, backend: Backend | str, *, warm_start: bool = False) -> None:
-    """Set ``opti.solver(...)`` for repeated solves with ``backend``.
-
-    Call it after all constraints are added: fatrop's equality hint is read
-    from the constraints present at this point.
-    """
-    b = as_backend(backend)
-    equality = equality_rows(opti) if b.name == "fatrop" else None
-    name, opts = solver_options(b, equality, warm_start=warm_start)
-    opti.solver(name, opts)

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from chase.ocp.nlp.backend import Backend, as_backend, equality_rows, solver_options
+from chase.ocp.nlp.backend import Backend, as_backend, solver_options
 from chase.ocp.nlp.codegen import compiled_library, library_nlpsol
 
 log = logging.getLogger(__name__)
@@ -217,3 +217,21 @@ class CompiledOpti:
         if not np.isfinite(cost):
             success = False
         return Raw(outputs, x, lam_g, cost, success, status, iterations, solve_time)
+
+
+def equality_rows(opti: ca.Opti) -> list[bool]:
+    """Which constraint rows of ``opti`` are equalities (same lower and upper bound expression)."""
+    lbg, ubg = opti.lbg, opti.ubg
+    return [bool(ca.is_equal(lbg[i], ubg[i], 2)) for i in range(opti.ng)]
+
+
+def configure(opti: ca.Opti, backend: Backend | str, *, warm_start: bool = False) -> None:
+    """Set ``opti.solver(...)`` for repeated solves with ``backend``.
+
+    Call it after all constraints are added: fatrop's equality hint is read
+    from the constraints present at this point.
+    """
+    b = as_backend(backend)
+    equality = equality_rows(opti) if b.name == "fatrop" else None
+    name, opts = solver_options(b, equality, warm_start=warm_start)
+    opti.solver(name, opts)

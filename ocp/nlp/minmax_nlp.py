@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from chase.models._validate import positive
+from chase.models._validate import count, positive
 from chase.ocp.nlp.adversary import AdversarySearch, directions
 from chase.ocp.nlp.backend import Backend
 from chase.ocp.nlp.batch_eval import BatchFunction, correctly_rounded
@@ -44,13 +44,6 @@ from chase.ocp.nlp.compiled import CompiledOpti
 from chase.ocp.nlp.stage_problem import StageProblem
 
 log = logging.getLogger(__name__)
-
-
-def count(name: str, value: object, lo: int) -> int:
-    """Require an integer ``>= lo`` (one-line ValueError naming the field)."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-        raise ValueError(f"{name}: must be an integer >= {lo}, got {value!r}")
-    return int(value)
 
 
 def validate_settings(n_grid: int, n_dense: int, exchange_tol: float, max_rounds: int, eps: float) -> None:

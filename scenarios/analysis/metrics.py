@@ -12,28 +12,11 @@ the Monte Carlo histograms of Figs. 5.3-5.5) is the trapezoidal
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from chase.models import _validate as val
+from chase.scenarios.config.scenario import MetricParams
 from chase.scenarios.sim.engine import ClosedLoopResult
-
-
-@dataclass(frozen=True)
-class MetricParams:
-    """Parameters of the metrics (table ``[metrics]``)."""
-
-    track_range: tuple[float, float] = (0.0, 100.0)  # m, distance band that counts as tracking
-    fov_half_angle: float = 1.2217  # rad, half-angle of the nadir camera cone (rho_lim = 70 deg, 6.4.2)
-
-    def __post_init__(self) -> None:
-        lo, hi = val.interval("track_range", self.track_range)
-        if lo < 0:
-            raise ValueError(f"track_range: must satisfy 0 <= lo, got [{lo:g}, {hi:g}]")
-        object.__setattr__(self, "track_range", (lo, hi))
-        val.in_range("fov_half_angle", self.fov_half_angle, 0.0, math.pi / 2, open_lo=True)
-
 
 UNITS = {
     "duration": "s", "dist_area": "m s", "dist": "m", "time": "s", "t_first": "s", "min_sep": "m",

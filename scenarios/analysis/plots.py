@@ -17,7 +17,8 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.axes3d import Axes3D
 
-from chase.scenarios.analysis.metrics import MetricParams, tracking_distance
+from chase.scenarios.analysis.metrics import tracking_distance
+from chase.scenarios.config.scenario import MetricParams
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 DPI = 150

@@ -39,7 +39,8 @@ from chase.scenarios.config import registry
 from chase.scenarios.config.build import build_loop
 from chase.scenarios.config.scenario import Scenario, resolve_path, scenario_from_table
 from chase.scenarios.pursuers.cooperative import CooperativePursuer
-from chase.scenarios.pursuers.minmax import BACKENDS, MinMaxPursuer, build_tracker
+from chase.scenarios.pursuers.minmax import MinMaxPursuer, build_tracker
+from chase.scenarios.pursuers.params import BACKENDS
 from chase.solvers.observation import Observation
 
 COMPARE_FILES = ("compare.json", "steps.csv")

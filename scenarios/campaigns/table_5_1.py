@@ -115,7 +115,8 @@ def table_markdown(table: dict[str, Any], runs: int) -> str:
         n = max(row[c]["n"] for c in columns)
         lines.append(f"| ours: {variant} | " + " | ".join(_cell(row[c]) for c in columns) + f" | {n} |")
     lines += ["", "Mean ± sample standard deviation over the runs. Energy: thesis (5.30)-(5.34) as read in "
-              "`chase.scenarios.analysis.ch5.indices`, per sample; score: (5.35) averaged per step; area: the integral of the "
+              "`chase.scenarios.analysis.ch5.indices`, per sample; score: (5.35) averaged per step; area: the "
+              "integral of the "
               "UAV-target distance (5.9). The thesis states no units.", "",
               "Paired differences (adaptive - original in the same conditions, same runs; a verdict needs more "
               f"than {_SIGNIFICANCE:g} standard errors):", ""]

@@ -1,4 +1,4 @@
-"""From a validated :class:`~chase.scenarios.config.scenario.Scenario` to a runnable :class:`~chase.scenarios.sim.engine.ClosedLoop`.
+"""From a validated scenario (:class:`~chase.scenarios.config.scenario.Scenario`) to a runnable closed loop.
 
 Randomness: the scenario seed spawns four independent streams (sensing,
 UAVs, targets, wind turbulence), the UAVs' and targets' each spawning one per

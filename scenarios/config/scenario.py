@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -24,19 +25,33 @@ from typing import Any
 import tomllib
 
 from chase.models import _validate as val
-from chase.models.wind import GustParams
-from chase.scenarios.analysis.metrics import MetricParams
+from chase.models.params import GustParams
 from chase.scenarios.config import registry
 from chase.scenarios.config.campaign import CampaignSpec
 from chase.scenarios.config.overrides import apply_overrides
 from chase.scenarios.config.schema import build, join, unparse
-from chase.scenarios.mission import MissionParams
+from chase.scenarios.mission.params import MissionParams
 from chase.scenarios.sim.events import Arena, EventParams
 from chase.scenarios.sim.sensing import SensingParams
 from chase.scenarios.team.spec import TeamSpec, check_team
 from chase.solvers.safety.layer import SafetyParams
 
 AGENT_LISTS = ("uav", "target")
+
+
+@dataclass(frozen=True)
+class MetricParams:
+    """Parameters of the metrics (table ``[metrics]``)."""
+
+    track_range: tuple[float, float] = (0.0, 100.0)  # m, distance band that counts as tracking
+    fov_half_angle: float = 1.2217  # rad, half-angle of the nadir camera cone (rho_lim = 70 deg, 6.4.2)
+
+    def __post_init__(self) -> None:
+        lo, hi = val.interval("track_range", self.track_range)
+        if lo < 0:
+            raise ValueError(f"track_range: must satisfy 0 <= lo, got [{lo:g}, {hi:g}]")
+        object.__setattr__(self, "track_range", (lo, hi))
+        val.in_range("fov_half_angle", self.fov_half_angle, 0.0, math.pi / 2, open_lo=True)
 
 
 @dataclass(frozen=True)
@@ -311,4 +326,3 @@ def scenario_table(scenario: Scenario) -> dict[str, Any]:
         if rows:
             out[kind] = rows
     return out
-

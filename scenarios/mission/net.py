@@ -18,7 +18,8 @@ import casadi as ca
 import numpy as np
 
 from chase.models import _validate as val
-from chase.models.projectile import ProjectileParams, launch, pn_guidance, projectile_step
+from chase.models.params import ProjectileParams
+from chase.models.projectile import launch, pn_guidance, projectile_step
 
 IN_FLIGHT, NET, MISS = "in_flight", "net", "miss"
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from chase.models import _validate as val
-from chase.models.projectile import ProjectileParams
+from chase.models.params import ProjectileParams
 
 RULES = ("dwell", "capture", "projectile")
 """Ways a tracked target is neutralised: (7.7), 7.6.1's 2 m capture, 7.6.3's net projectile."""

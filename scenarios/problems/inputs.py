@@ -32,9 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from chase.models.fixed_wing import FixedWingParams
-from chase.models.ground_target import GroundTargetParams
-from chase.ocp.altitude.problem import AltitudeParams
+from chase.models.params import FixedWingParams, GroundTargetParams
+from chase.ocp.altitude.params import AltitudeParams
 from chase.ocp.minmax.evader import EvaderParams
 from chase.ocp.minmax.tracker import TrackerParams
 

@@ -15,95 +15,17 @@ constraints.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
-from typing import Literal
 
 import numpy as np
 
 from chase.models import _validate as val
-from chase.models.fixed_wing import FixedWingParams
-from chase.ocp.altitude.laws import FPAParams, ImageSizeParams, altitude_law, vertical_command_to_uz
-from chase.ocp.altitude.problem import AltitudeOCP, AltitudeParams
+from chase.models.params import FixedWingParams
+from chase.ocp.altitude.laws import altitude_law, vertical_command_to_uz
+from chase.ocp.altitude.params import AltitudeParams
+from chase.ocp.altitude.problem import AltitudeOCP
+from chase.scenarios.pursuers.params import AltitudeSpec
 
-LAWS = ("none", "option1", "option2", "option3", "image_size", "ocp")
 # Which optional fields of AltitudeSpec each law takes (all others must stay unset).
-_LAW_KEYS: dict[str, tuple[str, ...]] = {
-    "none": (),
-    "option1": ("z_d", "h_d", "sigma_max", "z_scale_min"),
-    "option2": ("z_d", "h_d", "sigma_max", "tau"),
-    "option3": ("z_d", "h_d", "sigma_max"),
-    "image_size": ("h_d", "x_sw", "f_c", "kp", "kd"),
-    "ocp": ("z_d", "h_d", "sigma_max", "lambda_a", "lambda_v"),
-}
-_OCP_FIELDS = frozenset(f.name for f in fields(AltitudeParams))
-_OPTIONAL = ("z_d", "h_d", "sigma_max", "z_scale_min", "tau", "x_sw", "f_c", "kp", "kd", "lambda_a", "lambda_v")
-
-
-@dataclass(frozen=True)
-class AltitudeSpec:
-    """Which altitude law closes the vertical channel, and its parameters (thesis chapter 4).
-
-    Unset (``None``) parameters take the law's own defaults
-    (:mod:`chase.ocp.altitude.laws`, :class:`chase.ocp.altitude.problem.AltitudeParams`);
-    ``sigma_max`` defaults to the airframe's flight-path-angle limit when it
-    has one. A parameter the chosen law does not take is an error.
-    """
-
-    law: Literal["none", "option1", "option2", "option3", "image_size", "ocp"] = "none"  # "none": level flight
-    z_d: float | None = None  # m, absolute desired altitude (4.4.1: 300 m); None: z_g + h_d
-    h_d: float | None = None  # m, desired height above the target (4.4.2: 150 m)
-    band: float = 20.0  # m, half-width h of the band z_d +- h (Fig. 4.1): the ocp law's constraint and the metrics'
-    sigma_max: float | None = None  # rad, FPA limit of the law; None: the airframe's, else 0.06
-    z_scale_min: float | None = None  # m, option 1's guard of z_d = z_g
-    tau: float | None = None  # s, option 2's time constant
-    x_sw: float | None = None  # m, target size in the world (image_size, 4.4.2: 10 m)
-    f_c: float | None = None  # m, focal length (image_size, 4.4.2: 0.2 m)
-    kp: float | None = None  # 1/s, image-size proportional gain
-    kd: float | None = None  # -, image-size derivative gain
-    lambda_a: float | None = None  # m^2, ocp law's FPA-term weight (6.16)
-    lambda_v: float | None = None  # s^2, ocp law's vertical-speed weight (6.16)
-    tau_v: float | None = None  # s, time constant of the vertical-speed loop (>= dt_ctrl); None: dt_ctrl
-
-    def __post_init__(self) -> None:
-        if self.law not in LAWS:
-            raise ValueError(f"law: must be one of {', '.join(LAWS)}, got {self.law!r}")
-        allowed = _LAW_KEYS[self.law]
-        for name in _OPTIONAL:
-            if getattr(self, name) is not None and name not in allowed:
-                raise ValueError(f"{name}: not a parameter of law {self.law!r} (it takes: "
-                                 f"{', '.join(allowed) or 'none'})")
-        val.positive("band", self.band)
-        if self.tau_v is not None:
-            val.positive("tau_v", self.tau_v)
-        if self.z_d is not None and self.h_d is not None:
-            raise ValueError("z_d: give either z_d (absolute) or h_d (above the target), not both")
-        if self.law in ("option1", "option2", "option3", "ocp") and self.z_d is None and self.h_d is None:
-            raise ValueError(f"z_d: law {self.law!r} needs z_d or h_d")
-        if self.law != "none":
-            self.law_params(None)  # the law's own validation, at load time
-
-    def law_params(self, airframe_sigma: float | None) -> dict[str, float]:
-        """Keyword parameters of the law (:func:`chase.ocp.altitude.laws.altitude_law`, or
-        :class:`chase.ocp.altitude.problem.AltitudeParams` for ``"ocp"``), validated by it."""
-        out = {k: getattr(self, k) for k in _LAW_KEYS[self.law] if getattr(self, k) is not None}
-        if "sigma_max" in _LAW_KEYS[self.law] and "sigma_max" not in out and airframe_sigma is not None:
-            out["sigma_max"] = airframe_sigma
-        if self.law == "ocp":
-            out = {k: v for k, v in out.items() if k in _OCP_FIELDS}
-            AltitudeParams(**out)
-        elif self.law != "none":
-            altitude_law(self.law, **out)
-        return out
-
-    def desired_altitude(self, z_g: float | np.ndarray) -> float | np.ndarray:
-        """``z_d``, or ``z_g + h_d`` (with the law's default ``h_d`` when unset), m."""
-        z_g = np.asarray(z_g, dtype=float)
-        if self.z_d is not None:
-            out = np.full(z_g.shape, self.z_d)
-        else:
-            default = ImageSizeParams().h_d if self.law == "image_size" else FPAParams().h_d
-            out = z_g + (self.h_d if self.h_d is not None else default)
-        return float(out) if out.ndim == 0 else out
 
 
 class AltitudeChannel:

@@ -19,52 +19,14 @@ from __future__ import annotations
 import math
 import time
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from chase.models import _validate as val
 from chase.ocp.nlp.solution import Solution
+from chase.scenarios.pursuers.params import PursuitParams
 from chase.solvers.observation import Observation
-
-
-@dataclass(frozen=True)
-class PursuitParams:
-    """Gains shared by the baseline pursuers (table ``[uav.controller]``)."""
-
-    speed: float | None = None  # m/s, commanded planar speed; None: the model's v_max
-    tau_speed: float = 2.0  # s, time constant of the speed hold
-    altitude_offset: float | None = None  # m, hold this height above the target; None: intercept
-    tau_z: float = 5.0  # s, time constant of the vertical channel
-    fpa_max: float = 0.5  # rad, steepest flight-path angle the intercept's vertical channel commands
-    heading_gain: float = 0.5  # 1/s, pure pursuit's turn rate per radian of heading error
-
-    def __post_init__(self) -> None:
-        if self.speed is not None:
-            val.positive("speed", self.speed)
-        val.positive("tau_speed", self.tau_speed)
-        if self.altitude_offset is not None:
-            val.finite("altitude_offset", self.altitude_offset)
-        val.positive("tau_z", self.tau_z)
-        val.in_range("fpa_max", self.fpa_max, 0.0, math.pi / 2, open_lo=True)
-        val.positive("heading_gain", self.heading_gain)
-
-
-@dataclass(frozen=True)
-class PurePursuitParams(PursuitParams):
-    """Pure pursuit: turn the velocity toward the line of sight."""
-
-
-@dataclass(frozen=True)
-class ProportionalNavigationParams(PursuitParams):
-    """Pure proportional navigation: turn at N times the line-of-sight rate."""
-
-    gain: float = 4.0  # navigation constant N (3-5 is usual)
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        val.in_range("gain", self.gain, 0.0, 10.0, open_lo=True)
 
 
 def _unit(a: np.ndarray) -> np.ndarray:

@@ -50,121 +50,23 @@ solves the last update's problem again with the other backend, for
 """
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
-from chase.models import _validate as val
-from chase.models.fixed_wing import FixedWingParams
+from chase.models.params import FixedWingParams
 from chase.ocp.altitude.multi_target import MultiTargetAltitude
 from chase.ocp.cooperative.costs import spread_angle
-from chase.ocp.cooperative.problem import CooperativeParams
 from chase.ocp.nlp.solution import Solution
+from chase.scenarios.pursuers.params import CooperativePursuerParams
 from chase.scenarios.team.coordinator import TeamCoordinator, WatchOrbit
 from chase.scenarios.team.task_assignment import Assignment
 from chase.solvers.coop_sampling import build_cooperative
 from chase.solvers.observation import Observation
-from chase.solvers.sampling import SamplingParams
 
-# The pursuit tracker's UAV-target term and constraint are switched off by
-# shrinking them to this (m); CooperativeParams needs them positive.
-_NO_SEPARATION = 0.1
 # Lead of the pursuit aim, in prediction intervals (see the module docstring).
 _LEAD = 1.5
-
-
-@dataclass(frozen=True)
-class CooperativePursuerParams:
-    """Table ``[uav.controller]`` with ``type = "cooperative"`` (fields of :class:`chase.ocp.cooperative.problem.CooperativeParams`).
-
-    The airframe comes from the UAV, ``n_uav``, ``index`` and the focal
-    lengths from the scenario (``[team]``).
-    """
-
-    w1: float = 0.5  # weight of J_tr (6.3)
-    w2: float = 0.3  # weight of J_avd
-    w3: float = 0.2  # weight of J_alt
-    dt: float = 2.0  # s, prediction interval
-    v_gmax: float = 5.0  # m/s, target's assumed top speed
-    d_min_uav: float = 6.0  # m, hard UAV-UAV separation
-    d_min_target: float = 10.0  # m, hard UAV-target separation
-    d_warn_target: float = 20.0  # m, where the UAV-target term starts
-    k_a: float = 2.0  # avoidance gain of (6.10b)
-    a_ref: float = 5.0  # m/s^2, normalises J_uu
-    k_spread: float = 1.0  # weight of the angular spread inside J_avd
-    spread_phase: float = 0.0  # rad, rotation of the spread goals (6.14c)
-    z_offset: float = 200.0  # m, desired height above the aim (6.16)
-    h_band: float = 20.0  # m, altitude error at which J_alt's first term is 1
-    lambda_a: float = 1e4  # m^2, FPA term weight of (6.16)
-    lambda_v: float = 1.0  # s^2, vertical-speed weight of (6.16)
-    pursue_band: tuple[float, float] = (2.0, 6.0)  # m above a break-away target while intercepting it
-    pursue_glide: float = 0.0  # m/m, the band's rise per metre of horizontal distance to the target
-    pursue_w1: float = 0.6  # weights while intercepting (w2 = 1 - w1 - w3)
-    pursue_w3: float = 0.3
-    watch_radius: float | None = None  # m, the trackers' loiter about the centre in a pursuit; None: aim at the centre
-    watch_speed: float = 5.0  # m/s, speed of the orbit point along the circle
-    watch_lead: float = 0.5  # rad, the orbit point's lead on the circle beyond the tangent point
-    watch_band: tuple[float, float] | None = None  # m above the cluster while watching; None: [team.altitude]'s
-    backend: Literal["opti", "sampling"] = "opti"  # IPOPT, or the sampling reference on the same J_comb
-    n_sam: int = 1000  # sampling backend: interior samples (the thesis' n_sam)
-    n_edge: int | None = None  # sampling backend: samples per edge or arc; None: n_sam // 10
-
-    def __post_init__(self) -> None:
-        self.sampling()
-        airframe = FixedWingParams(dim=3)
-        self.tracker_params(1, 0, (0.05,), airframe)
-        self.pursuit_params(1, 0, (0.05,), airframe)
-        val.finite("spread_phase", self.spread_phase)
-        val.nonnegative("pursue_glide", self.pursue_glide)
-        lo, _ = val.interval("pursue_band", self.pursue_band)
-        if lo <= 0:
-            raise ValueError(f"pursue_band: must lie above the target (0 < lo < hi), got {list(self.pursue_band)}")
-        if self.watch_radius is not None:
-            val.positive("watch_radius", self.watch_radius)
-        val.positive("watch_speed", self.watch_speed)
-        val.in_range("watch_lead", self.watch_lead, 0.0, math.pi / 2)
-        if self.watch_band is not None:
-            lo, hi = val.interval("watch_band", self.watch_band)
-            if not 0 < lo < hi:
-                raise ValueError(f"watch_band: must lie above the cluster (0 < lo < hi), got {list(self.watch_band)}")
-
-    def check_watch_band(self, margin: float, field: str = "watch_band") -> None:
-        """Require ``watch_band`` wider than twice ``[team.altitude]``'s ``margin`` (m), the UAVs aiming inside it."""
-        if self.watch_band is not None and self.watch_band[1] - self.watch_band[0] <= 2 * margin:
-            raise ValueError(f"{field}: must be wider than twice [team.altitude]'s margin ({2 * margin:g}), "
-                             f"got {list(self.watch_band)}")
-
-    def sampling(self) -> SamplingParams:
-        """The sampling backend's settings (validated by :class:`chase.solvers.sampling.SamplingParams`)."""
-        return SamplingParams(n_sam=self.n_sam, n_edge=self.n_edge)
-
-    def tracker_params(self, n_uav: int, index: int, focal_lengths: tuple[float, ...],
-                       airframe: FixedWingParams) -> CooperativeParams:
-        """The cluster tracker's :class:`~chase.ocp.cooperative.problem.CooperativeParams`."""
-        # ``backend`` here picks opti or sampling; CooperativeParams' is the NLP backend (its default).
-        own = {f.name: getattr(self, f.name) for f in dataclasses.fields(CooperativeParams)
-               if f.name in {g.name for g in dataclasses.fields(self)} - {"backend"}}
-        try:
-            return CooperativeParams(n_uav=n_uav, index=index, focal_lengths=focal_lengths, uav=airframe, **own)
-        except ValueError as exc:
-            if str(exc).startswith("w1, w2, w3"):
-                raise ValueError(str(exc).replace("w1, w2, w3", "w1", 1)) from None
-            raise
-
-    def pursuit_params(self, n_uav: int, index: int, focal_lengths: tuple[float, ...],
-                       airframe: FixedWingParams) -> CooperativeParams:
-        """The break-away pursuit tracker's parameters: own weights and aim, no UAV-target separation."""
-        w2 = 1.0 - self.pursue_w1 - self.pursue_w3
-        if min(self.pursue_w1, self.pursue_w3, w2) < 0 or max(self.pursue_w1, self.pursue_w3) > 1:
-            raise ValueError(f"pursue_w1: pursue_w1 and pursue_w3 must be >= 0 with a sum <= 1, "
-                             f"got {self.pursue_w1!r} and {self.pursue_w3!r}")
-        base = self.tracker_params(n_uav, index, focal_lengths, airframe)
-        return dataclasses.replace(base, w1=self.pursue_w1, w2=w2, w3=self.pursue_w3,
-                                   z_offset=0.5 * (self.pursue_band[0] + self.pursue_band[1]), k_spread=0.0,
-                                   d_min_target=_NO_SEPARATION, d_warn_target=2 * _NO_SEPARATION)
 
 
 def orbit_aim(p: np.ndarray, centre: np.ndarray, centre_vel: np.ndarray, radius: float, speed: float, lead: float,
@@ -237,7 +139,8 @@ class CooperativePursuer:
         return self._trackers[key]
 
     def _watch(self, obs: Observation, assigned: Assignment | None) -> WatchOrbit | None:
-        """The team's :class:`~chase.scenarios.team.coordinator.WatchOrbit` if this UAV watches the cluster on it, else ``None``."""
+        """The team's :class:`~chase.scenarios.team.coordinator.WatchOrbit` if this UAV watches the cluster on it,
+        else ``None``."""
         if assigned is None or self.params.watch_radius is None:
             return None
         watch = self.team.watch(obs)

@@ -46,123 +46,26 @@ import dataclasses
 import math
 import time
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
-from chase.models import _validate as val
 from chase.ocp.horizon.adaptive_weights import adapt_weights
 from chase.ocp.horizon.nmpc import NMPCParams
-from chase.ocp.horizon.tracking import TrackingProblem, TrackingWeights
+from chase.ocp.horizon.tracking import TrackingWeights
 from chase.ocp.nlp.backend import as_backend
 from chase.ocp.nlp.solution import Solution
-from chase.solvers.gradient_oc import GradientOC, GradientOCParams
+from chase.scenarios.pursuers.params import (
+    GradientPursuerParams,
+    HorizonParams,
+    NMPCPursuerParams,
+    RandomShootingPursuerParams,
+)
+from chase.solvers.gradient_oc import GradientOC
 from chase.solvers.nmpc_osqp import make_nmpc
 from chase.solvers.observation import Observation
-from chase.solvers.random_shooting import RandomShooting, RandomShootingParams
-
-Box = tuple[float, float, float]
-
-
-@dataclass(frozen=True)
-class HorizonParams:
-    """Keys common to the three horizon pursuers (table ``[uav.controller]``).
-
-    A scenario that uses only these keys can switch ``type`` alone, which is
-    how ``chase compare`` pairs the controllers on identical runs.
-    """
-
-    N: int = 20  # stages of the horizon
-    dt: float = 0.2  # s, stage length
-    u_min: Box | None = None  # m/s^2, world-frame box; None: from the airframe
-    u_max: Box | None = None  # m/s^2
-    v_max: float | None = None  # m/s, speed limit on the plan; None: the airframe's v_max
-    w_pos: float = 1.0  # weight of |p_k - r_k|^2 dt, (7.10)
-    w_u: float = 0.1  # weight of |u_k|^2 dt
-    w_final: float = 10.0  # weight of |p_N - r_N|^2
-    adaptive: bool = False  # adapt the weights to the tracking error (7.8)
-    e_ref: float = 20.0  # m, error at which half the adaptation applies
-    adapt_gain: float = 1.0  # largest relative change of each weight
-
-    def __post_init__(self) -> None:
-        if (self.u_min is None) != (self.u_max is None):
-            raise ValueError("u_min: give both u_min and u_max, or neither (then both come from the airframe)")
-        # TrackingProblem holds the checks of N, dt, the box, v_max and the weights.
-        placeholder = {} if self.u_min is None else {"u_min": self.u_min, "u_max": self.u_max}
-        TrackingProblem(N=self.N, dt=self.dt, v_max=1.0 if self.v_max is None else self.v_max,
-                        w_pos=self.w_pos, w_u=self.w_u, w_final=self.w_final, **placeholder)
-        if not isinstance(self.adaptive, bool):
-            raise ValueError(f"adaptive: must be true or false, got {self.adaptive!r}")
-        val.positive("e_ref", self.e_ref)
-        val.nonnegative("adapt_gain", self.adapt_gain)
-
-    def problem(self, model: Any) -> dict[str, Any]:
-        """Keyword arguments of :class:`chase.ocp.horizon.tracking.TrackingProblem`, limits resolved from ``model``."""
-        u_min, u_max = self.u_min, self.u_max
-        if u_min is None:
-            p = model.params
-            a = min(-p.ux[0], p.ux[1], -p.uy[0], p.uy[1])
-            uz = p.uz if model.dim == 3 else (0.0, 0.0)
-            u_min, u_max = (-a, -a, uz[0]), (a, a, uz[1])
-        v_max = float(model.params.v_max) if self.v_max is None else self.v_max
-        return {"N": self.N, "dt": self.dt, "u_min": u_min, "u_max": u_max, "v_max": v_max,
-                "w_pos": self.w_pos, "w_u": self.w_u, "w_final": self.w_final}
-
-
-@dataclass(frozen=True)
-class NMPCPursuerParams(HorizonParams):
-    """The NMPC pursuer: backend, iteration and time caps, soft terminal constraint."""
-
-    backend: str = "ipopt"  # "ipopt", "fatrop", "sqpmethod", "sqpmethod:<qrqp|hpipm|osqp>" or "osqp"
-    max_iter: int = 200  # solver iterations per solve
-    max_cpu_time: float = 1.0  # s per solve (IPOPT only)
-    soft_terminal: bool = False  # add the L1 soft terminal constraint (7.8d relaxed)
-    terminal_penalty: float = 1e3  # penalty on its slack
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        try:
-            backend = as_backend(self.backend)
-        except ValueError:
-            raise ValueError("backend: must be ipopt, fatrop, sqpmethod, sqpmethod:<qrqp|hpipm|osqp> or osqp, "
-                             f"got {self.backend!r}") from None
-        dataclasses.replace(backend, max_iter=self.max_iter, max_cpu_time=self.max_cpu_time)
-        if not isinstance(self.soft_terminal, bool):
-            raise ValueError(f"soft_terminal: must be true or false, got {self.soft_terminal!r}")
-        val.positive("terminal_penalty", self.terminal_penalty)
-
-
-@dataclass(frozen=True)
-class GradientPursuerParams(HorizonParams):
-    """The gradient optimal-control pursuer (Algorithm 6)."""
-
-    mode: Literal["receding", "open_loop"] = "receding"
-    max_iter: int = 300  # descent iterations per plan
-    eps: float = 1e-9  # relative cost-change tolerance
-    pg_tol: float = 1e-6  # m/s^2, projected-gradient step tolerance
-    speed_penalty: float = 1e5  # weight of the speed-limit penalty
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        GradientOCParams(max_iter=self.max_iter, eps=self.eps, pg_tol=self.pg_tol, speed_penalty=self.speed_penalty)
-
-
-@dataclass(frozen=True)
-class RandomShootingPursuerParams(HorizonParams):
-    """The sampling pursuer (random shooting refined by cross-entropy); defaults sized for a closed loop."""
-
-    n_samples: int = 200  # candidates per iteration
-    n_elite: int = 20  # elite plans per iteration
-    n_iter: int = 15  # iterations per solve
-    std_init: float = 0.5  # initial spread of a cold start, fraction of the box half-width
-    std_warm: float = 0.2  # initial spread of a warm start, same units
-    speed_penalty: float = 1e5  # L1 speed-limit penalty per m/s
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        RandomShootingParams(n_samples=self.n_samples, n_elite=self.n_elite, n_iter=self.n_iter,
-                             std_init=self.std_init, std_warm=self.std_warm, speed_penalty=self.speed_penalty)
+from chase.solvers.params import GradientOCParams, RandomShootingParams
+from chase.solvers.random_shooting import RandomShooting
 
 
 class HorizonPursuer(ABC):

@@ -26,50 +26,20 @@ import dataclasses
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from chase.models import _validate as val
-from chase.models.fixed_wing import FixedWingParams
+from chase.models.params import FixedWingParams
 from chase.ocp.altitude.laws import vertical_command_to_uz
 from chase.ocp.minmax.tracker import MinMaxTracker, TrackerParams
 from chase.ocp.nlp.solution import Solution
-from chase.scenarios.pursuers.altitude_channel import AltitudeChannel, AltitudeSpec
+from chase.scenarios.pursuers.altitude_channel import AltitudeChannel
+from chase.scenarios.pursuers.params import TRACKER_BOUNDS, MinMaxPursuerParams
 from chase.solvers import sampling
 from chase.solvers.observation import Observation
-from chase.solvers.sampling import SamplingParams, SamplingTracker
-
-BACKENDS = ("opti", "sampling")
-TRACKER_BOUNDS = ("v_min", "v_max", "r_min")  # adaptive bounds the tracker takes per solve (thesis 5.6)
-
-
-@dataclass(frozen=True)
-class MinMaxPursuerParams:
-    """Table ``[uav.controller]`` with ``type = "minmax"``; the airframe limits come from the UAV's model.
-
-    ``v_gmax`` is what the tracker assumes of the target (its ``c = v_gmax dt``);
-    the tracker ignores the target's acceleration limits (thesis, below 3.13).
-    """
-
-    mode: Literal["2d", "moving_frame", "native3d"] = "2d"
-    backend: Literal["opti", "sampling"] = "opti"
-    dt: float = 2.0  # s, prediction interval of the two-step problem
-    v_gmax: float = 10.0  # m/s, target top speed assumed by the tracker
-    target_model: Literal["kim", "flee"] = "kim"
-    n_sam: int = 1000  # sampling backend: interior samples (the thesis' n_sam; the reference uses 1000)
-    n_edge: int | None = None  # sampling backend: samples per edge or arc; None: n_sam // 10 (the reference's 100)
-    altitude: AltitudeSpec = field(default_factory=AltitudeSpec)
-
-    def __post_init__(self) -> None:
-        val.positive("dt", self.dt)
-        val.positive("v_gmax", self.v_gmax)
-        self.sampling()
-
-    def sampling(self) -> SamplingParams:
-        """The sampling backend's settings (validated by :class:`chase.solvers.sampling.SamplingParams`)."""
-        return SamplingParams(n_sam=self.n_sam, n_edge=self.n_edge)
+from chase.solvers.sampling import SamplingTracker
 
 
 def tracker_airframe(airframe: FixedWingParams, mode: str) -> FixedWingParams:

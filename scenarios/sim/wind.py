@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from chase.models import _validate as val
-from chase.models.wind import GustParams, coloured_noise, gust_velocity
+from chase.models.params import GustParams
+from chase.models.wind import coloured_noise, gust_velocity
 from chase.scenarios.sim.agents import Agent
 from chase.scenarios.sim.extension import LoopExtension
 

@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from chase.models.fixed_wing import FixedWingParams
+from chase.models.params import FixedWingParams
 from chase.scenarios.sim.extension import LoopExtension
 from chase.scenarios.team.cluster import ClusterGeometry, cluster_geometry
 from chase.scenarios.team.spec import TeamSpec

@@ -30,13 +30,14 @@ from dataclasses import dataclass
 from typing import Any
 
 from chase.models import _validate as val
-from chase.models.fixed_wing import FixedWingParams
-from chase.ocp.altitude.multi_target import MultiTargetAltitudeParams
-from chase.scenarios.team.task_assignment import TaskAssignmentParams
-from chase.solvers.safety.filter import SafetyFilterParams
+from chase.models.params import FixedWingParams
+from chase.ocp.altitude.params import MultiTargetAltitudeParams
+from chase.solvers.params import SafetyFilterParams
 
 DEFAULT_FOCAL_LENGTH = 0.05  # m, the shortest lens of 6.6.2, for a team that gives none
 
+
+_SUM_TOL = 1e-9  # of the assignment weights' sum (6.33)
 
 @dataclass(frozen=True)
 class SafetyFilterSpec:
@@ -159,3 +160,32 @@ def check_team(scenario: Any) -> None:
     if team.assignment is not None and len(scenario.target) < 2:
         raise ValueError(f"team.assignment: a break-away needs a cluster of at least 2 targets, "
                          f"got {len(scenario.target)}")
+
+
+@dataclass(frozen=True)
+class TaskAssignmentParams:
+    """Risk, suitability and detection parameters; the thesis gives no values.
+
+    ``facility`` defaults to chapter 7's choice (SPEC 4), ``k`` makes the risk
+    fall to ``1/e`` at 100 m.
+    """
+
+    facility: tuple[float, float, float] = (40.0, 120.0, 0.0)  # m, the protected facility
+    k: float = 0.01  # 1/m, risk rate of (6.32)
+    w_pos: float = 0.5  # weight of proximity in (6.33)
+    w_vel: float = 0.2  # weight of speed in (6.33)
+    w_int: float = 0.3  # weight of heading alignment in (6.33)
+    d_ref: float = 200.0  # m, proximity scale of F_pos
+    v_ref: float = 20.0  # m/s, speed at which F_vel saturates
+    r_break: float = 40.0  # m, distance from the others' centroid that counts as having left
+    v_toward: float = 0.5  # m/s, speed toward the facility that counts as heading for it
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "facility", tuple(val.vector("facility", self.facility, 3).tolist()))
+        val.positive("k", self.k)
+        weights = [val.nonnegative(n, getattr(self, n)) for n in ("w_pos", "w_vel", "w_int")]
+        if abs(sum(weights) - 1.0) > _SUM_TOL:
+            raise ValueError(f"w_pos + w_vel + w_int: must equal 1, got {sum(weights):g}")
+        for name in ("d_ref", "v_ref", "r_break"):
+            val.positive(name, getattr(self, name))
+        val.nonnegative("v_toward", self.v_toward)

@@ -31,40 +31,11 @@ from numpy.typing import ArrayLike
 
 from chase.models import _validate as val
 from chase.scenarios.team.cluster import cluster_geometry
+from chase.scenarios.team.spec import TaskAssignmentParams
 
 # Weights must sum to one within this tolerance (as w1 + w2 + w3 = 1 of 6.4).
-_SUM_TOL = 1e-9
 # Speeds (m/s) and distances (m) below this give no direction.
 _EPS = 1e-9
-
-
-@dataclass(frozen=True)
-class TaskAssignmentParams:
-    """Risk, suitability and detection parameters; the thesis gives no values.
-
-    ``facility`` defaults to chapter 7's choice (SPEC 4), ``k`` makes the risk
-    fall to ``1/e`` at 100 m.
-    """
-
-    facility: tuple[float, float, float] = (40.0, 120.0, 0.0)  # m, the protected facility
-    k: float = 0.01  # 1/m, risk rate of (6.32)
-    w_pos: float = 0.5  # weight of proximity in (6.33)
-    w_vel: float = 0.2  # weight of speed in (6.33)
-    w_int: float = 0.3  # weight of heading alignment in (6.33)
-    d_ref: float = 200.0  # m, proximity scale of F_pos
-    v_ref: float = 20.0  # m/s, speed at which F_vel saturates
-    r_break: float = 40.0  # m, distance from the others' centroid that counts as having left
-    v_toward: float = 0.5  # m/s, speed toward the facility that counts as heading for it
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "facility", tuple(val.vector("facility", self.facility, 3).tolist()))
-        val.positive("k", self.k)
-        weights = [val.nonnegative(n, getattr(self, n)) for n in ("w_pos", "w_vel", "w_int")]
-        if abs(sum(weights) - 1.0) > _SUM_TOL:
-            raise ValueError(f"w_pos + w_vel + w_int: must equal 1, got {sum(weights):g}")
-        for name in ("d_ref", "v_ref", "r_break"):
-            val.positive(name, getattr(self, name))
-        val.nonnegative("v_toward", self.v_toward)
 
 
 @dataclass(frozen=True)

@@ -50,16 +50,16 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import osqp
 import scipy.sparse as sp
 from numpy.typing import ArrayLike
 
-from chase.models import _validate as val
 from chase.models import kinematics as kin
-from chase.models.fixed_wing import FixedWing, FixedWingParams
+from chase.models.fixed_wing import FixedWing
+from chase.solvers.params import SafetyFilterParams
 
 log = logging.getLogger(__name__)
 
@@ -69,36 +69,6 @@ _EPS = 1e-9
 # exact (its slope at s = 0 is rho) and makes the QP strongly convex, which cuts
 # OSQP's iterations several-fold against a purely linear slack cost.
 _SLACK_CURVATURE = 1.0
-
-
-@dataclass(frozen=True)
-class SafetyFilterParams:
-    """Safety distances, look-ahead and solver settings of the filter.
-
-    Defaults: thesis 6.6.1 (6 m between UAVs, 10 m to a target, 0.2 s step).
-    """
-
-    dt: float = 0.2  # s, control step the command is held for
-    steps: int = 1  # separations checked at dt, 2 dt, ..., steps dt
-    d_min_uav: float = 6.0  # m, UAV-UAV separation
-    d_min_target: float = 10.0  # m, UAV-target separation
-    penalty: float = 1e2  # m/s^2, exact penalty rho on a violated separation row (20 x the box)
-    uav: FixedWingParams = field(default_factory=FixedWingParams)  # box and normal limits
-    eps: float = 1e-6  # OSQP absolute and relative tolerance (the polished solution is exact)
-    max_iter: int = 20000  # OSQP iterations
-
-    def __post_init__(self) -> None:
-        val.positive("dt", self.dt)
-        if isinstance(self.steps, bool) or not isinstance(self.steps, (int, np.integer)) or self.steps < 1:
-            raise ValueError(f"steps: must be an integer >= 1, got {self.steps!r}")
-        val.positive("d_min_uav", self.d_min_uav)
-        val.positive("d_min_target", self.d_min_target)
-        val.positive("penalty", self.penalty)
-        if not isinstance(self.uav, FixedWingParams):
-            raise ValueError(f"uav: must be FixedWingParams, got {type(self.uav).__name__}")
-        val.positive("eps", self.eps)
-        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, (int, np.integer)) or self.max_iter < 1:
-            raise ValueError(f"max_iter: must be an integer >= 1, got {self.max_iter!r}")
 
 
 @dataclass(frozen=True)

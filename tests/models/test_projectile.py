@@ -5,9 +5,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from chase.models.params import ProjectileParams
 from chase.models.projectile import (
     EngagementResult,
-    ProjectileParams,
     engagement_geometry,
     launch,
     pn_guidance,

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from chase.models.min_snap import diamond, helix
-from chase.models.quadrotor import Quadrotor, QuadrotorParams, rotation_matrix
-from chase.models.quadrotor_control import CascadeGains, QuadrotorController, desired_attitude
+from chase.models.params import CascadeGains, QuadrotorParams
+from chase.models.quadrotor import Quadrotor, rotation_matrix
+from chase.models.quadrotor_control import QuadrotorController, desired_attitude
 
 IPOPT_QUIET = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from chase.models import AgileTarget, AgileTargetParams, GroundTarget, GroundTargetParams, Terrain, smooth_hills
+from chase.models.terrain import terrain_function
 
 IPOPT = ({"print_time": False}, {"print_level": 0, "sb": "yes"})
 
@@ -38,7 +39,7 @@ def test_terrain_following_height_and_slope():
     assert x[2] == pytest.approx(40.0 * math.exp(-0.5))
     # d/dx of the Gaussian at one width: -h x / w^2 exp(-1/2).
     assert x[5] == pytest.approx(5.0 * -40.0 * 100.0 / 100.0**2 * math.exp(-0.5))
-    assert Terrain().function()([3.0, 4.0])[0] == 0
+    assert terrain_function(Terrain())([3.0, 4.0])[0] == 0
 
 
 def test_agile_target_box_and_speed_band():

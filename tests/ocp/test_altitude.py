@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from chase.models.discretise import zoh_matrices
-from chase.models.fixed_wing import FixedWingParams
+from chase.models.params import FixedWingParams
 from chase.ocp.altitude.laws import (
     FPAParams,
     ImageSizeParams,
@@ -22,13 +22,8 @@ from chase.ocp.altitude.laws import (
     image_size,
     vertical_command_to_uz,
 )
-from chase.ocp.altitude.problem import (
-    ALTITUDE_LAYOUT,
-    AltitudeOCP,
-    AltitudeParams,
-    altitude_stage_problem,
-    solve_altitude,
-)
+from chase.ocp.altitude.params import AltitudeParams
+from chase.ocp.altitude.problem import ALTITUDE_LAYOUT, AltitudeOCP, altitude_stage_problem, solve_altitude
 
 SIGMA_MAX = 0.06
 # ch4-fpa-options: speed band 15-40 m/s, u_z in [-2, 3] m/s^2, sigma_max 0.06 rad.

@@ -7,9 +7,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from chase.ocp.nlp.backend import Backend, as_backend, configure, solver_options
+from chase.ocp.nlp.backend import Backend, as_backend, solver_options
 from chase.ocp.nlp.codegen import cache_dir, compiled_library, structure_key
-from chase.ocp.nlp.compiled import CompiledOpti
+from chase.ocp.nlp.compiled import CompiledOpti, configure
 
 
 def _rosenbrock_chain(n: int = 6):

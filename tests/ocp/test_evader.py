@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import tests.support.brute_force as bf
-from chase.models.ground_target import GroundTargetParams
+from chase.models.params import GroundTargetParams
 from chase.ocp.minmax.evader import EvaderMaximiser, EvaderParams, solve_evader
 
 N_KIM, N_FLEE = 200, 45  # flee: 45 states in the default suite (three starts each), all 200 in the slow run

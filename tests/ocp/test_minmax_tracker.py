@@ -8,7 +8,7 @@ import pytest
 from scipy.optimize import minimize
 
 import tests.support.brute_force as bf
-from chase.models.fixed_wing import FixedWingParams
+from chase.models.params import FixedWingParams
 from chase.ocp.minmax.tracker import MinMaxTracker, TrackerParams, solve_minmax
 from chase.ocp.nlp.backend import Backend
 
@@ -87,7 +87,7 @@ def test_native3d_closed_form_equals_dense_sphere_grid(rng):
         p_a1 = p_a + v_a * bf.DT
         p_a2 = p_a1 + (v_a + u * bf.DT) * bf.DT
 
-        def j(e: np.ndarray) -> np.ndarray:
+        def j(e: np.ndarray, p_g=p_g, p_a1=p_a1, p_a2=p_a2) -> np.ndarray:
             g1 = p_g + c * e
             return np.sum((g1 - p_a1) ** 2, axis=1) + np.sum((g1 - p_a2) ** 2, axis=1)
 

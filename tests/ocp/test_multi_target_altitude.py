@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from chase.ocp.altitude.multi_target import MultiTargetAltitude, MultiTargetAltitudeParams
+from chase.ocp.altitude.multi_target import MultiTargetAltitude
+from chase.ocp.altitude.params import MultiTargetAltitudeParams
 
 RHO_LIM = math.radians(70.0)
 

@@ -7,7 +7,8 @@ import pytest
 
 from chase.models.discretise import zoh_matrices
 from chase.ocp.horizon.nmpc import NMPC, NMPCParams
-from chase.solvers.gradient_oc import GradientOC, GradientOCParams
+from chase.solvers.gradient_oc import GradientOC
+from chase.solvers.params import GradientOCParams
 from tests.support.canonical_problem import X0, circle_target
 
 

@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from chase.models.discretise import zoh_matrices
+from chase.ocp.horizon.cost import tracking_cost
 from chase.ocp.horizon.nmpc import NMPC, NMPCParams
-from chase.ocp.horizon.tracking import tracking_cost
-from chase.solvers.random_shooting import RandomShooting, RandomShootingParams, lifted_zoh, solve_random_shooting
+from chase.solvers.params import RandomShootingParams
+from chase.solvers.random_shooting import RandomShooting, lifted_zoh, solve_random_shooting
 
 X0 = np.array([100.0, -50.0, 0.0, 0.0, 10.0, 0.0])
 

@@ -9,7 +9,8 @@ import pytest
 
 from chase.models import FixedWing, FixedWingParams
 from chase.ocp.nlp.solution import Solution
-from chase.scenarios.pursuers.baselines import PurePursuit, PurePursuitParams
+from chase.scenarios.pursuers.baselines import PurePursuit
+from chase.scenarios.pursuers.params import PurePursuitParams
 from chase.solvers.observation import Observation
 from chase.solvers.safety.layer import SafetyLayer, SafetyParams, closest_approach, safety_command
 

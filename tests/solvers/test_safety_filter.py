@@ -6,7 +6,8 @@ import pytest
 from scipy.optimize import minimize
 
 from chase.models import FixedWingParams
-from chase.solvers.safety.filter import SafetyFilter, SafetyFilterParams
+from chase.solvers.params import SafetyFilterParams
+from chase.solvers.safety.filter import SafetyFilter
 
 UAV = FixedWingParams(dim=3, v_min=5.0, v_max=20.0, ux=(-5.0, 5.0), uy=(-5.0, 5.0), uz=(-2.0, 2.0),
                       r_min=None, bank_max=None)

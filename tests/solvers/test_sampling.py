@@ -6,15 +6,14 @@ import numpy as np
 import pytest
 
 import tests.support.brute_force as bf
-from chase.models.fixed_wing import FixedWingParams
-from chase.models.ground_target import GroundTargetParams
+from chase.models.params import FixedWingParams, GroundTargetParams
 from chase.ocp.minmax.evader import EvaderMaximiser, EvaderParams
 from chase.ocp.minmax.tracker import MinMaxTracker, TrackerParams
 from chase.ocp.nlp.layout import Layout
 from chase.ocp.nlp.stage_problem import StageProblem
+from chase.solvers.params import SamplingParams
 from chase.solvers.sampling import (
     SamplingEvader,
-    SamplingParams,
     SamplingSolver,
     SamplingTracker,
     build_evader,

@@ -8,7 +8,8 @@ from typing import Literal
 import numpy as np
 
 from chase.scenarios.config import registry
-from chase.scenarios.pursuers.baselines import ProportionalNavigation, ProportionalNavigationParams
+from chase.scenarios.pursuers.baselines import ProportionalNavigation
+from chase.scenarios.pursuers.params import ProportionalNavigationParams
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,8 @@ from numpy.typing import ArrayLike
 
 from chase.models.constraint import Constraint
 from chase.models.fixed_wing import FixedWing
-from chase.models.ground_target import GroundTarget, GroundTargetParams
+from chase.models.ground_target import GroundTarget
+from chase.models.params import GroundTargetParams
 from chase.ocp.minmax.evader import EvaderParams
 from chase.ocp.minmax.tracker import TrackerParams
 from chase.ocp.nlp.solution import Solution

@@ -53,7 +53,8 @@ def plot_tracking(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
             dist_ax.axhline(spec.safety.d_safe, color=colour, lw=1.0, ls="-.", label=f"d_safe {spec.safety.d_safe:g} m")
     if "wind" in result.extensions:
         wind_ax = dist_ax.twinx()
-        wind_ax.plot(t, np.linalg.norm(result.extensions["wind"].velocity, axis=1), color="0.35", lw=1.0, ls=":", label="wind speed")
+        wind = result.extensions["wind"].velocity
+        wind_ax.plot(t, np.linalg.norm(wind, axis=1), color="0.35", lw=1.0, ls=":", label="wind speed")
         wind_ax.set_ylabel("wind speed [m/s]")
         wind_ax.set_ylim(bottom=0)
         wind_ax.legend(loc="upper right", fontsize=8, frameon=False)

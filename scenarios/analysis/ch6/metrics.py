@@ -45,7 +45,8 @@ from typing import Any
 
 import numpy as np
 
-from chase.scenarios.analysis.metrics import MetricParams, tracking_distance
+from chase.scenarios.analysis.metrics import tracking_distance
+from chase.scenarios.config.scenario import MetricParams
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 # A filter change below this (m/s^2) is numerical noise, not an intervention.
@@ -149,7 +150,8 @@ def _breakaway(result: ClosedLoopResult, members: np.ndarray) -> dict[str, float
 
 
 def chapter6_metrics(scenario: Any, result: ClosedLoopResult) -> dict[str, float]:
-    """:func:`team_metrics` with the scenario's metric parameters (an entry of :mod:`chase.scenarios.analysis.extensions`)."""
+    """:func:`team_metrics` with the scenario's metric parameters (an entry of
+    :mod:`chase.scenarios.analysis.extensions`)."""
     return team_metrics(result, scenario.metrics)
 
 

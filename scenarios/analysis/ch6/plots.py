@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 from chase.scenarios.analysis.ch6.metrics import cluster_members
 from chase.scenarios.analysis.plots import AXES, TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure
 from chase.scenarios.sim.engine import ClosedLoopResult
-from chase.solvers.safety.filter import SafetyFilterParams
+from chase.solvers.params import SafetyFilterParams
 
 # Above this many targets they are drawn in one grey, unlabelled but the first.
 _MANY = 4
@@ -122,8 +122,9 @@ def plot_separations(result: ClosedLoopResult, path: Path, title: str, d_uav: fl
         rel = np.linalg.norm(result.uav_pos[:, :, None] - result.target_pos[:, None, :], axis=3)
         ba = _break_away(result)
         kept = np.broadcast_to(result.target_active[:, None, :], rel.shape).copy()
-        rows = np.flatnonzero(result.extensions["team"].pursued >= 0)
-        kept[rows, result.extensions["team"].pursuer[rows], result.extensions["team"].pursued[rows]] = False  # the interception pair
+        team = result.extensions["team"]
+        rows = np.flatnonzero(team.pursued >= 0)
+        kept[rows, team.pursuer[rows], team.pursued[rows]] = False  # the interception pair
         ax.plot(result.t, np.where(kept, rel, np.inf).min(axis=(1, 2)), color="C3", lw=1.4,
                 label="closest UAV-target pair" + (" (pursuit pair excluded)" if ba is not None else ""))
         ax.axhline(d_target, color="C3", ls=":", lw=1.0, label=f"UAV-target limit {d_target:g} m")

@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from chase.scenarios.analysis.metrics import MetricParams, compute_metrics, in_field_of_view, tracking_distance, unit
+from chase.scenarios.analysis.metrics import compute_metrics, in_field_of_view, tracking_distance, unit
 from chase.scenarios.analysis.output import json_ready
+from chase.scenarios.config.scenario import MetricParams
 from chase.scenarios.sim.engine import ClosedLoopResult
 from chase.scenarios.sim.events import Event
 from chase.solvers.receding_horizon import DriverStats

@@ -362,7 +362,7 @@ def test_randomised_starts_reach_the_engine_and_out_of_range_draws_fail(capsys, 
     base = scenario_from_table(read_scenario_file(demo_campaign_file)[0], quick=True)
     arena_lo = base.arena.lo[0]
     outside = 0
-    for (variant, index), r in by_key.items():
+    for (variant, _index), r in by_key.items():
         overrides = dict(json.loads(r[5]))
         assert overrides["uav.controller.gain"] == (3.0 if variant == "pn3" else 5.0)
         if overrides["uav.pos"][0] < arena_lo:

@@ -16,7 +16,8 @@ def _steps(folder) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
-@pytest.mark.parametrize("quick", [pytest.param(True, id="quick"), pytest.param(False, id="full", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("quick", [pytest.param(True, id="quick"),
+                                   pytest.param(False, id="full", marks=pytest.mark.slow)])
 def test_opti_against_sampling_on_the_evasive_scenario(tmp_path, capsys, quick):
     out = tmp_path / "cmp"
     args = ["compare", "ch3-evasive-3d", "--controllers", "opti,sampling", "--out", str(out)]
@@ -26,7 +27,8 @@ def test_opti_against_sampling_on_the_evasive_scenario(tmp_path, capsys, quick):
     doc = json.loads((out / "compare.json").read_text())
     assert doc["controllers"] == ["opti", "sampling"] and set(doc["metrics"]) == {"opti", "sampling"}
     for name in ("opti", "sampling"):
-        assert {"dist_mean", "uav0.horiz_dist_mean", "uav1.horiz_dist_mean", "solver_solves"} <= set(doc["metrics"][name])
+        keys = {"dist_mean", "uav0.horiz_dist_mean", "uav1.horiz_dist_mean", "solver_solves"}
+        assert keys <= set(doc["metrics"][name])
     rows = _steps(out)
     duration = 20.0 if quick else 300.0
     assert len(rows) == doc["steps"]["steps"] == 2 * int(duration / 0.5)  # two UAVs, every 0.5 s

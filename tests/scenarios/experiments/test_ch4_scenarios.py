@@ -10,11 +10,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from chase.models.fixed_wing import FixedWingParams
+from chase.models.params import FixedWingParams
 from chase.scenarios.analysis.extensions import extra_metrics
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.scenario import load_scenario
-from chase.scenarios.pursuers.altitude_channel import AltitudeChannel, AltitudeSpec
+from chase.scenarios.pursuers.altitude_channel import AltitudeChannel
+from chase.scenarios.pursuers.params import AltitudeSpec
 
 SIGMA_MAX = 0.06
 TOL = 1e-9

@@ -16,13 +16,14 @@ import numpy as np
 import pytest
 import tomllib
 
-from chase.models.wind import GustParams
+from chase.models.params import GustParams
 from chase.scenarios.analysis.ch5.indices import thesis_energy, thesis_score
 from chase.scenarios.analysis.extensions import extra_metrics, run_metrics
 from chase.scenarios.cli.main import main
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.scenario import load_scenario, resolve_path, scenario_from_table, scenario_table
-from chase.scenarios.sim.quadrotor_plant import QuadrotorAgent, QuadrotorTarget, QuadrotorTargetParams
+from chase.scenarios.sim.params import QuadrotorTargetParams
+from chase.scenarios.sim.quadrotor_plant import QuadrotorAgent, QuadrotorTarget
 from chase.scenarios.sim.wind import WindField
 
 CH5 = ("ch5-helix", "ch5-diamond", "ch5-climb", "ch5-zmanoeuvre", "ch5-evasive", "ch5-adaptive")

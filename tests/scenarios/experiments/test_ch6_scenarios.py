@@ -11,7 +11,8 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from chase.scenarios.cli.main import main
-from chase.scenarios.team.task_assignment import TaskAssignmentParams, suitability
+from chase.scenarios.team.spec import TaskAssignmentParams
+from chase.scenarios.team.task_assignment import suitability
 
 SENSOR = 0.036  # m, the square sensor the scenarios state
 

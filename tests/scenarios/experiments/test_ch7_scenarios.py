@@ -131,7 +131,7 @@ def test_projectile_nets_every_intruder_within_2m(projectile):
     launches = [e for e in r.extensions["mission"].events if e.kind == "launch"]
     assert all(e.distance <= p.launch_range for e in launches)
     assert launches[0].distance > 0.9 * p.launch_range  # the UAV flew in and launched at the range, not later
-    for start, j, closest, outcome in shots(r):
+    for _start, _j, closest, outcome in shots(r):
         assert outcome == "net" and closest < p.capture_radius + 1.0  # sampled at 0.05 s, ~1 m at 20 m/s
 
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from chase.models import AgileTarget, AgileTargetParams, FixedWing, FixedWingParams, zoh_matrices
-from chase.models.projectile import ProjectileParams, launch, simulate_engagement
+from chase.models.params import ProjectileParams
+from chase.models.projectile import launch, simulate_engagement
 from chase.scenarios.evaders.intruder import Intruder, IntruderParams
 from chase.scenarios.mission import (
     Mission,

@@ -16,7 +16,8 @@ from chase.scenarios.config import registry
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.scenario import scenario_from_table
 from chase.scenarios.mission import MissionParams
-from chase.scenarios.pursuers.baselines import ProportionalNavigation, ProportionalNavigationParams
+from chase.scenarios.pursuers.baselines import ProportionalNavigation
+from chase.scenarios.pursuers.params import ProportionalNavigationParams
 
 G = 9.81
 

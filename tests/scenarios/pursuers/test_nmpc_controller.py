@@ -8,21 +8,16 @@ import pytest
 
 from chase.models import FixedWing, FixedWingParams
 from chase.ocp.horizon.adaptive_weights import adapt_weights
+from chase.ocp.horizon.cost import tracking_cost
 from chase.ocp.horizon.nmpc import NMPC, NMPCParams
-from chase.ocp.horizon.tracking import TrackingWeights, constant_velocity, tracking_cost
+from chase.ocp.horizon.tracking import TrackingWeights, constant_velocity
 from chase.scenarios.analysis.extensions import run_metrics
 from chase.scenarios.cli.main import main
 from chase.scenarios.config import registry
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.scenario import load_scenario, scenario_from_table
-from chase.scenarios.pursuers.horizon import (
-    GradientPursuer,
-    GradientPursuerParams,
-    NMPCPursuer,
-    NMPCPursuerParams,
-    RandomShootingPursuer,
-    RandomShootingPursuerParams,
-)
+from chase.scenarios.pursuers.horizon import GradientPursuer, NMPCPursuer, RandomShootingPursuer
+from chase.scenarios.pursuers.params import GradientPursuerParams, NMPCPursuerParams, RandomShootingPursuerParams
 from chase.solvers.observation import Observation
 
 AIRFRAME = FixedWing(FixedWingParams(v_min=5.0, v_max=15.0, ux=(-5.0, 5.0), uy=(-2.0, 5.0), uz=(-2.0, 2.0),

@@ -90,4 +90,4 @@ def test_bad_sensing_parameters(field, value, message):
 
 def test_no_estimate_before_the_first_fix():
     with pytest.raises(RuntimeError, match="first measurement"):
-        ConstantVelocityKalman(2.0, 1.0, 20.0).velocity
+        _ = ConstantVelocityKalman(2.0, 1.0, 20.0).velocity

@@ -5,7 +5,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from chase.models.wind import GustParams, coloured_noise, gust_velocity
+from chase.models.params import GustParams
+from chase.models.wind import coloured_noise, gust_velocity
 
 GUST = GustParams(velocity=(4.0, -3.0, 1.0), t_start=10.0, duration=5.0, ramp_time=1.0)
 W0 = np.array(GUST.velocity)

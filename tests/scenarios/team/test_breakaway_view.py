@@ -1,4 +1,4 @@
-"""The cluster trackers' watch orbit during a break-away (thesis 6.5; chase.scenarios.pursuers.cooperative, chase.scenarios.team.coordinator).
+"""The cluster trackers' watch orbit during a break-away (thesis 6.5; the cooperative pursuer and the team layer).
 
 Geometry of the orbit aim, the team's common turning sense, and a short
 closed loop of ch6-breakaway in which the trackers loiter over the hovering
@@ -17,10 +17,10 @@ from chase.scenarios.analysis.ch6.metrics import cluster_members, in_camera_view
 from chase.scenarios.analysis.metrics import compute_metrics
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.scenario import data_dir, scenario_from_table
-from chase.scenarios.pursuers.cooperative import CooperativePursuerParams, orbit_aim
+from chase.scenarios.pursuers.cooperative import orbit_aim
+from chase.scenarios.pursuers.params import CooperativePursuerParams
 from chase.scenarios.team.coordinator import TeamCoordinator
-from chase.scenarios.team.spec import TeamSpec
-from chase.scenarios.team.task_assignment import TaskAssignmentParams
+from chase.scenarios.team.spec import TaskAssignmentParams, TeamSpec
 from chase.solvers.observation import Observation
 
 UAV = FixedWingParams(dim=3, v_min=5.0, v_max=20.0, ux=(-3.5, 3.5), uy=(-3.5, 3.5), uz=(-0.7, 0.7), r_min=10.0)

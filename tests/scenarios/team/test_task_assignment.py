@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
+from chase.scenarios.team.spec import TaskAssignmentParams
 from chase.scenarios.team.task_assignment import (
-    TaskAssignmentParams,
     assign_pursuit,
     breakaway_assignment,
     detect_breakaway,

@@ -18,11 +18,11 @@ from chase.scenarios.evaders.swarm import (
     SwarmMember,
     SwarmRoster,
 )
-from chase.scenarios.pursuers.cooperative import CooperativePursuerParams
+from chase.scenarios.pursuers.params import CooperativePursuerParams
 from chase.scenarios.team.cluster import cluster_geometry
 from chase.scenarios.team.coordinator import TeamCoordinator
-from chase.scenarios.team.spec import SafetyFilterSpec, TeamSpec
-from chase.scenarios.team.task_assignment import TaskAssignmentParams, suitability
+from chase.scenarios.team.spec import SafetyFilterSpec, TaskAssignmentParams, TeamSpec
+from chase.scenarios.team.task_assignment import suitability
 from chase.solvers.observation import Observation
 
 UAV = FixedWingParams(dim=3, v_min=5.0, v_max=20.0, ux=(-3.5, 3.5), uy=(-3.5, 3.5), uz=(-0.7, 0.7), r_min=10.0)
