@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -32,6 +33,9 @@ SOURCES = ("controller", "previous_plan", "reference", "safe_hold")
 """Where a command came from; the index is the code logged per step."""
 
 Reference = Callable[[Observation], Solution]
+
+STRICT_ENV = "CHASE_STRICT"
+"""Environment variable: ``"1"`` makes every driver strict (controller exceptions re-raise)."""
 
 
 class Controller(Protocol):
@@ -191,16 +195,23 @@ class RecedingHorizonDriver:
     cpu_time_cap : float, optional
         Per-solve CPU-time budget in s, passed to the controller; a solve that
         exceeds it counts as a failure (its plan is not used).
+    strict : bool, optional
+        Re-raise an exception of the controller or the reference instead of
+        counting it and falling back. An exception is a bug in the controller,
+        not a failed solve: strict mode makes it a failing test. ``None`` (the
+        default) reads the environment variable ``CHASE_STRICT`` (``"1"``: on),
+        which the test suite sets for itself and every process it starts.
     """
 
     def __init__(self, controller: Controller, hold: SafeHold, *, reference: Reference | None = None,
-                 cpu_time_cap: float | None = None) -> None:
+                 cpu_time_cap: float | None = None, strict: bool | None = None) -> None:
         if cpu_time_cap is not None and not (math.isfinite(cpu_time_cap) and cpu_time_cap > 0):
             raise ValueError(f"cpu_time_cap: must be > 0, got {cpu_time_cap!r}")
         self.controller = controller
         self.hold = hold
         self.reference = reference
         self.cpu_time_cap = cpu_time_cap
+        self.strict = os.environ.get(STRICT_ENV) == "1" if strict is None else bool(strict)
         self._counts = dict.fromkeys(DriverStats.__dataclass_fields__, 0)
         self._plan: tuple[float, Solution] | None = None
 
@@ -216,7 +227,9 @@ class RecedingHorizonDriver:
         try:
             sol = self.controller.solve(obs, self.cpu_time_cap)
             reason = _unusable(sol)
-        except Exception as exc:  # a controller bug must not end the run; it is counted
+        except Exception as exc:  # a controller bug must not end a user's run; it is counted
+            if self.strict:
+                raise
             first = self._counts["exceptions"] == 0
             log.log(logging.WARNING if first else logging.DEBUG, "controller raised at t = %.3f s: %s%s", obs.t,
                     exc, " (further exceptions are counted and logged at debug level)" if first else "")
@@ -244,6 +257,8 @@ class RecedingHorizonDriver:
                 if _unusable(ref) is None:
                     return "reference", ref.replace(status="fallback:reference")
             except Exception as exc:  # the reference is a fallback: its failure falls further
+                if self.strict:
+                    raise
                 log.debug("reference raised at t = %.3f s: %s", obs.t, exc)
         u = self.hold(obs)
         return "safe_hold", Solution(u=u, cost=math.nan, success=False, status="fallback:safe_hold",

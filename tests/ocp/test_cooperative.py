@@ -9,10 +9,17 @@ import pytest
 
 from chase.models import FixedWing, FixedWingParams
 from chase.ocp.cooperative import costs as cc
-from chase.ocp.cooperative.problem import CooperativeParams, CooperativeTracker
+from chase.ocp.cooperative.params import CooperativeParams
+from chase.ocp.cooperative.problem import (
+    CooperativeTracker,
+    cooperative_layout,
+    cooperative_parameters,
+    cooperative_problem,
+)
 from chase.ocp.minmax.tracker import MinMaxTracker, TrackerParams
+from chase.solvers.params import SamplingParams
 from chase.solvers.safety.corrections import TargetPIDGains, avoidance_acceleration, avoidance_correction, target_pid
-from chase.solvers.sampling import SamplingParams, SamplingSolver
+from chase.solvers.sampling import SamplingSolver
 
 UAV3 = FixedWingParams(dim=3, v_min=5.0, v_max=20.0, ux=(-5.0, 5.0), uy=(-5.0, 5.0), uz=(-2.0, 2.0), r_min=10.0)
 FAR = np.array([[5000.0, 0.0, 200.0], [0.0, 5000.0, 200.0]])
@@ -68,6 +75,37 @@ def test_target_spread_and_altitude_terms_are_normalised():
     assert _num(cc.altitude(180.0, 0.0, 200.0, 1e9, 20.0, 0.0, 0.0)) == pytest.approx(1.0)
     assert _num(cc.altitude(200.0, 2.0, 200.0, 300.0, 20.0, 1e4, 1.0)) == pytest.approx(4.0 / 400.0)
     assert _num(cc.altitude(190.0, 0.0, 200.0, 100.0, 20.0, 1e4, 0.0)) == pytest.approx(0.25 * (1 + 1e4 / (1e4 + 1)))
+
+
+def test_combined_cost_equals_a_hand_computation():
+    """J_comb = w1 J_tr + w2 (J_uu + J_ut + k_spread J_spread) + w3 J_alt (6.4, 6.7, 6.14), worked by hand.
+
+    Two UAVs; this one at (0, 0, 200) m flying (10, 0, 0) m/s, u = (0, 1, 0) m/s^2 over dt = 2 s; the
+    target still at (100, 0, 0) m, v_gmax = 5 m/s (c = 10 m); the teammate's broadcast (20, 52, 200) m,
+    (0, -5, 0) m/s; z_d = 180 m; spread phase 0; eps = 1e-9 (no smoothing to speak of).
+    """
+    params = CooperativeParams(n_uav=2, index=0, focal_lengths=(0.05, 0.05), dt=2.0, v_gmax=5.0, w1=0.5, w2=0.3,
+                               w3=0.2, k_a=2.0, a_ref=5.0, d_min_uav=6.0, d_min_target=10.0, d_warn_target=20.0,
+                               k_spread=1.0, h_band=20.0, lambda_a=1e4, lambda_v=1.0, eps=1e-9, uav=UAV3)
+    p = cooperative_parameters(params, cooperative_layout(2), [0.0, 0.0, 200.0], [10.0, 0.0, 0.0],
+                               [100.0, 0.0, 0.0], [0.0, 0.0, 0.0], [[20.0, 52.0, 200.0]], [[0.0, -5.0, 0.0]],
+                               z_d=180.0)
+    # Tracking (3.5-3.6, 3.13): p_a1 = (20, 0), r = (80, 0), s = (v + u dt) dt = (20, 4);
+    # worst = |r|^2 + |r - s|^2 + 2 c^2 + 2 c |2r - s| = 6400 + 3616 + 200 + 20 sqrt(19616); scale 2 (80 + 10)^2.
+    j_tr = (6400.0 + 3616.0 + 200.0 + 20.0 * math.sqrt(19616.0)) / 16200.0
+    # Exact ZOH: p_n = (20, 2, 200), v_n = (10, 2, 0). The teammate is 50 m away along -y and they close at
+    # -((10, 7, 0) . (0, -50, 0)) / 50 = 7 m/s: J_uu = k_a v_c^2 / (2 d a_ref) = 2 * 49 / 500.
+    j_uu = 2.0 * 49.0 / 500.0
+    # The target is sqrt(80^2 + 2^2 + 200^2) = sqrt(46404) m away, beyond d_warn: J_ut = 0.
+    d = math.sqrt(46404.0)
+    # Bearing goal 0 (e_d = (1, 0)); the UAV is at (-80, 2) from the target: (1 - (-80) / sqrt(6404)) / 2.
+    j_spread = 0.5 * (1.0 + 80.0 / math.sqrt(6404.0))
+    # Altitude (6.16): (z_d - z)^2 (1 + lambda_a / (d^2 + 1)) / h_band^2 with z_d - z = -20 m, v_z = 0.
+    j_alt = 400.0 * (1.0 + 1e4 / (46404.0 + 1.0)) / 400.0
+    expected = 0.5 * j_tr + 0.3 * (j_uu + 0.0 + 1.0 * j_spread) + 0.2 * j_alt
+    assert d > params.d_warn_target
+    J = float(cooperative_problem(params).closed_form(ca.DM([0.0, 1.0, 0.0]), p)[0])
+    assert J == pytest.approx(expected, rel=1e-9)
 
 
 # ---------------------------------------------------------------------- corrections

@@ -91,7 +91,7 @@ def test_an_exhausted_plan_falls_to_the_reference():
     lambda o: solution(u=(np.inf, 0.0, 0.0)),
     lambda o: 1 / 0,
 ])
-def test_a_failing_reference_falls_to_the_safe_hold(bad_reference):
+def test_a_failing_reference_falls_to_the_safe_hold(bad_reference, lenient):
     d = RecedingHorizonDriver(Scripted(["fail"]), HOLD, reference=bad_reference)
     out = d.step(obs(0.0))
     assert out.source == "safe_hold"
@@ -114,13 +114,43 @@ def test_safe_hold_keeps_speed_and_turns_level_away_from_the_target(target_y, ex
 
 @pytest.mark.parametrize("event, counter", [("raise", "exceptions"), ("nan", "nonfinite"), ("fail", "unsuccessful"),
                                             ("slow", "timeouts")])
-def test_every_failure_kind_is_counted_and_survived(event, counter):
+def test_every_failure_kind_is_counted_and_survived(event, counter, lenient):
     controller = Scripted([event])
     d = RecedingHorizonDriver(controller, HOLD, cpu_time_cap=0.02)
     out = d.step(obs(0.0))
     assert out.source == "safe_hold" and np.all(np.isfinite(out.u))
     assert getattr(d.stats, counter) == 1 and d.stats.failures == 1
     assert controller.limits == [0.02]  # the cap is handed to the controller
+
+
+def test_a_strict_driver_reraises_the_controllers_exception():
+    class Broken:
+        plan_dt = 0.5
+
+        def solve(self, obs, time_limit=None):
+            return obs.no_such_field  # a bug: AttributeError
+
+    with pytest.raises(AttributeError, match="no_such_field"):
+        RecedingHorizonDriver(Broken(), HOLD, strict=True).step(obs(0.0))
+
+
+def test_a_strict_driver_reraises_the_references_exception_too():
+    def reference(o):
+        raise TypeError("reference bug")
+
+    d = RecedingHorizonDriver(Scripted(["fail"]), HOLD, reference=reference, strict=True)
+    with pytest.raises(TypeError, match="reference bug"):
+        d.step(obs(0.0))
+
+
+def test_strictness_defaults_to_the_environment(monkeypatch):
+    monkeypatch.setenv("CHASE_STRICT", "1")
+    assert RecedingHorizonDriver(Scripted([]), HOLD).strict
+    monkeypatch.setenv("CHASE_STRICT", "0")
+    assert not RecedingHorizonDriver(Scripted([]), HOLD).strict
+    monkeypatch.delenv("CHASE_STRICT")
+    assert not RecedingHorizonDriver(Scripted([]), HOLD).strict  # users: counted and survived
+    assert RecedingHorizonDriver(Scripted([]), HOLD, strict=True).strict
 
 
 def test_a_timed_out_plan_is_not_reused():

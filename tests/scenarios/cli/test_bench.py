@@ -41,7 +41,10 @@ def test_quick_bench_writes_the_table(quick_bench, capsys):
         assert ROW_KEYS <= set(row), row["name"]
         if row["steps"]:
             assert 0.0 < row["median_ms"] <= row["p90_ms"] <= row["max_ms"]
-    assert rows["naive (Opti rebuilt)"]["ratio"] == pytest.approx(1.0)
+    naive = rows["naive (Opti rebuilt)"]["median_ms"]
+    for row in result["rows"]:
+        if row["group"] == "canonical NMPC":  # the speed-up column: the rebuilt problem's median over the row's
+            assert row["ratio"] == pytest.approx(naive / row["median_ms"], rel=1e-9), row["name"]
     assert rows["monte carlo 2 workers"]["rate"] > 0 and rows["monte carlo 2 workers"]["failures"] == 0
     assert {"ipopt_speedup", "fastest", "fastest_median_ms", "controls_within_1e-4", "costs_within_0.01%",
             "nmpc_failures", "mc_speedup"} <= set(result["checks"])
@@ -56,7 +59,7 @@ def test_quick_bench_writes_the_table(quick_bench, capsys):
 # u 1.5e-3 off, unscaled it stalls (dual infeasibility -1 % per iteration) and fails 43 times in 300. Not the
 # formulation: from IPOPT's state at step 15 it also fails on the QP with each speed limit replaced by its
 # tangent plane at the optimum (500 iterations, u 3e-2 off), which IPOPT solves.
-@pytest.mark.parametrize("backend", [pytest.param(b, marks=pytest.mark.xfail(strict=False, reason="fatrop accuracy"))
+@pytest.mark.parametrize("backend", [pytest.param(b, marks=pytest.mark.xfail(strict=True, reason="fatrop accuracy"))
                                      if b == "fatrop" else b for b in (*NMPC_BACKENDS, "ipopt (codegen)")])
 def test_quick_bench_backends_agree_with_ipopt(quick_bench, backend):
     rows = {r["name"]: r for r in quick_bench["rows"]}

@@ -162,7 +162,7 @@ def test_a_previous_run_is_replaced(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 
 
-def test_failing_controller_run_counts_failures_and_fallbacks(tmp_path, monkeypatch, caplog):
+def test_failing_controller_run_counts_failures_and_fallbacks(tmp_path, monkeypatch, caplog, lenient):
     register(monkeypatch)
     out = tmp_path / "flaky"
     argv = ["run", DEMO, "--quick", "--out", str(out), "--set",

@@ -12,16 +12,18 @@ import math
 import numpy as np
 import pytest
 
-from chase.models.fixed_wing import FixedWing, FixedWingParams
-from chase.models.ground_target import GroundTargetParams
+from chase.models.fixed_wing import FixedWing
+from chase.models.params import FixedWingParams, GroundTargetParams
 from chase.ocp.minmax.evader import EvaderMaximiser, EvaderParams
 from chase.ocp.minmax.tracker import MinMaxTracker, TrackerParams
 from chase.scenarios.analysis.ch3_4.metrics import horizontal_distance
 from chase.scenarios.analysis.extensions import extra_metrics
 from chase.scenarios.config.build import build_loop, run_scenario
 from chase.scenarios.config.scenario import load_scenario
-from chase.scenarios.evaders.smart import SmartEvader, SmartEvaderParams
-from chase.scenarios.pursuers.minmax import MinMaxPursuer, MinMaxPursuerParams
+from chase.scenarios.evaders.params import SmartEvaderParams
+from chase.scenarios.evaders.smart import SmartEvader
+from chase.scenarios.pursuers.minmax import MinMaxPursuer
+from chase.scenarios.pursuers.params import MinMaxPursuerParams
 from chase.solvers.observation import Observation
 
 TOL = 1e-9
@@ -63,6 +65,7 @@ def test_planar_pursuer_flies_the_trackers_answer_and_levels_with_no_law():
     air = FixedWingParams(v_min=10.0, v_max=20.0, ux=(-5.0, 6.0), uy=(-5.0, 5.0), uz=(-0.5, 0.5), r_min=100.0)
     pursuer = MinMaxPursuer(MinMaxPursuerParams(v_gmax=10.7), FixedWing(air), dt_ctrl=0.5)
     obs = _observation([4000.0, 1000.0, 500.0], [-14.0, -3.0, 0.2], [0.0, 0.0, 50.0], [10.0, 2.0, 0.0])
+    tracker = pursuer.tracker
     sol = pursuer.solve(obs)
     direct = MinMaxTracker(TrackerParams(v_gmax=10.7, uav=FixedWingParams(dim=2, v_min=10.0, v_max=20.0,
                                                                          ux=(-5.0, 6.0), uy=(-5.0, 5.0),
@@ -70,10 +73,9 @@ def test_planar_pursuer_flies_the_trackers_answer_and_levels_with_no_law():
     ref = direct.solve([4000.0, 1000.0], [-14.0, -3.0], [0.0, 0.0], [10.0, 2.0])
     assert sol.success and np.allclose(sol.u[:2], ref.u, atol=1e-6) and sol.cost == pytest.approx(ref.cost, rel=1e-9)
     assert sol.u[2] == pytest.approx(-0.2 / 0.5)  # deadbeat levelling of v_z = 0.2 m/s over dt_ctrl = 0.5 s
-    assert pursuer.plan_dt == 2.0 and pursuer.tracker is pursuer.tracker  # built once, prediction interval 2 s
-    tracker = pursuer.tracker
+    assert pursuer.plan_dt == 2.0  # the prediction interval, apart from dt_ctrl
     pursuer.solve(obs)
-    assert pursuer.tracker is tracker
+    assert pursuer.tracker is tracker  # built once, at construction, and kept across solves
 
 
 def test_pursuer_takes_adaptive_bounds():
@@ -125,7 +127,8 @@ def _bank_and_turn(result, i: int) -> tuple[float, float]:
     return float(np.max(np.abs(np.arctan(a_n / G)))), float(np.max(np.abs(a_n / s)))
 
 
-@pytest.mark.parametrize("quick", [pytest.param(True, id="quick"), pytest.param(False, id="full", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("quick", [pytest.param(True, id="quick"),
+                                   pytest.param(False, id="full", marks=pytest.mark.slow)])
 def test_constraints_bank_and_turn_rate_hold_only_with_the_limits(quick):
     scenario, result, m = _run("ch3-constraints", quick=quick)
     free, limited = scenario.uav[0].params, scenario.uav[1].params

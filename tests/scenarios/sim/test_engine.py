@@ -116,7 +116,7 @@ def test_pure_pursuit_with_altitude_offset_orbits_above_the_target():
     ("raise", 0.1, "pure_pursuit", "reference"),
     ("nan", 0.1, "none", "safe_hold"),
 ])
-def test_a_failing_controller_never_crashes_the_run(monkeypatch, mode, plan_dt, reference, fallback):
+def test_a_failing_controller_never_crashes_the_run(monkeypatch, lenient, mode, plan_dt, reference, fallback):
     register(monkeypatch)
     s = load_scenario(DEMO, [f"uav.controller={{type = 'flaky', fail_every = 4, mode = '{mode}', plan_dt = {plan_dt}}}",
                              f"uav.driver.reference={reference}"], quick=True)
@@ -130,6 +130,13 @@ def test_a_failing_controller_never_crashes_the_run(monkeypatch, mode, plan_dt, 
     np.testing.assert_allclose(r.t[fell], failed)
     assert set(r.source[fell, 0]) == {SOURCES.index(fallback)} and not r.success[fell, 0].any()
     assert np.all(np.isfinite(r.uav_pos))
+
+
+def test_under_the_suite_a_controllers_exception_fails_the_run(monkeypatch):
+    register(monkeypatch)
+    s = load_scenario(DEMO, ["uav.controller={type = 'flaky', fail_every = 4, mode = 'raise'}"], quick=True)
+    with pytest.raises(RuntimeError, match="scripted failure"):
+        build_loop(s).run()
 
 
 def test_a_controller_that_always_fails_is_held_safely(monkeypatch):
