@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
+from chase import __version__
 from chase.scenarios.analysis.extensions import run_metrics
 from chase.scenarios.analysis.metrics import unit
 from chase.scenarios.analysis.output import check_out, write_run
@@ -100,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``chase`` parser with its subcommands."""
     parser = _Parser(prog="chase", description="Fixed-wing UAVs tracking and intercepting evasive targets: "
                      "closed-loop runs of the thesis scenarios.")
+    parser.add_argument("-V", "--version", action="version", version=f"chase {__version__}")
     parser.add_argument("-v", "--verbose", action="count", default=0,
                         help="log more (-v: info, -vv: debug); warnings are always shown")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)

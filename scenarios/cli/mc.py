@@ -13,14 +13,11 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
-from chase.scenarios.analysis.metrics import unit
 from chase.scenarios.campaigns.executors import EXECUTORS, check_loopback
-from chase.scenarios.campaigns.reports import campaign_reports
-from chase.scenarios.campaigns.runner import CampaignError, run_campaign
+from chase.scenarios.campaigns.monte_carlo import plan_campaign, run_plan
+from chase.scenarios.campaigns.runner import CampaignError
 from chase.scenarios.campaigns.summary import format_number
-from chase.scenarios.campaigns.task import MAIN_METRICS, check_variants, read_scenario_file, run_engine
-from chase.scenarios.config.campaign import CampaignSpec
-from chase.scenarios.config.scenario import data_dir, resolve_path
+from chase.scenarios.campaigns.task import MAIN_METRICS
 
 
 def add_mc_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -31,7 +28,8 @@ def add_mc_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "its [campaign] table; write DIR/runs.sqlite (committed per run), runs.csv, summary.json, "
                     "timing.json and hist_<metric>.png.")
     p.add_argument("name", metavar="NAME", help="scenario name (see `chase list`) or a .toml file")
-    p.add_argument("--runs", metavar="N", type=int, help="runs per variant (default: the file's [campaign] runs, else 100)")
+    p.add_argument("--runs", metavar="N", type=int,
+                   help="runs per variant (default: the file's [campaign] runs, else 100)")
     p.add_argument("--workers", metavar="W", type=int, default=os.cpu_count() or 1,
                    help="worker processes (default: the CPU count)")
     p.add_argument("--executor", choices=EXECUTORS, default="local",
@@ -79,20 +77,13 @@ def cmd_mc(args: argparse.Namespace) -> int:
     """Run ``chase mc``; 0 when the campaign completed, 2 for a user mistake, 1 if a worker died."""
     try:
         _check_arguments(args)
-        path = resolve_path(args.name)
-        # A bundled scenario travels by name, a file by absolute path (workers may run elsewhere).
-        source = args.name if path.parent == data_dir() else str(path.resolve())
-        _, campaign = read_scenario_file(source)
-        spec = CampaignSpec.from_table(campaign)
-        seed = spec.seed if args.seed is None else args.seed
-        check_variants(source, spec, seed, args.quick)
+        plan = plan_campaign(args.name, seed=args.seed, quick=args.quick)
     except (ValueError, OSError) as exc:
         return _fail(exc)
-    out = args.out if args.out is not None else Path("out") / f"mc-{path.stem}"
+    out = args.out if args.out is not None else plan.default_out
     try:
-        summary = run_campaign(source, spec, run_engine, out, runs=args.runs, seed=seed, executor=args.executor,
-                               workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                               quick=args.quick, preferred_histograms=MAIN_METRICS, unit=unit)
+        summary, reports = run_plan(plan, out, runs=args.runs, workers=args.workers, executor=args.executor,
+                                    scheduler=args.scheduler, resume=args.resume)
     except (CampaignError, OSError) as exc:
         return _fail(exc)
     except BrokenProcessPool as exc:
@@ -104,6 +95,6 @@ def cmd_mc(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 130
     _print_summary(summary, out, MAIN_METRICS)
-    for path in campaign_reports(out, summary):
+    for path in reports:
         print(f"wrote {path}")
     return 0

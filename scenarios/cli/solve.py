@@ -12,7 +12,7 @@ from typing import Any
 
 from chase.scenarios.analysis.ch3_4.contour import plot_cost_contours
 from chase.scenarios.problems.inputs import parse_problem, read_json
-from chase.scenarios.problems.solve import JSON_PROBLEMS, answer, problem_names, solve_input, strict_json
+from chase.scenarios.problems.solve import answer, prepare, problem_names
 
 
 def add_solve_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -49,18 +49,16 @@ def cmd_solve(args: argparse.Namespace) -> int:
             if not Path(args.plot).parent.is_dir():
                 raise ValueError(f"--plot {args.plot}: the folder does not exist")
         doc = read_json(args.input)
-        if args.problem in JSON_PROBLEMS:
-            print(json.dumps(strict_json(JSON_PROBLEMS[args.problem](doc)), allow_nan=False))
-            return 0
-        inp = parse_problem(args.problem, doc)
+        header, solve = prepare(args.problem, doc)
+        inp = parse_problem(args.problem, doc) if args.plot is not None else None
     except OSError as exc:
         return _fail(f"cannot read {exc.filename or args.input}: {exc.strerror or exc}")
     except ValueError as exc:
         return _fail(str(exc).splitlines()[0])
-    sol = solve_input(inp)
-    if args.plot is not None:
+    sol = solve()
+    if inp is not None:
         s = inp.state
         plot_cost_contours(s.uav_pos, s.uav_vel, s.target_pos, s.target_vel, inp.tracker, inp.evader,
                            solver=inp.solver, path=args.plot)
-    print(json.dumps(answer(inp, sol), allow_nan=False))
+    print(json.dumps(answer(header, sol), allow_nan=False))
     return 0

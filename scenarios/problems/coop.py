@@ -1,4 +1,4 @@
-"""``chase solve coop``: one UAV's cooperative-tracking problem of chapter 6 from JSON (SPEC 6).
+"""``chase solve coop``: one UAV's cooperative-tracking problem of chapter 6 from JSON.
 
 Input (``params`` keys optional; defaults thesis 6.6.1 and :class:`chase.ocp.cooperative.problem.CooperativeParams`)::
 
@@ -31,14 +31,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from chase.models.fixed_wing import FixedWingParams
-from chase.ocp.cooperative.problem import CooperativeParams
+from chase.models.params import FixedWingParams
+from chase.ocp.cooperative.params import CooperativeParams
+from chase.ocp.nlp.solution import Solution
 from chase.scenarios.config.schema import NONE_WORD, build
 from chase.solvers.coop_sampling import build_cooperative
-from chase.solvers.sampling import SamplingParams
+from chase.solvers.params import SamplingParams
 
 
 @dataclass(frozen=True)
@@ -127,13 +129,16 @@ def coop_input(doc: Any) -> tuple[CoopInput, CooperativeParams]:
     return inp, params
 
 
-def solve_coop_json(doc: Any) -> dict[str, Any]:
-    """Solve the problem of ``doc`` (module docstring) and return the JSON-ready output."""
+def prepare_coop(doc: Any) -> tuple[dict[str, str], Callable[[], Solution]]:
+    """Validate ``doc`` (module docstring): the answer's header and the solve (a fresh build)."""
     inp, params = coop_input(doc)
     prm = inp.params
-    tracker = build_cooperative(params, inp.solver, SamplingParams(n_sam=prm.n_sam, n_edge=prm.n_edge))
-    mates_pos = [m.pos for m in inp.teammates]
-    mates_vel = [m.vel for m in inp.teammates] if inp.teammates else None
-    sol = tracker.solve(inp.uav.pos, inp.uav.vel, inp.target.pos, inp.target.vel, mates_pos, mates_vel,
-                        z_d=prm.z_d, spread_phase=prm.spread_phase)
-    return {"problem": "coop", "solver": inp.solver, **sol.to_json()}
+
+    def solve() -> Solution:
+        tracker = build_cooperative(params, inp.solver, SamplingParams(n_sam=prm.n_sam, n_edge=prm.n_edge))
+        mates_pos = [m.pos for m in inp.teammates]
+        mates_vel = [m.vel for m in inp.teammates] if inp.teammates else None
+        return tracker.solve(inp.uav.pos, inp.uav.vel, inp.target.pos, inp.target.vel, mates_pos, mates_vel,
+                             z_d=prm.z_d, spread_phase=prm.spread_phase)
+
+    return {"problem": "coop", "solver": inp.solver}, solve

@@ -1,4 +1,4 @@
-"""``chase solve nmpc``: one NMPC problem of chapter 7 from JSON, solved from a cold start (SPEC 6).
+"""``chase solve nmpc``: one NMPC problem of chapter 7 from JSON, solved from a cold start.
 
 Input (every ``params`` key optional; the defaults are the canonical problem of
 the performance issue, :class:`chase.ocp.horizon.nmpc.NMPCParams`)::
@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from chase.ocp.horizon.nmpc import NMPCParams
+from chase.ocp.nlp.solution import Solution
 from chase.solvers.nmpc_osqp import make_nmpc
 
 TOP_KEYS = ("uav", "target", "params", "backend")
@@ -84,7 +86,7 @@ def nmpc_problem(doc: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, NMPCPara
     return np.concatenate([p_a, v_a]), p_q, v_q, params
 
 
-def solve_nmpc_json(doc: Any) -> dict[str, Any]:
-    """Solve the problem of ``doc`` (module docstring) and return the JSON-ready output."""
+def prepare_nmpc(doc: Any) -> tuple[dict[str, str], Callable[[], Solution]]:
+    """Validate ``doc`` (module docstring): the answer's header and the solve, from a cold start."""
     x0, p_q, v_q, params = nmpc_problem(doc)
-    return {"problem": "nmpc", **make_nmpc(params).solve(x0, (p_q, v_q)).to_json()}
+    return {"problem": "nmpc"}, lambda: make_nmpc(params).solve(x0, (p_q, v_q))

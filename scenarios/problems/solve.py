@@ -22,10 +22,12 @@ import numpy as np
 
 from chase.ocp.altitude.problem import ALTITUDE_LAYOUT, AltitudeOCP, altitude_stage_problem
 from chase.ocp.nlp.solution import Solution
-from chase.scenarios.problems.coop import solve_coop_json
-from chase.scenarios.problems.inputs import PROBLEMS, ProblemInput
-from chase.scenarios.problems.nmpc import solve_nmpc_json
-from chase.solvers.sampling import SamplingParams, SamplingSolver, build_evader, build_tracker
+from chase.scenarios.problems.coop import prepare_coop
+from chase.scenarios.problems.inputs import PROBLEMS as ENGAGEMENTS
+from chase.scenarios.problems.inputs import ProblemInput, parse_problem
+from chase.scenarios.problems.nmpc import prepare_nmpc
+from chase.solvers.params import SamplingParams
+from chase.solvers.sampling import SamplingSolver, build_evader, build_tracker
 
 
 def _solve_altitude(inp: ProblemInput) -> Solution:
@@ -55,15 +57,33 @@ def solve_input(inp: ProblemInput) -> Solution:
     return sol.replace(extra={**sol.extra, "theta": sol.extra.get("theta_a")})
 
 
-JSON_PROBLEMS: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {"nmpc": solve_nmpc_json,
-                                                                       "coop": solve_coop_json}
-"""Problems of other chapters: ``name -> solve(doc) -> answer`` (each validates its own input,
-raising a one-line ``ValueError``); a chapter adds its problem here with one line."""
+def _prepare_engagement(problem: str) -> Callable[[Any], tuple[dict[str, str], Callable[[], Solution]]]:
+    def prepare(doc: Any) -> tuple[dict[str, str], Callable[[], Solution]]:
+        inp = parse_problem(problem, doc)
+        return {"problem": problem, "solver": inp.solver}, lambda: solve_input(inp)
+    return prepare
+
+
+PROBLEMS: dict[str, Callable[[Any], tuple[dict[str, str], Callable[[], Solution]]]] = {
+    **{name: _prepare_engagement(name) for name in ENGAGEMENTS},
+    "nmpc": prepare_nmpc,
+    "coop": prepare_coop,
+}
+"""``name -> prepare(doc) -> (header, solve)``: ``prepare`` validates the JSON input (a one-line
+``ValueError`` naming the key path), ``solve()`` builds and solves it and returns the
+:class:`~chase.ocp.nlp.solution.Solution`; ``header`` leads the answer. A chapter adds its problem here."""
 
 
 def problem_names() -> tuple[str, ...]:
     """Every ``PROBLEM`` that ``chase solve`` takes."""
-    return (*PROBLEMS, *JSON_PROBLEMS)
+    return tuple(PROBLEMS)
+
+
+def prepare(problem: str, doc: Any) -> tuple[dict[str, str], Callable[[], Solution]]:
+    """Validate ``doc`` as the input of ``problem`` (``ValueError`` naming the key): its header and its solve."""
+    if problem not in PROBLEMS:
+        raise ValueError(f"problem: unknown problem {problem!r} (known: {', '.join(PROBLEMS)})")
+    return PROBLEMS[problem](doc)
 
 
 def strict_json(value: Any) -> Any:
@@ -79,6 +99,6 @@ def strict_json(value: Any) -> Any:
     return value
 
 
-def answer(inp: ProblemInput, sol: Solution) -> dict[str, Any]:
-    """The JSON object ``chase solve`` prints."""
-    return strict_json({"problem": inp.problem, "solver": inp.solver, **sol.to_json()})
+def answer(header: dict[str, str], sol: Solution) -> dict[str, Any]:
+    """The JSON object ``chase solve`` prints: the header, then the solution (strict JSON)."""
+    return strict_json({**header, **sol.to_json()})

@@ -49,22 +49,35 @@ def test_every_command_of_the_table_parses():
 
 def _example(index: int):
     # The campaign example flies six short missions (a minute on a loaded 2-core machine); notebook 03 runs
-    # the same run_comparison in the default suite.
-    marks = [pytest.mark.slow] if "run_comparison(" in PYTHON[index] else []
+    # the same comparison in the default suite.
+    marks = [pytest.mark.slow] if "chase.compare(" in PYTHON[index] else []
     return pytest.param(index, marks=marks, id=f"example{index + 1}")
 
 
 @pytest.mark.parametrize("index", [_example(i) for i in range(len(PYTHON))])
 def test_python_example_runs(index, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    exec(compile(PYTHON[index], f"README.md example {index + 1}", "exec"), {"__name__": "__readme__"})
+    code = compile(PYTHON[index], f"README.md example {index + 1}", "exec", dont_inherit=True)
+    exec(code, {"__name__": "__readme__"})
     assert capsys.readouterr().out.strip()  # every example prints its result
+
+
+def test_the_python_section_needs_only_chase_numpy_and_casadi():
+    imported = set()
+    for code in PYTHON:
+        for line in code.splitlines():
+            found = re.match(r"(?:from|import) ([\w.]+)", line)
+            if found:
+                imported.add(found.group(1).split(".")[0])
+    assert imported <= {"chase", "numpy", "casadi", "dataclasses"}, imported
+    first = [line for line in PYTHON[0].splitlines() if re.match(r"(from|import) ", line)]
+    assert len(first) <= 2 and first[0] == "import chase"
 
 
 def test_the_examples_print_what_they_claim(tmp_path, monkeypatch, capsys):
     """The OCP example's sampling reference is within 1 % and the tighter limit costs more."""
     monkeypatch.chdir(tmp_path)
-    exec(compile(PYTHON[0], "README.md example 1", "exec"), {"__name__": "__readme__"})
+    exec(compile(PYTHON[0], "README.md example 1", "exec", dont_inherit=True), {"__name__": "__readme__"})
     first, second = capsys.readouterr().out.strip().splitlines()
     assert 1.0 - 1e-9 <= float(first.split()[-1]) < 1.01
     assert second.endswith("True")

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from chase.models.fixed_wing import FixedWingParams
+from chase.models.params import FixedWingParams
 from chase.ocp.minmax.tracker import TrackerParams
 from chase.scenarios.cli.main import main
 from chase.solvers.sampling import build_tracker

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from chase.scenarios.cli.main import main
-from chase.scenarios.problems.nmpc import nmpc_problem, solve_nmpc_json
+from chase.scenarios.problems.nmpc import nmpc_problem
+from chase.scenarios.problems.solve import answer, prepare
 from tests.ocp.test_nmpc import kkt_solution
 
 DOC = {"uav": {"pos": [0.0, 0.0, 100.0], "vel": [12.0, 0.0, 0.0]},
@@ -16,6 +17,12 @@ DOC = {"uav": {"pos": [0.0, 0.0, 100.0], "vel": [12.0, 0.0, 0.0]},
        "params": {"N": 15, "dt": 0.2, "u_min": [-3.0, -3.0, -1.0], "u_max": [3.0, 3.0, 1.0], "v_max": 16.0,
                   "w_pos": 1.0, "w_u": 0.1, "w_final": 10.0}}
 
+
+
+def solve_nmpc_json(doc):
+    """What ``chase solve nmpc`` prints for ``doc``."""
+    header, solve = prepare("nmpc", doc)
+    return answer(header, solve())
 
 def zoh(dt: float) -> tuple[np.ndarray, np.ndarray]:
     """The exact ZOH of the 3D double integrator, written out."""
