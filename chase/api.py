@@ -26,6 +26,7 @@ from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.scenario import Scenario, load_scenario, scenario_names
 from chase.scenarios.problems.solve import prepare, problem_names
 from chase.scenarios.sim.engine import ClosedLoopResult
+from chase.solvers import interrupts
 
 KINDS = {"controller": registry.CONTROLLERS, "behaviour": registry.BEHAVIOURS}
 """What :func:`register` adds to: a UAV's ``[uav.controller]`` or a target's ``[target.behaviour]``."""
@@ -125,7 +126,8 @@ def run(scenario: Scenario | str | Path, overrides: Sequence[str] = (), *, seed:
     elif overrides or seed is not None or quick:
         raise ValueError("run: overrides, seed and quick apply to a scenario name or file; "
                          "change a loaded Scenario with load_scenario or dataclasses.replace")
-    result = run_scenario(scenario)
+    with interrupts.handled():  # a Ctrl-C inside a CasADi solve stops the run instead of failing the solve
+        result = run_scenario(scenario)
     return Run(scenario, result, run_metrics(scenario, result))
 
 
@@ -145,8 +147,9 @@ def monte_carlo(scenario: str | Path, out: str | Path | None = None, *, runs: in
     statistics. A component added with :func:`register` is known to this process only: use
     ``workers=1`` for it, or install it as a plugin (entry point) for parallel workers.
     """
-    summary, _ = campaign(scenario, out, runs=runs, seed=seed, workers=workers, executor=executor,
-                          scheduler=scheduler, resume=resume, quick=quick)
+    with interrupts.handled():
+        summary, _ = campaign(scenario, out, runs=runs, seed=seed, workers=workers, executor=executor,
+                              scheduler=scheduler, resume=resume, quick=quick)
     return summary
 
 
@@ -166,13 +169,15 @@ def compare(scenario: str | Path, controllers: Sequence[str], out: str | Path | 
     name = str(scenario)
     if is_mission_scenario(name):
         folder = Path(out) if out is not None else Path("out") / f"{Path(name).stem}-compare"
-        return run_comparison(name, list(controllers), folder, runs=runs, seed=seed, quick=quick,
-                              overrides=tuple(overrides), workers=workers, resume=resume)
+        with interrupts.handled():
+            return run_comparison(name, list(controllers), folder, runs=runs, seed=seed, quick=quick,
+                                  overrides=tuple(overrides), workers=workers, resume=resume)
     names = tuple(controllers)
     if len(names) != 2:
         raise ValueError(f"controllers: a comparison outside a mission takes two names, got {list(names)}")
-    result = pairwise.compare(name, (names[0], names[1]), runs=runs or 1, seed=seed, quick=quick,
-                              overrides=tuple(overrides))
+    with interrupts.handled():
+        result = pairwise.compare(name, (names[0], names[1]), runs=runs or 1, seed=seed, quick=quick,
+                                  overrides=tuple(overrides))
     if out is not None:
         pairwise.write_comparison(Path(out), result, load_scenario(name, list(overrides), seed=seed, quick=quick).name)
     return result

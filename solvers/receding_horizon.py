@@ -25,6 +25,7 @@ from typing import Protocol
 import numpy as np
 
 from chase.ocp.nlp.solution import Solution
+from chase.solvers import interrupts
 from chase.solvers.observation import Observation
 
 log = logging.getLogger(__name__)
@@ -226,6 +227,7 @@ class RecedingHorizonDriver:
         start = time.process_time()
         try:
             sol = self.controller.solve(obs, self.cpu_time_cap)
+            interrupts.check()  # a stop request that the solve swallowed is not a failed solve
             reason = _unusable(sol)
         except Exception as exc:  # a controller bug must not end a user's run; it is counted
             if self.strict:

@@ -1,14 +1,18 @@
-"""The output folder of ``chase run``, written so that it appears only when complete.
+"""The output folders chase writes, so that they appear only when complete and replace only chase's own files.
 
-Everything goes into a hidden temporary sibling (``.NAME.<random>.tmp``),
-which is renamed to ``NAME`` at the end; an interrupted run removes it, and
-even a killed one leaves only the hidden folder, never ``NAME`` half written.
-A folder is replaced only if it is empty or holds a previous run.
+Everything goes into a hidden temporary sibling (``.NAME.<random>.tmp``), which is renamed to
+``NAME`` at the end; an interrupted run (Ctrl-C, SIGTERM, an error) removes it, and even a killed
+one leaves only the hidden folder, never ``NAME`` half written. Each folder chase writes holds a
+manifest (:data:`MANIFEST`) listing every file and folder it wrote. An existing ``NAME`` is
+replaced only if it is empty or if its manifest lists everything in it: chase deletes only what
+chase wrote, and a folder holding anything else (a note beside a previous run, a thesis) is refused
+before any work starts, with one line naming it.
 """
 from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import tempfile
 from collections.abc import Iterator
@@ -18,44 +22,102 @@ from typing import Any
 
 import numpy as np
 
+from chase import __version__
 from chase.scenarios.analysis.extensions import extra_plots
 from chase.scenarios.analysis.plots import save_plots
 from chase.scenarios.config.scenario import Scenario, scenario_table
 from chase.scenarios.config.toml_writer import dumps
 from chase.scenarios.sim.engine import ClosedLoopResult
 
-RUN_FILES = ("metrics.json", "log.npz", "scenario.toml")
+MANIFEST = ".chase-manifest.json"
+"""The file, in every folder chase writes, that lists what chase wrote there (and what kind of folder it is)."""
+MANIFEST_LIMIT = 1 << 22  # bytes: a manifest larger than this was not written by chase
 
 
-def check_out(out: Path, files: tuple[str, ...] = RUN_FILES, what: str = "a chase run") -> None:
-    """Refuse an output folder that exists and is neither empty nor holds ``files`` (``ValueError``).
+def _entries(folder: Path) -> set[str]:
+    """Every file and folder under ``folder``, as POSIX paths relative to it (symbolic links not followed)."""
+    out = set()
+    for root, dirs, files in os.walk(folder):
+        rel = Path(root).relative_to(folder)
+        out.update((rel / name).as_posix() for name in (*dirs, *files))
+    return out
 
-    ``what`` names the kind of folder ``files`` make, for the message.
+
+def _manifest(folder: Path) -> dict[str, Any] | None:
+    """The folder's manifest, or ``None`` when it has none that chase could have written."""
+    path = folder / MANIFEST
+    try:
+        if not path.is_file() or path.is_symlink() or path.stat().st_size > MANIFEST_LIMIT:
+            return None
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(doc, dict) or not isinstance(doc.get("files"), list) or not isinstance(doc.get("kind"), str):
+        return None
+    return doc
+
+
+def _writable_ancestor(path: Path) -> Path:
+    """The nearest existing folder at or above ``path``."""
+    path = path.absolute()
+    while not path.exists():
+        path = path.parent
+    return path
+
+
+def check_out(out: Path, kind: str = "run") -> None:
+    """Refuse an output folder that chase may not write (``ValueError``, one line naming it).
+
+    ``out`` may be absent, an empty folder, or a folder chase wrote as the same ``kind`` of
+    output (``run``, ``report``, ``comparison``) whose manifest lists everything in it; its parent
+    must be writable.
     """
-    if out.exists():
+    out = Path(out)
+    if out.exists() or out.is_symlink():
         if not out.is_dir():
             raise ValueError(f"--out {out}: exists and is not a folder")
-        names = {p.name for p in out.iterdir()}
-        if names and not set(files) <= names:
-            raise ValueError(f"--out {out}: exists and does not hold {what}; choose another folder")
+        present = _entries(out)
+        if present:
+            doc = _manifest(out)
+            if doc is None:
+                raise ValueError(f"--out {out}: is not empty and was not written by chase (no {MANIFEST}); "
+                                 "choose another folder")
+            foreign = sorted(present - {str(f) for f in doc["files"]} - {MANIFEST})
+            if foreign:
+                raise ValueError(f"--out {out}: holds {foreign[0]!r}, which chase did not write; move it or "
+                                 "choose another folder")
+            if doc["kind"] != kind:
+                raise ValueError(f"--out {out}: holds a chase {doc['kind']}, not a {kind}; choose another folder")
+    parent = _writable_ancestor(out.parent)
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"--out {out}: cannot write into {parent}")
 
 
 @contextmanager
-def staged_folder(out: Path) -> Iterator[Path]:
+def staged_folder(out: Path, kind: str = "run") -> Iterator[Path]:
     """A hidden temporary sibling of ``out`` to write into, renamed to ``out`` when the block ends.
 
-    An existing ``out`` is replaced only after the new folder is complete; on any exception (an
-    interrupt included) the temporary folder is removed and ``out`` is left as it was.
+    At the end the folder's manifest is written and ``out`` is checked again (:func:`check_out`):
+    an existing ``out`` is replaced only then, and only if it still holds nothing but what chase
+    wrote. On any exception (an interrupt included) the temporary folder is removed and ``out`` is
+    left as it was.
     """
+    out = Path(out)
+    check_out(out, kind)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
     try:
         yield tmp
+        doc = {"written_by": f"chase {__version__}", "kind": kind, "files": sorted(_entries(tmp))}
+        (tmp / MANIFEST).write_text(json.dumps(doc, indent=1) + "\n")
+        check_out(out, kind)
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
-            out.rename(old / out.name)
-            tmp.rename(out)
-            shutil.rmtree(old, ignore_errors=True)
+            try:
+                out.rename(old / out.name)
+                tmp.rename(out)
+            finally:
+                shutil.rmtree(old, ignore_errors=True)
         else:
             tmp.rename(out)
     except BaseException:
@@ -70,9 +132,7 @@ def json_ready(metrics: dict[str, Any]) -> dict[str, Any]:
 
 def write_run(out: Path, scenario: Scenario, result: ClosedLoopResult, metrics: dict[str, Any]) -> list[Path]:
     """Write metrics, log, resolved scenario and plots into ``out``; returns the files written."""
-    out = Path(out)
-    check_out(out)
-    with staged_folder(out) as tmp:
+    with staged_folder(Path(out), "run") as tmp:
         (tmp / "metrics.json").write_text(json.dumps(json_ready(metrics), indent=2, allow_nan=False) + "\n")
         np.savez_compressed(tmp / "log.npz", **result.arrays())
         header = f"Resolved configuration of a chase run of {scenario.name!r}; `chase run` accepts this file."

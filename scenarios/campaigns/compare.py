@@ -21,8 +21,6 @@ import csv
 import dataclasses
 import json
 import math
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,7 +31,7 @@ from matplotlib.figure import Figure
 
 from chase.ocp.nlp.solution import Solution
 from chase.scenarios.analysis.extensions import run_metrics
-from chase.scenarios.analysis.output import json_ready
+from chase.scenarios.analysis.output import check_out, json_ready, staged_folder
 from chase.scenarios.analysis.plots import UAV_COLOURS, palette_colour, save_figure
 from chase.scenarios.config import registry
 from chase.scenarios.config.build import build_loop
@@ -43,7 +41,6 @@ from chase.scenarios.pursuers.minmax import MinMaxPursuer, build_tracker
 from chase.scenarios.pursuers.params import BACKENDS
 from chase.solvers.observation import Observation
 
-COMPARE_FILES = ("compare.json", "steps.csv")
 BACKEND_CONTROLLERS = frozenset({"minmax", "cooperative"})
 """Controller types whose ``backend`` key picks the tracker backend (``opti`` or ``sampling``)."""
 STEP_FIELDS = ("t", "uav", "cost_a", "cost_b", "gap", "rel_gap", "solve_time_a", "solve_time_b",
@@ -271,18 +268,13 @@ def plot_steps(comparison: Comparison, path: Path, title: str) -> Path:
 
 
 def check_compare_out(out: Path) -> None:
-    """Refuse an output folder that exists and is not empty or a previous comparison (``ValueError``)."""
-    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / COMPARE_FILES[0]).exists())):
-        raise ValueError(f"--out {out}: exists and does not hold a chase comparison; choose another folder")
+    """Refuse an output folder that chase may not write: not empty and not a previous comparison (``ValueError``)."""
+    check_out(out, "comparison")
 
 
 def write_comparison(out: Path, comparison: Comparison, title: str) -> None:
     """Write ``compare.json``, ``steps.csv`` and ``compare.png`` into ``out``, which appears only when complete."""
-    out = Path(out)
-    check_compare_out(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
-    try:
+    with staged_folder(Path(out), "comparison") as tmp:
         doc = {"scenario": title, "controllers": list(comparison.names), "runs": comparison.runs,
                "metrics": {n: json_ready(m) for n, m in comparison.metrics.items()},
                "steps": json_ready(comparison.summary)}
@@ -293,12 +285,6 @@ def write_comparison(out: Path, comparison: Comparison, title: str) -> None:
             writer.writerows(r.row() for r in comparison.records)
         if comparison.records:
             plot_steps(comparison, tmp / "compare.png", title)
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
 
 
 TABLE_KEYS = ("dist_mean", "dist_min", "dist_final", "time_in_range", "control_effort", "path_length",

@@ -15,6 +15,8 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any, TypeVar
 from urllib.parse import urlsplit
 
+from chase.solvers import interrupts
+
 log = logging.getLogger(__name__)
 
 Task = TypeVar("Task")
@@ -79,7 +81,10 @@ def _serial(fn: Callable[[Task], Any], tasks: list[Task]) -> Iterator[tuple[Task
 
 def _pool(fn: Callable[[Task], Any], tasks: list[Task], workers: int) -> Iterator[tuple[Task, Any]]:
     # spawn, not fork: CasADi, IPOPT and BLAS hold threads and locks that fork would copy mid-use.
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    # The workers ignore the terminal's Ctrl-C: the parent decides, and on a stop request it ends
+    # them at once, so no run that was interrupted reaches the store.
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=interrupts.ignore_in_worker)
     try:
         pending = {pool.submit(fn, task): task for task in tasks}
         while pending:
@@ -88,8 +93,21 @@ def _pool(fn: Callable[[Task], Any], tasks: list[Task], workers: int) -> Iterato
                 # A dead worker breaks the whole pool (BrokenProcessPool): let it propagate, the
                 # finished runs are stored and --resume continues.
                 yield pending.pop(future), future.result()
+    except BaseException:
+        _stop_workers(pool)
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """End the pool's workers now (their runs are abandoned, not stored)."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    workers = multiprocessing.active_children()
+    for process in workers:
+        process.terminate()
+    for process in workers:
+        process.join(timeout=5)
 
 
 def _dask(fn: Callable[[Task], Any], tasks: list[Task], workers: int,

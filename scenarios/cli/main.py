@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import signal
 import sys
 from pathlib import Path
 from typing import NoReturn
@@ -26,6 +27,7 @@ from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.scenario import load_scenario, scenario_names
 from chase.scenarios.report.build import add_report_parser
 from chase.scenarios.sim.engine import SimulationError
+from chase.solvers import interrupts
 
 SUMMARY = (
     "dist_mean", "dist_min", "dist_final", "dist_area", "time_in_range", "t_first_in_range", "time_in_fov",
@@ -78,7 +80,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     try:
         scenario = load_scenario(args.name, args.set, seed=args.seed, quick=args.quick)
         out = Path(args.out) if args.out is not None else Path("out") / scenario.name
-        check_out(out)
+        check_out(out, "run")
     except (ValueError, KeyError, OSError) as exc:
         return _fail(_user_error(exc))
     try:
@@ -141,10 +143,12 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")
     try:
-        return args.func(args)
-    except KeyboardInterrupt:
-        print("chase: interrupted; no output written", file=sys.stderr)
-        return 130
+        with interrupts.handled():
+            return args.func(args)
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"chase: interrupted ({signal.Signals(signum).name}); no output written", file=sys.stderr)
+        return 128 + signum
 
 
 if __name__ == "__main__":

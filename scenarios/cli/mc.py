@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -90,10 +91,11 @@ def cmd_mc(args: argparse.Namespace) -> int:
         print(f"chase: a worker process died ({exc}); the finished runs are in {out / 'runs.sqlite'}, "
               f"--resume continues", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print(f"chase: interrupted; the finished runs are in {out / 'runs.sqlite'}, --resume continues",
-              file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"chase: interrupted ({signal.Signals(signum).name}); the finished runs are in "
+              f"{out / 'runs.sqlite'}, --resume continues", file=sys.stderr)
+        return 128 + signum
     _print_summary(summary, out, MAIN_METRICS)
     for path in reports:
         print(f"wrote {path}")

@@ -17,6 +17,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import re
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -37,6 +38,8 @@ from chase.scenarios.team.spec import TeamSpec, check_team
 from chase.solvers.safety.layer import SafetyParams
 
 AGENT_LISTS = ("uav", "target")
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+"""A scenario's ``name``: the default output folder ``out/NAME``, so no path separator, no leading dot."""
 
 
 @dataclass(frozen=True)
@@ -140,6 +143,9 @@ class Scenario:
     team: TeamSpec | None = None  # chapter 6: cameras, safety filter, cluster altitude, task assignment
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not NAME.fullmatch(self.name):
+            raise ValueError(f"name: must be 1-64 letters, digits, '.', '_' or '-', starting with a letter or digit "
+                             f"(it names the output folder), got {self.name!r}")
         val.positive("duration", self.duration)
         dt_sim = val.positive("dt_sim", self.dt_sim)
         dt_ctrl = val.positive("dt_ctrl", self.dt_ctrl)

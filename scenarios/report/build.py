@@ -45,7 +45,6 @@ from chase.scenarios.report.jobs import Job, JobResult, JobRunner
 
 QUICK_RUNS = 4
 FULL_RUNS = 100
-REPORT_FILES = ("index.html", "report.md")
 _THESIS = re.compile(r"^\s*Thesis\s+(\d+(?:\.\d+)*(?:-\d+(?:\.\d+)*)?)")
 
 
@@ -103,8 +102,8 @@ def plan(entries: list[Entry], *, quick: bool, runs: int, jobs: int) -> tuple[li
 
 
 def check_report_out(out: Path) -> None:
-    """Refuse an output folder that exists and is neither empty nor a previous report (``ValueError``)."""
-    check_out(out, REPORT_FILES, "a chase report")
+    """Refuse an output folder that chase may not write: not empty and not a previous report (``ValueError``)."""
+    check_out(out, "report")
 
 
 def _job_json(result: JobResult) -> dict[str, Any]:
@@ -166,7 +165,7 @@ def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = F
     run_jobs, campaign_jobs = plan(entries, quick=quick, runs=runs, jobs=jobs)
     started = datetime.datetime.now().astimezone()
     clock = time.perf_counter()
-    with staged_folder(out) as tmp:
+    with staged_folder(out, "report") as tmp:
         runner = JobRunner(tmp, jobs, sys.stderr.isatty() if progress is None else progress)
         results = runner.run_all(run_jobs, campaign_jobs)
         wall = time.perf_counter() - clock

@@ -20,6 +20,7 @@ What a chapter adds to every step (a team's safety filter, a mission, the wind) 
 """
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -31,9 +32,11 @@ from chase.scenarios.sim.behaviours import Behaviour
 from chase.scenarios.sim.events import Event, EventMonitor
 from chase.scenarios.sim.extension import LoopExtension
 from chase.scenarios.sim.sensing import TargetSensor
+from chase.solvers import interrupts
 from chase.solvers.observation import Observation
 from chase.solvers.receding_horizon import SOURCES, DriverStats, RecedingHorizonDriver
 
+logger = logging.getLogger(__name__)  # (run() keeps its arrays in `log`)
 
 class SimulationError(RuntimeError):
     """The simulation cannot continue (a non-finite state); one line naming agent and step."""
@@ -222,6 +225,7 @@ class ClosedLoop:
         uavs = [p.agent for p in self.pursuers]
         targets = [e.agent for e in self.evaders]
         nu, nq = len(uavs), len(targets)
+        logger.info("closed loop: %d UAV(s), %d target(s), %d steps of %g s", nu, nq, self.n_steps, self.dt_sim)
         log = _Log(self.n_steps + 1, nu, nq)
         cmd_u, cmd_q = np.zeros((nu, 3)), np.zeros((nq, 3))
         est_p, est_v = self._states(targets)
@@ -234,6 +238,7 @@ class ClosedLoop:
         stop = self._sample(0, 0.0, uavs, targets, None)
         termination = stop or termination
         for k in range(self.n_steps + 1):
+            interrupts.check()  # a behaviour's or a plant's CasADi call may have swallowed a Ctrl-C
             t = k * self.dt_sim
             up, uv = self._states(uavs)
             qp, qv = self._states(targets)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -18,7 +19,12 @@ README = (ROOT / "README.md").read_text()
 
 
 def test_the_wheel_ships_only_the_chase_namespace(tmp_path):
-    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "-q", "-w", str(tmp_path)],
+    # A copy of the sources, since setuptools builds in the source tree (build/, *.egg-info).
+    source = tmp_path / "src"
+    top = {".git", "build", "dist", "out", "report", "v", "venv", ".pytest_cache"}
+    shutil.copytree(ROOT, source, ignore=lambda folder, names: [
+        n for n in names if n == "__pycache__" or n.endswith(".egg-info") or (Path(folder) == ROOT and n in top)])
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(source), "--no-deps", "-q", "-w", str(tmp_path)],
                    check=True, capture_output=True, text=True)
     (wheel,) = tmp_path.glob("chase_uav-*.whl")
     names = zipfile.ZipFile(wheel).namelist()

@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 import math
+import signal
 import time
 
 import numpy as np
 import pytest
 
 from chase.ocp.nlp.solution import Solution
+from chase.solvers import interrupts
 from chase.solvers.observation import Observation
 from chase.solvers.receding_horizon import RecedingHorizonDriver, SafeHold
 
@@ -185,6 +187,28 @@ def test_keyboard_interrupt_is_not_swallowed():
 
     with pytest.raises(KeyboardInterrupt):
         RecedingHorizonDriver(Interrupted(), HOLD).step(obs(0.0))
+
+
+def test_a_stop_request_that_a_solve_swallowed_stops_the_driver_uncounted():
+    """CasADi runs the signal handler inside a solve and turns its KeyboardInterrupt into a failed solve."""
+    class SwallowingSolve:
+        plan_dt = 1.0
+
+        def solve(self, o, time_limit=None):
+            try:
+                interrupts.request(signal.SIGINT)  # what the handler does when Ctrl-C arrives mid-solve
+            except KeyboardInterrupt:
+                pass  # ... and what CasADi then does with the exception
+            return solution(success=False)
+
+    d = RecedingHorizonDriver(SwallowingSolve(), HOLD, strict=False)
+    with interrupts.handled():
+        with pytest.raises(interrupts.Interrupted) as caught:
+            d.step(obs(0.0))
+    assert caught.value.signum == signal.SIGINT
+    assert d.stats.failures == 0 and d.stats.fallbacks == 0  # an interrupted solve is not a failed one
+    assert interrupts.requested() is None  # the request ends with the block
+    assert RecedingHorizonDriver(Scripted(["fail"]), HOLD).step(obs(1.0)).source == "safe_hold"  # as before
 
 
 def test_bad_cap_is_rejected():

@@ -1,10 +1,12 @@
-"""Test doubles registered into the scenario registry: a controller that fails on chosen solves
-and a behaviour whose command turns NaN. Real components otherwise (PN guidance, real plants)."""
+"""Test doubles registered into the scenario registry: a controller that fails on chosen solves, one
+whose every solve is a long IPOPT solve, and a behaviour whose command turns NaN. Real components
+otherwise (PN guidance, real plants, real IPOPT)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Literal
 
+import casadi as ca
 import numpy as np
 
 from chase.scenarios.config import registry
@@ -61,8 +63,34 @@ class Diverging:
         return np.full(3, np.nan) if obs.t >= self.params.after else np.zeros(3)
 
 
+@dataclass(frozen=True)
+class SlowIpoptParams:
+    size: int = 200_000  # variables of the Rosenbrock chain IPOPT solves at every update (about 2 s here)
+
+
+class SlowIpopt:
+    """PN guidance that first solves a large Rosenbrock chain with IPOPT, so a signal lands inside CasADi."""
+
+    def __init__(self, params: SlowIpoptParams, model, dt: float) -> None:
+        x = ca.MX.sym("x", params.size)
+        chain = ca.sumsqr(x[1:] - x[:-1] ** 2) + ca.sumsqr(1 - x)
+        self.nlp = ca.nlpsol("chain", "ipopt", {"x": x, "f": chain},
+                             {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}})
+        self.x0 = ca.DM.zeros(params.size) - 1.2
+        self.inner = ProportionalNavigation(ProportionalNavigationParams(), model, dt)
+        self.plan_dt = dt
+        self.statuses: list[str] = []
+
+    def solve(self, obs, time_limit=None):
+        self.nlp(x0=self.x0)
+        self.statuses.append(self.nlp.stats()["return_status"])
+        return self.inner.solve(obs, time_limit)
+
+
 def register(monkeypatch) -> None:
-    """Add ``flaky`` and ``diverging`` to the registry for one test."""
+    """Add ``flaky``, ``slow_ipopt`` and ``diverging`` to the registry for one test."""
     monkeypatch.setitem(registry.CONTROLLERS, "flaky",
                         registry.Entry(FlakyParams, lambda p, ctx: Flaky(p, ctx.model, ctx.dt_ctrl)))
+    monkeypatch.setitem(registry.CONTROLLERS, "slow_ipopt",
+                        registry.Entry(SlowIpoptParams, lambda p, ctx: SlowIpopt(p, ctx.model, ctx.dt_ctrl)))
     monkeypatch.setitem(registry.BEHAVIOURS, "diverging", registry.Entry(DivergingParams, lambda p, ctx: Diverging(p)))

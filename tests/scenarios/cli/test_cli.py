@@ -17,6 +17,7 @@ import tomllib
 from chase.scenarios.analysis import output
 from chase.scenarios.cli.main import main
 from chase.scenarios.config.scenario import load_scenario, scenario_from_table
+from chase.scenarios.config.toml_writer import dumps
 from tests.support import ROOT
 from tests.support.doubles import register
 
@@ -150,8 +151,46 @@ def test_out_that_is_not_a_run_is_refused_untouched(tmp_path, capsys):
     foreign.mkdir()
     (foreign / "chapter.tex").write_text("precious")
     assert main(["run", DEMO, "--quick", "--out", str(foreign)]) == 2
-    assert "does not hold a chase run" in capsys.readouterr().err
+    assert "was not written by chase" in capsys.readouterr().err
     assert [p.name for p in foreign.iterdir()] == ["chapter.tex"]
+
+
+def test_a_folder_that_merely_looks_like_a_run_is_refused_untouched(tmp_path, capsys):
+    """The names of a run's files are not chase's signature: its manifest is."""
+    look = tmp_path / "look"
+    (look / "papers").mkdir(parents=True)
+    for name in ("metrics.json", "log.npz", "scenario.toml"):
+        (look / name).write_text("")
+    (look / "thesis.tex").write_text("precious")
+    (look / "papers" / "draft.pdf").write_text("precious")
+    before = sorted(p.relative_to(look).as_posix() for p in look.rglob("*"))
+    assert main(["run", DEMO, "--quick", "--out", str(look)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("chase: error: --out") and len(err.splitlines()) == 1
+    assert sorted(p.relative_to(look).as_posix() for p in look.rglob("*")) == before
+    assert (look / "thesis.tex").read_text() == "precious"
+
+
+def test_a_users_file_beside_a_previous_run_stops_the_replacement(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", DEMO, "--quick", "--out", str(out), "--set", "duration=2"]) == 0
+    (out / "notes.txt").write_text("mine")
+    (out / "figures").mkdir()
+    assert main(["run", DEMO, "--quick", "--out", str(out), "--set", "duration=3"]) == 2
+    assert "'figures', which chase did not write" in capsys.readouterr().err
+    assert (out / "notes.txt").read_text() == "mine"
+    assert json.loads((out / "metrics.json").read_text())["duration"] == pytest.approx(2.0)  # the old run stays
+
+
+def test_a_scenario_name_cannot_leave_the_output_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    table = tomllib.loads((ROOT / "scenarios" / "data" / f"{DEMO}.toml").read_text())
+    for evil in ("../../x", "/tmp/x", "a/b", "..", ".hidden", "x" * 65, "with space"):
+        path = tmp_path / "evil.toml"
+        path.write_text(dumps({**table, "name": evil}))
+        assert main(["run", str(path), "--quick"]) == 2
+        assert capsys.readouterr().err.startswith("chase: error: name:")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["evil.toml"]
 
 
 def test_a_previous_run_is_replaced(tmp_path):

@@ -123,7 +123,7 @@ def test_demote_headings():
 
 def test_out_folder_that_is_not_a_report_is_refused(tmp_path):
     (tmp_path / "keep.txt").write_text("mine")
-    with pytest.raises(ValueError, match="does not hold a chase report"):
+    with pytest.raises(ValueError, match="was not written by chase"):
         check_report_out(tmp_path)
 
 
@@ -158,8 +158,8 @@ def small_report(tmp_path_factory):
 def test_small_report_completes_with_the_failure_reported(small_report):
     code, out = small_report
     assert code == 1  # one scenario failed; the report is written all the same
-    assert sorted(p.name for p in out.iterdir()) == ["campaigns", "index.html", "logs", "report.json", "report.md",
-                                                     "runs"]
+    assert sorted(p.name for p in out.iterdir()) == [".chase-manifest.json", "campaigns", "index.html", "logs",
+                                                     "report.json", "report.md", "runs"]
     jobs = {(j["kind"], j["name"]): j for j in json.loads((out / "report.json").read_text())["jobs_run"]}
     assert {k: j["ok"] for k, j in jobs.items()} == {("run", "demo"): True, ("run", "mission"): True,
                                                     ("run", "broken"): False, ("mc", "demo"): True,

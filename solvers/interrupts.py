@@ -1,0 +1,73 @@
+"""Stop requests (Ctrl-C, SIGTERM) that survive a CasADi solve.
+
+While it solves, CasADi runs Python's signal handlers and turns the ``KeyboardInterrupt`` they
+raise into a failed solve (it prints ``KeyboardInterruptException``); a closed loop would count a
+solver failure, fall back and carry on, and a campaign would commit that run as if nothing had
+happened. The handlers that :func:`handled` installs also *record* the request, and :func:`check`
+raises it again at the next safe point: right after a controller's solve (before the driver
+counts anything) and at every step of the closed loop. So one Ctrl-C stops a run within one
+solve, the interrupted solve is not counted, and nothing the run computed is kept.
+"""
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+_requested: list[int] = []  # the signal of the pending request, if any
+
+
+class Interrupted(KeyboardInterrupt):
+    """A stop request by signal ``signum``; the command line exits with ``128 + signum`` (130, 143)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def request(signum: int, frame: FrameType | None = None) -> None:
+    """The signal handler: record the request, then interrupt whatever Python code is running."""
+    if not _requested:
+        _requested.append(signum)
+    raise Interrupted(signum)
+
+
+def requested() -> int | None:
+    """The signal of a pending stop request, or ``None``."""
+    return _requested[0] if _requested else None
+
+
+def check() -> None:
+    """Raise :class:`Interrupted` if a stop was requested (after a solve that may have swallowed it)."""
+    if _requested:
+        raise Interrupted(_requested[0])
+
+
+@contextmanager
+def handled() -> Iterator[None]:
+    """Within the block, SIGINT and SIGTERM are stop requests (:func:`request`); outside, as before.
+
+    Outside the main thread, where Python does not deliver signals, the block runs unchanged.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.getsignal(s) for s in SIGNALS}
+    _requested.clear()
+    for s in SIGNALS:
+        signal.signal(s, request)
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        _requested.clear()
+
+
+def ignore_in_worker() -> None:
+    """A campaign worker's initializer: the terminal's Ctrl-C is for the parent, which stops the workers."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
