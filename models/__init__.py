@@ -1,4 +1,4 @@
-"""Symbolic CasADi models of the pursuers and targets (SPEC section 2).
+"""Symbolic CasADi models of the pursuers and targets (``docs/models.md``, "Vehicles").
 
 Every model is a set of named ``casadi.Function`` objects built once from a
 frozen, validated parameter dataclass; see ``models/README.md``.

@@ -1,5 +1,5 @@
 """Point-mass agile target: a 3D double integrator with per-axis acceleration
-bounds and a speed band (SPEC 2.4), for evaders whose attitude loop is not of
+bounds and a speed band (``docs/models.md``), for evaders whose attitude loop is not of
 interest (thesis chapters 5-7) and for fast Monte Carlo runs."""
 from __future__ import annotations
 

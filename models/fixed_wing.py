@@ -1,8 +1,9 @@
-"""Fixed-wing UAV as a point mass with aerodynamic envelope constraints (SPEC 2.1).
+"""Fixed-wing UAV as a point mass with aerodynamic envelope constraints (thesis 3.2.1).
 
 State ``x = [p, v]`` (East-North-Up, m and m/s), control ``u`` = world-frame
 acceleration (m/s^2), dynamics the double integrator of thesis eq. (3.1)-(3.2)
-with the corrected kinematics of SPEC 2.1 (thesis 3.1b-c swap sin and cos).
+with the kinematics (3.1b-c) corrected: the printed equations swap sin and
+cos (``docs/deviations.md``, "Fixed-wing UAV and ground target").
 """
 from __future__ import annotations
 
@@ -70,7 +71,7 @@ class FixedWing:
 
     # ------------------------------------------------------------------ symbolic
     def constraints(self, v: Any, u: Any, dt: Any, bounds: Mapping[str, Any] | None = None) -> list[Constraint]:
-        """The switched-on constraints of SPEC 2.1 on one stage's control.
+        """The switched-on constraints (3.7), (3.9)-(3.11) and the FPA limit on one stage's control.
 
         Parameters
         ----------
@@ -80,7 +81,8 @@ class FixedWing:
             World-frame acceleration over the stage (usually the decision).
         dt : float or casadi expression
             Stage length; the speed band and flight-path angle act on the
-            next-step velocity ``v + u dt`` (SPEC 2.1).
+            next-step velocity ``v + u dt`` (``docs/deviations.md``, "Where
+            each constraint acts").
         bounds : mapping, optional
             Overrides of the limits by name (``v_min``, ``v_max``, ``ux``, ``uy``,
             ``uz``, ``r_min``, ``bank_max``, ``turn_rate_max``, ``sigma_max``),

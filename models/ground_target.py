@@ -1,4 +1,4 @@
-"""Ground target: a double integrator that may stop and reverse (SPEC 2.2).
+"""Ground target: a double integrator that may stop and reverse (thesis 3.2.1, 3.3).
 
 Thesis eqs. (3.3)-(3.4) for the dynamics, (3.9d) and (3.18b-e) for the limits:
 planar speed ``|v_xy| <= v_gmax`` (no minimum speed), a body-frame acceleration

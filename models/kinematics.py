@@ -28,12 +28,12 @@ def planar_speed(v):
 
 
 def heading(v):
-    """Heading (course) angle ``phi = atan2(v_y, v_x)`` (SPEC 2.1)."""
+    """Heading (course) angle ``phi = atan2(v_y, v_x)`` (thesis 3.2.1)."""
     return ca.atan2(v[1], v[0])
 
 
 def flight_path_angle(v):
-    """Flight-path angle ``sigma = atan2(v_z, |v_xy|)`` (SPEC 2.1, corrected 3.1b-d)."""
+    """Flight-path angle ``sigma = atan2(v_z, |v_xy|)`` (thesis 3.1b-d, corrected: ``docs/deviations.md``)."""
     return ca.atan2(v[2], planar_speed(v))
 
 

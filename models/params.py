@@ -132,10 +132,11 @@ class AgileTargetParams:
 
 @dataclass(frozen=True)
 class QuadrotorParams:
-    """Physical parameters of the quadrotor, thesis section 5.2 and SPEC 2.3.
+    """Physical parameters of the quadrotor, thesis section 5.2.
 
-    The defaults are the thesis' vehicle (the 0.18 kg frame of its reference
-    [368]). The body axes are principal axes, so the inertia is diagonal.
+    5.2 prints no numbers: the defaults are the 0.18 kg frame of the thesis'
+    reference [368] (``docs/deviations.md``, "Quadrotor"). The body axes are
+    principal axes, so the inertia is diagonal.
     """
 
     mass: float = 0.18  # kg

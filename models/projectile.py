@@ -1,9 +1,10 @@
 """Net-carrying guided projectile: 3D true proportional navigation with retardation.
 
-Thesis section 7.5 and 7.6.3; SPEC 2.5. The printed guidance equations (7.17) and
-(7.19) are garbled, so the guidance is standard 3D true proportional navigation
-(TPN). With the projectile state ``x_p = [p_p, v_p]`` and the target state
-``x_q = [p_q, v_q]`` (East-North-Up, m and m/s):
+Thesis section 7.5 and 7.6.3. The printed guidance equations (7.17) and
+(7.19) are garbled (``docs/deviations.md``, "Projectile and wind"), so the
+guidance is standard 3D true proportional navigation (TPN). With the
+projectile state ``x_p = [p_p, v_p]`` and the target state ``x_q = [p_q, v_q]``
+(East-North-Up, m and m/s):
 
 - line of sight ``r = p_q - p_p`` and relative velocity ``v_rel = v_q - v_p``;
 - LOS rate ``Omega = (r x v_rel) / |r|^2`` (rad/s);

@@ -7,7 +7,7 @@ loop (5.11) gives the body moments; the mixer of :mod:`chase.models.quadrotor`
 gives the rotor forces. Plain numpy, one state at a time: this is the evader's
 autopilot in simulation, not part of any optimisation.
 
-Every evader behaviour outputs a desired acceleration (SPEC 2.4), so
+Every evader behaviour outputs a desired acceleration (``chase.scenarios.evaders``), so
 :meth:`QuadrotorController.from_acceleration` is the entry point for them, and
 :meth:`QuadrotorController.__call__` the one for hover and trajectory tracking.
 """
@@ -24,8 +24,9 @@ def desired_attitude(acc_des: ArrayLike, yaw_des: float, mass: float, g: float,
                      tilt_max: float = 0.5 * np.pi) -> tuple[float, float, float]:
     """Thrust and desired roll and pitch that produce ``acc_des`` near hover.
 
-    ``u1 = m (g + a_z)`` (5.14c, read as SPEC 2.3 says: the printed
-    ``(u1 - g)/m`` is a typo), and (5.16)::
+    ``u1 = m (g + a_z)`` (5.14c corrected: the printed ``(u1 - g)/m`` is a typo
+    for the ``(u1 - m g)/m`` of (5.9c); ``docs/deviations.md``, "Quadrotor"),
+    and (5.16)::
 
         roll_des  = (a_x sin(yaw) - a_y cos(yaw)) / g
         pitch_des = (a_x cos(yaw) + a_y sin(yaw)) / g

@@ -1,6 +1,6 @@
 """Wind: a ramped gust over a time window plus optional Dryden-like coloured noise.
 
-Thesis section 5.7.3 (a 5 s gust), SPEC 2.6. The wind velocity ``w(t)`` (m/s,
+Thesis section 5.7.3 (a 5 s gust). The wind velocity ``w(t)`` (m/s,
 East-North-Up) is added by the closed-loop simulation to the UAV's ground
 velocity, ``p_a+ = p_a + (v_a + w) dt``: the air mass moves the aircraft, the
 autopilot's own velocity state does not know about it. The models here only say

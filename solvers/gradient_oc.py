@@ -1,4 +1,4 @@
-"""Gradient optimal control of chapter 7 (thesis 7.3.2, Algorithm 6; SPEC 3.7).
+"""Gradient optimal control of chapter 7 (thesis 7.3.2, Algorithm 6).
 
 The NMPC's cost, eq. (7.10)/(7.11), by single shooting over the control plan
 ``U`` (N x 3): the states are the exact ZOH rollout from ``x0``, so
@@ -16,9 +16,10 @@ The NMPC's cost, eq. (7.10)/(7.11), by single shooting over the control plan
 - stopped when the relative cost change ``|dJ| / (1 + |J|) < eps``, or the
   projected-gradient step ``|P(U - g) - U|_inf < pg_tol``, or after ``max_iter``.
 
-Two ways to drive it (SPEC 3.7): :meth:`GradientOC.solve` optimises at every
-call, warm started from the previous plan shifted by one stage (the same
-receding-horizon loop as the NMPC); :meth:`GradientOC.step_open_loop` plans once
+Two ways to drive it, as the thesis' "optimal control" of 7.6.2 may be read:
+:meth:`GradientOC.solve` optimises at every call, warm started from the
+previous plan shifted by one stage (the same receding-horizon loop as the
+NMPC); :meth:`GradientOC.step_open_loop` plans once
 per engagement and replays the plan, replanning only when asked (a target
 switch) or when the plan is used up.
 """

@@ -1,4 +1,4 @@
-"""The receding-horizon driver: one controller, its fallback chain and its counters (SPEC 3).
+"""The receding-horizon driver: one controller, its fallback chain and its counters (``scenarios/README.md``).
 
 Every control update the driver asks its controller for a plan. Warm starting
 is the controller's own business; the driver owns what happens when a solve

@@ -1,4 +1,4 @@
-"""Altitude laws of chapter 4: vertical-velocity commands for the fixed-wing UAV (SPEC 3.3).
+"""Altitude laws of chapter 4: vertical-velocity commands for the fixed-wing UAV (thesis 4.2-4.3).
 
 Every law maps ``(uav_pos, uav_vel, target_pos, target_vel) -> vz_cmd`` (m/s,
 East-North-Up, positions in m, velocities in m/s) and has ``reset()``, so a
@@ -106,7 +106,9 @@ class Option2Params(FPAParams):
     ----------
     tau : float
         Time over which the altitude error would be closed at the current
-        speed, s (> 0); 1 s in SPEC 3.3.
+        speed, s (> 0); 1 s by default. The thesis has no such constant:
+        its printed Option 2 (4.4)-(4.5) does not converge (``docs/deviations.md``,
+        "Altitude control").
     """
 
     tau: float = 1.0  # s

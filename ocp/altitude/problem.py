@@ -1,4 +1,4 @@
-"""The altitude cost of (6.16) as a short-horizon Opti problem (SPEC 3.3).
+"""The altitude cost of (6.16) as a short-horizon Opti problem (thesis 6.3.3).
 
 The vertical channel of the UAV is the double integrator ``x = [z, v_z]``
 (m, m/s) with control ``u_z`` (m/s^2), discretised by exact zero-order hold over

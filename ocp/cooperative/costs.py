@@ -6,7 +6,7 @@ number), so the same formula serves the Opti problem of
 dimensionless with a reference that says what a value of 1 means, so that
 ``w1 + w2 + w3 = 1`` (6.4) splits the priority as the weights say:
 
-- ``J_tr``: the closed-form min-max worst case of SPEC 3.1 divided by
+- ``J_tr``: the closed-form min-max worst case of (3.13)-(3.14) divided by
   ``2 (|r| + c)^2``, the worst case of a UAV whose second step is zero
   (``s = 0``): 1 means "no better than stopping at ``p_a1``". The reference
   depends only on the state, so the minimiser is the min-max tracker's.
@@ -62,7 +62,7 @@ def spread_angle(index: int, n_uav: int, phase: Any = 0.0) -> Any:
 
 
 def tracking(r: Any, s: Any, c: Any, eps: float) -> Any:
-    """Normalised min-max worst case ``J_tr = max_e J / (2 (|r| + c)^2)`` (SPEC 3.1, 6.5).
+    """Normalised min-max worst case ``J_tr = max_e J / (2 (|r| + c)^2)`` (3.13)-(3.14), (6.5).
 
     ``r = p_g - p_a1``, ``s = p_a2 - p_a1`` (m), ``c = v_gmax dt`` (m); the
     vectors are the channel the term acts on (the horizontal plane in 3D).

@@ -47,7 +47,7 @@ class CooperativeParams:
     w1: float = 0.5  # weight of J_tr (6.3)
     w2: float = 0.3  # weight of J_avd
     w3: float = 0.2  # weight of J_alt
-    dt: float = 2.0  # s, prediction interval (SPEC 3.1)
+    dt: float = 2.0  # s, prediction interval (the min-max tracker's, thesis 3.2.2)
     v_gmax: float = 5.0  # m/s, target's assumed top speed
     d_min_uav: float = 6.0  # m, hard UAV-UAV separation
     d_min_target: float = 10.0  # m, hard UAV-target separation

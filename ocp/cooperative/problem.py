@@ -1,4 +1,4 @@
-"""Decentralised cooperative tracking of one target by ``N_u`` UAVs (thesis 6.3, SPEC 3.5).
+"""Decentralised cooperative tracking of one target by ``N_u`` UAVs (thesis 6.3, 6.6.1).
 
 Each UAV ``i`` solves its own stage problem, built once:
 
@@ -8,7 +8,7 @@ Each UAV ``i`` solves its own stage problem, built once:
 ``      |p_n(u) - g_1| >= d_min_target``
 
 with the normalised terms of :mod:`chase.ocp.cooperative.costs`. 3-D split: ``J_tr`` is
-the planar min-max worst case of SPEC 3.1 on the horizontal channel (the
+the planar min-max worst case (3.13)-(3.14) on the horizontal channel (the
 target anywhere on a circle of radius ``c = v_gmax dt``, Euler prediction
 ``p_a1 = p_a + v_a dt``, ``p_a2 = p_a1 + (v_a + u dt) dt``), ``J_alt`` (6.16)
 acts through ``u_z``, and ``J_avd`` on the predicted next state

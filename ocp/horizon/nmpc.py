@@ -1,4 +1,4 @@
-"""NMPC tracker of chapter 7 (thesis 7.3.1, eqs. 7.8-7.10; SPEC 3.7).
+"""NMPC tracker of chapter 7 (thesis 7.3.1, eqs. 7.8-7.10).
 
 On a horizon of ``N`` stages of ``dt`` seconds, with the exact zero-order-hold
 point mass ``x_{k+1} = F x_k + G u_k`` (``chase.models.discretise.zoh``):

@@ -55,9 +55,9 @@ def _box(name: str, value: Sequence[float]) -> tuple[float, float, float]:
 
 @dataclass(frozen=True)
 class TrackingProblem:
-    """Horizon, limits and default weights of the tracking OCP (SPEC 3.7).
+    """Horizon, limits and default weights of the tracking OCP (thesis 7.3, eq. 7.10).
 
-    Defaults are the canonical problem of the performance issue (N = 20,
+    Defaults are the canonical NMPC problem of the benchmarks (``benchmarks/README.md``; N = 20,
     dt = 0.1 s, |u_i| <= 5 m/s^2, |v| <= 20 m/s, weights 1, 0.1, 10).
 
     Attributes

@@ -1,4 +1,4 @@
-"""The smart target's evasive acceleration (SPEC 3.2, thesis section 3.3): ``a* = argmax_a min_e J_g(a, e)``.
+"""The smart target's evasive acceleration (thesis section 3.3, eqs. 3.16-3.23): ``a* = argmax_a min_e J_g(a, e)``.
 
 The target at ``(p_g, v_g)`` picks ``a`` to maximise the two-step distance
 that the best-responding UAV, flying at its top speed ``v_amax`` in any

@@ -1,4 +1,4 @@
-"""The smart target's two-step max-min problem (SPEC 3.2, thesis 3.16-3.23) as a :class:`StageProblem`.
+"""The smart target's two-step max-min problem (thesis 3.16-3.23) as a :class:`StageProblem`.
 
 Planar. Parameter vector: ``p_a, p_g, v_g`` (m, m/s), ``v_amax`` (m/s, the
 UAV's top speed, at which it is assumed to fly, 3.22), then the target's

@@ -1,4 +1,4 @@
-"""Two-step min-max tracker of thesis chapter 3 (SPEC 3.1): ``u* = argmin_u max_e J(u, e)``.
+"""Two-step min-max tracker of thesis chapter 3 (3.12-3.15): ``u* = argmin_u max_e J(u, e)``.
 
 The UAV at ``(p_a, v_a)`` picks its acceleration ``u`` for the prediction
 interval ``dt``; the target, anywhere on the circle (sphere in 3D) of radius

@@ -1,4 +1,4 @@
-"""The two-step min-max tracking problem (SPEC 3.1) as a :class:`StageProblem`.
+"""The two-step min-max tracking problem (thesis 3.12-3.15) as a :class:`StageProblem`.
 
 Parameter vector (``d`` = 2 or 3): ``p_a, v_a, p_g`` (m, m/s), ``v_gmax``
 (m/s), then every bound the adaptive layer may change: ``v_min, v_max``

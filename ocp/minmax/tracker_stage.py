@@ -39,10 +39,11 @@ MODES = ("2d", "moving_frame", "native3d")
 
 @dataclass(frozen=True)
 class TrackerParams:
-    """Settings of the min-max tracker (SPEC 3.1).
+    """Settings of the min-max tracker (thesis 3.2.2).
 
-    ``dt = 2 s`` is the reference implementation's prediction interval; the
-    control may be updated more often than ``dt``.
+    The thesis gives no prediction interval: ``dt = 2 s`` is that of the public
+    reference implementation of its 2D tracker (``docs/deviations.md``,
+    "Defaults"); the control may be updated more often than ``dt``.
     """
 
     dt: float = 2.0  # s, prediction interval (fixed at build)

@@ -6,12 +6,12 @@ Functions) or a broadcast numpy batch (``(d, n, 1)`` controls against
 ``(d, 1, m)`` adversary directions, in the sampling reference and in plots).
 ``xp`` is the module supplying ``sqrt`` and ``fmax`` (``casadi`` or ``numpy``).
 
-Tracker (SPEC 3.1, thesis 3.12-3.15), Euler prediction with interval ``dt``:
+Tracker (thesis 3.12-3.15), Euler prediction with interval ``dt``:
 ``p_a1 = p_a + v_a dt``, ``v_a1 = v_a + u dt``, ``p_a2 = p_a1 + v_a1 dt``;
 the target reaches ``p_g1 = p_g + c e`` with ``|e| = 1``, ``c = v_gmax dt``;
 ``r = p_g - p_a1``, ``s = p_a2 - p_a1 = v_a1 dt``.
 
-Evader (SPEC 3.2, thesis 3.16-3.23): ``p_g1 = p_g + v_g dt``,
+Evader (thesis 3.16-3.23): ``p_g1 = p_g + v_g dt``,
 ``p_g2 = p_g1 + (v_g + a dt) dt``; the UAV reaches ``p_a1 = p_a + c_a e``,
 ``c_a = v_amax dt``; ``q = p_g1 - p_a``, ``w = p_g2 - p_g1``.
 """
@@ -52,7 +52,7 @@ def tracker_kim_base(r: Any, s: Any, c: Any) -> Any:
 
 
 def tracker_kim_worst(r: Any, s: Any, c: Any, eps: float, xp: Any) -> Any:
-    """Closed-form ``max_e J = |r|^2 + |r - s|^2 + 2 c^2 + 2 c |2r - s|`` (SPEC 3.1), m^2.
+    """Closed-form ``max_e J = |r|^2 + |r - s|^2 + 2 c^2 + 2 c |2r - s|`` (``target_model="kim"``), m^2.
 
     ``J`` is affine in ``e`` apart from the constant ``2 c^2``: its cross term
     ``2 c e . (2r - s)`` is largest at ``e = (2r - s)/|2r - s|``. The norm is
@@ -100,7 +100,7 @@ def evader_kim_base(q: Any, w: Any, c_a: Any) -> Any:
 
 
 def evader_kim_best(q: Any, w: Any, c_a: Any, eps: float, xp: Any) -> Any:
-    """Closed-form ``min_e J_g = |q|^2 + |q + w|^2 + 2 c_a^2 - 2 c_a |2q + w|`` (SPEC 3.2), m^2.
+    """Closed-form ``min_e J_g = |q|^2 + |q + w|^2 + 2 c_a^2 - 2 c_a |2q + w|`` (3.19), m^2.
 
     The smoothed norm under-estimates the minimum by at most ``2 c_a eps``.
     """

@@ -1,10 +1,10 @@
 """The NLP backend of an Opti problem and its options for repeated solves.
 
-Every OCP in :mod:`ocp` is solved many times in a receding-horizon loop, so the
+Every OCP in :mod:`chase.ocp` is solved many times in a receding-horizon loop, so the
 options here are chosen for that use: silent, bounded in iterations and time,
 never raising on failure (``error_on_fail`` false), and warm-startable.
 
-Backends (SPEC section 1, ``ocp/``):
+Backends:
 
 - ``"ipopt"`` (default): interior point, robust, the reference.
 - ``"fatrop"``: structure-exploiting interior point for OCPs. It detects the

@@ -9,7 +9,7 @@ With ``phi = sign * cost`` (so the outer player always minimises):
   quadratic-over-linear function, so the Lagrangian stays convex and its
   multiplier bounded at the kink ``a = 0``, where Newton steps on the smoothed
   norm overshoot and the form ``|a|^2 <= tau^2`` needs inertia corrections);
-- otherwise the epigraph (SPEC 3.1) ``min_{u, t} t`` subject to
+- otherwise the epigraph ``min_{u, t} t`` subject to
   ``phi(u, w_j) <= t`` on a fixed grid of directions ``w_j`` and on
   ``n_slots`` exchange slots ``mask_k (phi(u, W_k) - t) <= 1 - mask_k``. The
   slots are parameters, so adding a direction is setting a value, never a

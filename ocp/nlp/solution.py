@@ -9,7 +9,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Solution:
-    """Result of one optimal-control solve (SPEC section 3).
+    """Result of one optimal-control solve (``docs/models.md``, "Problems").
 
     Attributes
     ----------
@@ -60,7 +60,7 @@ class Solution:
         return bool(np.isclose(self.cost, other.cost, atol=atol, rtol=rtol))
 
     def to_json(self) -> dict[str, Any]:
-        """The JSON contract of ``chase solve`` (SPEC section 6)."""
+        """The JSON output of ``chase solve`` (``chase solve --help``)."""
         out: dict[str, Any] = {
             "u": np.asarray(self.u, dtype=float).tolist(),
             "cost": float(self.cost),

@@ -1,4 +1,4 @@
-"""A minimally invasive QP safety filter over the UAVs' commands (SPEC 3.5, hard safety).
+"""A minimally invasive QP safety filter over the UAVs' commands (the hard separations of thesis 6.6.1).
 
 Given the commands ``u_des_i`` of ``N`` controlled UAVs, it returns the
 commands closest to them that keep, over the next ``steps`` control steps of

@@ -49,8 +49,8 @@ _EPS = 1e-9  # m or m/s: below this a vector has no direction
 class SafetyParams:
     """Safe distance, trigger horizon and gains of the safety controller (thesis 5.5).
 
-    The thesis gives no numbers. ``d_safe = 10 m`` is SPEC 3.5's UAV-target
-    minimum; the gains turn the chapter 5 aircraft (5-10 m/s, normal box
+    The thesis gives no numbers. ``d_safe = 10 m`` is chapter 6's UAV-target
+    minimum ``d_min`` (6.6.1); the gains turn the chapter 5 aircraft (5-10 m/s, normal box
     [-2, 5] m/s^2) at its limits whenever the threat is ahead.
     """
 
