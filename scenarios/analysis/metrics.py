@@ -1,4 +1,4 @@
-"""Metrics of a closed-loop run that need no chapter-specific controller (SPEC 5).
+"""Metrics of a closed-loop run that need no chapter-specific controller.
 
 A flat dict ``name -> number or string``; names without a prefix aggregate
 over all UAVs, ``uavN.*`` keys give each UAV when there are several. The

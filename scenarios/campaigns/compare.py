@@ -1,4 +1,4 @@
-"""``chase compare NAME --controllers A,B``: two controllers on the same scenario, side by side (SPEC 6).
+"""``chase compare NAME --controllers A,B``: two controllers on the same scenario, side by side.
 
 Each name is either a backend of the scenario's min-max trackers (``opti``,
 ``sampling``: every UAV's ``controller.backend`` is set to it) or a

@@ -1,4 +1,4 @@
-"""``chase bench [--quick]``: solve times of every solver in one process (the performance issue).
+"""``chase bench [--quick]``: solve times of every solver in one process (``benchmarks/README.md``).
 
 Runs, in this order and in this process:
 
@@ -23,7 +23,7 @@ the ratio of the naive baseline's median to its own, and for the NMPC the
 closed-loop cost ``sum_k (|p_k - r(t_k)|^2 + 0.1 |u_k|^2) dt`` of the applied
 controls and the largest deviation of its controls from IPOPT's loop.
 Timings are wall times of the solver calls; ``bench.json`` holds the table,
-the machine and the acceptance checks of the performance issue.
+the machine and the checks of the performance targets (``benchmarks/README.md``).
 """
 from __future__ import annotations
 
@@ -302,7 +302,7 @@ def machine() -> dict[str, Any]:
 
 
 def checks(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """The acceptance criteria of the performance issue, evaluated on this run."""
+    """The performance targets of ``benchmarks/README.md``, evaluated on this run."""
     by = {r["name"]: r for r in rows}
     nmpc = [r for r in rows if r["group"] == "canonical NMPC" and r["name"].startswith("nmpc ")]
     ipopt = by["nmpc ipopt"]

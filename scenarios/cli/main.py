@@ -1,4 +1,4 @@
-"""The ``chase`` command line (SPEC 6).
+"""The ``chase`` command line (``chase --help``; the README's command table).
 
 Subcommands are argparse sub-parsers, each a ``_cmd_<name>(args) -> int``;
 ``solve``, ``mc``, ``compare``, ``bench`` and ``report`` add themselves the
@@ -31,7 +31,7 @@ SUMMARY = (
     "dist_mean", "dist_min", "dist_final", "dist_area", "time_in_range", "t_first_in_range", "time_in_fov",
     "min_sep_uav_target", "min_sep_uav_uav", "control_effort", "path_length", "solve_time_median",
     "solve_time_p90", "solve_time_max", "solver_solves", "solver_failures", "fallbacks",
-    # chapter 7 missions (mission_report): outcome, order, (7.20), the net
+    # chapter 7 missions (analysis.ch7.run_files): outcome, order, (7.20), the net
     "mission_complete", "neutralised_order", "neutralised_by", "t_mission", "s_utot", "s_qtot", "eps_f", "d_rel",
     "p_met", "net_launches", "net_hits", "net_miss_distance_min",
 )

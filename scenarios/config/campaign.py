@@ -6,7 +6,7 @@ varied within allowable limits") is declared in the scenario file::
     [campaign]
     runs = 100                  # default for ``chase mc --runs``
     seed = 0                    # default for ``chase mc --seed``
-    histograms = ["area", "score"]  # metrics to plot (default: a standard set, see campaign_report)
+    histograms = ["area", "score"]  # metrics to plot (default: a standard set, see campaigns.summary)
 
     [campaign.randomise]        # scenario key path (as for --set) -> distribution
     "uav[0].pos" = {low = [10, 20, 15], high = [30, 40, 25]}

@@ -1,4 +1,4 @@
-"""Evader behaviours: rules that output a desired acceleration (SPEC 2.4, 3.4; thesis 3.5, 5.4, 5.8).
+"""Evader behaviours: rules that output a desired acceleration (thesis 3.5, 5.4, 5.8).
 
 Every behaviour is a :class:`~chase.scenarios.evaders.base.BehaviourBase`:
 ``reset(rng)``, then ``behaviour(t, own_pos, own_vel, pursuers_pos,

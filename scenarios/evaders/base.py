@@ -1,7 +1,7 @@
 """The contract every evader behaviour keeps, and the helpers they share.
 
 A behaviour maps what the evader knows to a desired world-frame acceleration
-(m/s^2, shape ``(3,)``, East-North-Up), SPEC 2.4. The same output drives the
+(m/s^2, shape ``(3,)``, East-North-Up). The same output drives the
 point-mass agile target (through its ``saturate``) or the rigid-body quadrotor
 (through :meth:`chase.models.QuadrotorController.from_acceleration`), so a behaviour
 never integrates anything itself.
@@ -20,7 +20,7 @@ SPEED_EPS = 1e-9  # m/s: below this a velocity has no direction
 class BehaviourBase(ABC):
     """An evader's decision rule.
 
-    ``reset(rng)`` draws everything random for one run (seeded, SPEC: no global
+    ``reset(rng)`` draws everything random for one run (seeded: never the global
     ``np.random``) and must be called before the first decision; the call
     ``behaviour(t, own_pos, own_vel, pursuers_pos, pursuers_vel)`` is then a
     pure function of its arguments, so runs replay exactly. ``command(obs)``

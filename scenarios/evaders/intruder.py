@@ -1,6 +1,6 @@
 """The chapter 7 intruder: head for the protected facility, evade the UAV inside a threat radius.
 
-Thesis section 7.4, eqs. (7.14)-(7.16); SPEC 3.7. The printed position control
+Thesis section 7.4, eqs. (7.14)-(7.16). The printed position control
 (7.16), ``u_q = K_p (x_a - x_q) + K_d (v_a - v_q)``, is a PD law *toward* the
 UAV: the "evasive" target chases its pursuer, and nothing takes it to the
 facility it is meant to attack. Ours (``law="away"``) is the sum of
@@ -22,7 +22,7 @@ printed inside the threat radius, to reproduce the thesis' behaviour.
 (7.14)-(7.15)'s rigid-body equations are the plant's business: the output is a
 desired world-frame acceleration (m/s^2, ``(3,)``), projected onto the limits by
 the target model (``chase.models.AgileTarget.saturate``) or flown by the quadrotor's
-position controller (SPEC 2.4). The behaviour is deterministic.
+position controller (``QuadrotorController.from_acceleration``). The behaviour is deterministic.
 """
 from __future__ import annotations
 
@@ -41,7 +41,7 @@ class IntruderParams:
     """Goal, threat radius and PD gains of the intruder (thesis 7.4; gains are ours).
 
     The thesis gives neither the facility position, nor a goal, nor the gains
-    of (7.16); the facility default is SPEC 4's. Its intruders start at
+    of (7.16); the facility default ``[40, 120, 0]`` m is ours. Its intruders start at
     ``|[2, 1, 2]| = 3 m/s`` (7.6.1), but its missions last 85-101 s (Table 7.1),
     while at 3 m/s the 7.6.1 intruders would reach the facility, 66-102 m away,
     within 22-34 s: the cruise speed is 2 m/s.

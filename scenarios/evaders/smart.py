@@ -1,4 +1,4 @@
-"""The smart evader of chapter 3 as a target behaviour (SPEC 3.2, thesis 3.3, Algorithm 1).
+"""The smart evader of chapter 3 as a target behaviour (thesis 3.3, Algorithm 1).
 
 Each decision the target solves the two-step max-min problem against the
 nearest pursuer: it picks the acceleration that maximises the distance the

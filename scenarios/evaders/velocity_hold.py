@@ -12,7 +12,7 @@ from chase.scenarios.evaders.base import BehaviourBase
 
 @dataclass(frozen=True)
 class ConstantVelocityParams:
-    """A target holding one velocity (thesis 3.5.2's straight road, SPEC 4)."""
+    """A target holding one velocity (thesis 3.5.2's straight road)."""
 
     velocity: tuple[float, float, float] = (7.0, 0.0, 0.0)  # m/s, ENU
     k_v: float = 1.0  # 1/s, velocity-hold gain

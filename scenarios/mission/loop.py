@@ -1,4 +1,4 @@
-"""The chapter 7 mission inside the closed loop (thesis 7.2, 7.6; SPEC 3.7).
+"""The chapter 7 mission inside the closed loop (thesis 7.2, 7.6).
 
 :class:`MissionSupervisor` is the closed loop's
 :class:`~chase.scenarios.sim.extension.LoopExtension` when a scenario has a ``[mission]`` table. It steps a

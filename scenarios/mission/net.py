@@ -1,4 +1,4 @@
-"""The net-carrying projectile flown inside the mission loop (thesis 7.5, 7.6.3; SPEC 2.5).
+"""The net-carrying projectile flown inside the mission loop (thesis 7.5, 7.6.3).
 
 Like :func:`chase.models.projectile.simulate_engagement`, but stepped by the mission:
 each mission update advances the projectile from the previous update to the

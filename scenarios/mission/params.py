@@ -1,4 +1,4 @@
-"""Parameters of the chapter 7 countermeasure mission (thesis 7.2, 7.5, 7.6; SPEC 3.7)."""
+"""Parameters of the chapter 7 countermeasure mission (thesis 7.2, 7.5, 7.6)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -15,7 +15,7 @@ class MissionParams:
     """Decision score, neutralisation rules and projectile of the mission.
 
     The thesis gives no facility position, no ``d_eng``, ``d_fo``, ``t_fo`` and no
-    weights. The defaults are ours: the facility of SPEC 4, an engagement range
+    weights. The defaults are ours: a facility at ``[40, 120, 0]`` m, an engagement range
     of 20 m, thresholds that put the 7.6.1 intruders' terms near 1 (they start
     66-102 m and 22-34 s from the facility), equal weights. With them the 7.6.1
     start selects target 1, then 2, then 3, the thesis' order.

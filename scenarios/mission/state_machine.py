@@ -1,4 +1,4 @@
-"""The countermeasure mission as a steppable state machine (thesis 7.2, 7.5, 7.6; SPEC 3.7)."""
+"""The countermeasure mission as a steppable state machine (thesis 7.2, 7.5, 7.6)."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,21 +1,21 @@
-"""The JSON input of ``chase solve`` (SPEC 6), read into validated problem objects.
+"""The JSON input of ``chase solve`` (``chase solve --help``), read into validated problem objects.
 
 Every problem file has ``uav`` and ``target`` (each ``{"pos": [..], "vel": [..]}``,
 2 or 3 entries, all four the same length), ``params`` and an optional
 ``"solver": "opti" | "sampling"`` (default ``"opti"``). Unknown keys are
 errors. An optional limit given as ``null`` or left out is switched off.
 
-- ``minmax`` (SPEC 3.1): ``params`` ``v_min, v_max, ux, uy, v_gmax``
+- ``minmax`` (thesis 3.12-3.15): ``params`` ``v_min, v_max, ux, uy, v_gmax``
   required; ``dt`` (2 s), ``target_model`` (``"kim"``), ``r_min``,
   ``bank_max``, ``turn_rate_max``, ``sigma_max`` optional; in 3D also ``uz``
   (default +-0.5 m/s^2) and ``mode`` (``"native3d"`` default, or
   ``"moving_frame"``). ``ax, ay`` (the target's box) are used only by the
   contour plot.
-- ``evader`` (SPEC 3.2): ``params`` ``v_gmax, ax, ay`` (the target's limits)
+- ``evader`` (thesis 3.16-3.23): ``params`` ``v_gmax, ax, ay`` (the target's limits)
   and ``v_max`` (the UAV's top speed) required; ``dt``, ``target_model``,
   ``turn_rate_max`` (the target's) optional; ``v_min, ux, uy, r_min``
   (the UAV's limits) are used only by the contour plot.
-- ``altitude`` (SPEC 3.3, the (6.16) problem): 3D states; ``params`` ``h``
+- ``altitude`` (the (6.16) problem): 3D states; ``params`` ``h``
   (band half-width, m) and one of ``z_d`` (absolute) or ``h_d`` (above the
   target) required; ``N, dt, uz, sigma_max, lambda_a, lambda_v, w_band,
   middle_term`` optional (:class:`chase.ocp.altitude.problem.AltitudeParams`).

@@ -1,7 +1,7 @@
 """``chase solve nmpc``: one NMPC problem of chapter 7 from JSON, solved from a cold start.
 
-Input (every ``params`` key optional; the defaults are the canonical problem of
-the performance issue, :class:`chase.ocp.horizon.nmpc.NMPCParams`)::
+Input (every ``params`` key optional; the defaults are the canonical NMPC problem
+of the benchmarks, ``benchmarks/README.md``, :class:`chase.ocp.horizon.nmpc.NMPCParams`)::
 
     {"uav": {"pos": [x, y, z], "vel": [vx, vy, vz]},
      "target": {"pos": [..], "vel": [..]},

@@ -1,8 +1,8 @@
-"""The vertical channel of a pursuer: a chapter 4 altitude law turned into ``u_z`` (SPEC 3.3).
+"""The vertical channel of a pursuer: a chapter 4 altitude law turned into ``u_z`` (thesis 4.2-4.3, 6.3.3).
 
 The planar min-max tracker of chapter 3 says nothing about altitude; the thesis
 closes the vertical channel with the laws of chapter 4 (Options 1-3 and the
-image-size PD, :mod:`chase.ocp.altitude.laws`) or, as SPEC 3.3's "altitude cost",
+image-size PD, :mod:`chase.ocp.altitude.laws`) or, as chapter 6's altitude cost,
 with the (6.16) Opti problem of :mod:`chase.ocp.altitude.problem`. :class:`AltitudeSpec` is
 the scenario table ``[uav.controller.altitude]`` that picks one;
 :class:`AltitudeChannel` is the built law, called once per control update.

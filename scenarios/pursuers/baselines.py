@@ -4,7 +4,7 @@ Both are classical guidance laws, not optimal controllers; they give every
 scenario a cheap, deterministic pursuer and exercise the engine. Each aims at
 the nearest active target, holds a commanded planar speed along its own
 velocity, and projects the result onto the airframe's feasible set with the
-model's ``saturate`` (SPEC 2.1), so it never asks the plant for the impossible.
+model's ``saturate``, so it never asks the plant for the impossible.
 
 The lateral law acts in the horizontal plane, where the airframe's turn
 limits live; a separate vertical channel either holds ``z_target +

@@ -1,4 +1,4 @@
-"""The cooperative tracker of chapter 6 as a closed-loop pursuer (SPEC 3.5-3.6, thesis 6.3-6.5).
+"""The cooperative tracker of chapter 6 as a closed-loop pursuer (thesis 6.3-6.5).
 
 Each UAV solves its own :class:`chase.ocp.cooperative.problem.CooperativeTracker` problem
 (``J_comb = w1 J_tr + w2 J_avd + w3 J_alt`` with hard separations), built

@@ -2,7 +2,7 @@
 
 All three minimise the same cost, thesis eq. (7.10) (:mod:`chase.ocp.horizon.tracking`), over
 the same horizon, from the same observation, so that a comparison between them
-compares solvers and nothing else (SPEC 3.7):
+compares solvers and nothing else (the comparison of thesis 7.6.2):
 
 - ``nmpc``: :class:`chase.ocp.horizon.nmpc.NMPC` (Opti; backend ``ipopt``, ``fatrop`` or
   ``sqpmethod[:qrqp|hpipm|osqp]``) or, for backend ``osqp``, the condensed
@@ -143,7 +143,7 @@ class HorizonPursuer(ABC):
 
 
 class NMPCPursuer(HorizonPursuer):
-    """The NMPC of its backend (:func:`chase.solvers.nmpc_osqp.make_nmpc`) in the receding-horizon loop (SPEC 3.7)."""
+    """The NMPC of thesis 7.3.1 (:func:`chase.solvers.nmpc_osqp.make_nmpc`) in the receding-horizon loop."""
 
     def __init__(self, params: NMPCPursuerParams, model: Any) -> None:
         super().__init__(params, model)

@@ -1,4 +1,4 @@
-"""The min-max tracker of chapter 3 as a closed-loop pursuer (SPEC 3.1, thesis 3.2-3.4).
+"""The min-max tracker of chapter 3 as a closed-loop pursuer (thesis 3.2-3.4).
 
 Each control update the pursuer solves the two-step min-max problem against
 the nearest active target (as sensed) and holds the answer for ``dt_ctrl``;

@@ -88,7 +88,7 @@ class DoubleIntegratorAgent:
     def drift(self, displacement: np.ndarray) -> None:
         """Move the position by ``displacement`` (m, ``(3,)``), the velocity untouched.
 
-        The air mass carrying the vehicle (wind, SPEC 2.6): the velocity state
+        The air mass carrying the vehicle (wind, thesis 5.7.3): the velocity state
         is the air-relative one, which the wind does not change.
         """
         self.state[: self.dim] += np.asarray(displacement, dtype=float)[: self.dim]

@@ -1,6 +1,6 @@
-"""The rigid-body quadrotor as a target plant of the closed loop (thesis 5.2-5.3, SPEC 2.3-2.4).
+"""The rigid-body quadrotor as a target plant of the closed loop (thesis 5.2-5.3).
 
-Every evader behaviour outputs a desired world-frame acceleration (SPEC 2.4);
+Every evader behaviour outputs a desired world-frame acceleration (:mod:`chase.scenarios.evaders`);
 with ``model = "quadrotor"`` that acceleration is flown by the 12-state
 rigid body of :mod:`chase.models.quadrotor` through the PD cascade of
 :mod:`chase.models.quadrotor_control` instead of being applied to a point mass. The

@@ -1,4 +1,4 @@
-"""The wind of a run, sampled once per plant step (thesis 5.7.3, SPEC 2.6).
+"""The wind of a run, sampled once per plant step (thesis 5.7.3).
 
 The scenario's ``[wind]`` table is a :class:`chase.models.GustParams`. The engine
 adds the wind to every UAV's ground velocity, ``p_a(t + dt) = p_a' + w_k dt``

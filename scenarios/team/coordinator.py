@@ -1,4 +1,4 @@
-"""The team layer of a closed loop: what cooperating UAVs share (thesis chapter 6, SPEC 3.5-3.6).
+"""The team layer of a closed loop: what cooperating UAVs share (thesis chapter 6).
 
 One :class:`TeamCoordinator` per closed loop, built from the scenario's
 ``[team]`` table (:mod:`chase.scenarios.team.spec`). It is the team's radio and

@@ -166,7 +166,8 @@ def check_team(scenario: Any) -> None:
 class TaskAssignmentParams:
     """Risk, suitability and detection parameters; the thesis gives no values.
 
-    ``facility`` defaults to chapter 7's choice (SPEC 4), ``k`` makes the risk
+    ``facility`` defaults to the chapter 7 facility (ours; the thesis gives
+    none), ``k`` makes the risk
     fall to ``1/e`` at 100 m.
     """
 

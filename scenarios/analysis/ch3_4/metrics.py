@@ -35,7 +35,7 @@ from chase.ocp.altitude.laws import ImageSizeParams
 from chase.scenarios.analysis.metrics import tracking_distance
 from chase.scenarios.sim.engine import ClosedLoopResult
 
-APPROACH_RADIUS = 300.0  # m, first approach of thesis 3.5.2-3.5.3 (SPEC 4)
+APPROACH_RADIUS = 300.0  # m, first approach of thesis 3.5.2-3.5.3 (docs/deviations.md, "ch3-straight")
 IMAGE_TOLERANCE = 0.05  # relative image-size error that counts as settled
 ALTITUDE_SETTLE = 2.0  # m, altitude error that counts as settled on z_d (tells the saturated laws apart)
 SPEED_FLOOR = 1e-9  # m/s, below which a heading frame is undefined

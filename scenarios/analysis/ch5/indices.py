@@ -107,7 +107,7 @@ def thesis_energy(uav_pos: np.ndarray, uav_vel: np.ndarray, target_pos: np.ndarr
         Its acceleration limit ``u_a_max``, m/s^2.
     r_tgt : float
         Target radius of the close manoeuvre, m (the thesis gives none; 10 m is
-        SPEC 3.5's closest allowed approach to a target).
+        chapter 6's closest allowed approach to a target, ``d_min`` of 6.6.1).
     """
     x_a, v_a, x_q = _tracks(uav_pos=uav_pos, uav_vel=uav_vel, target_pos=target_pos)
     v_max, u_max = val.positive("v_max", v_max), val.positive("u_max", u_max)
@@ -157,9 +157,10 @@ def thesis_score_steps(uav_pos: np.ndarray, uav_vel: np.ndarray, target_pos: np.
 
 def thesis_score(uav_pos: np.ndarray, uav_vel: np.ndarray, target_pos: np.ndarray, *, v_max: float,
                  variant: str = "text") -> float:
-    """The performance score (5.35) averaged per step, in ``[0, 1]`` (SPEC 5): ``mean_k s_k``.
+    """The performance score (5.35) averaged per step, in ``[0, 1]``: ``mean_k s_k``.
 
-    See :func:`thesis_score_steps` for ``s_k`` and the reading of (5.35).
+    See :func:`thesis_score_steps` for ``s_k`` and the reading of (5.35)
+    (``docs/deviations.md``, "Score (5.35)").
     """
     return float(np.mean(thesis_score_steps(uav_pos, uav_vel, target_pos, v_max=v_max, variant=variant)))
 

@@ -1,4 +1,4 @@
-"""Metrics of a run with a ``[team]`` table (thesis chapter 6, SPEC 5), added to ``compute_metrics``.
+"""Metrics of a run with a ``[team]`` table (thesis chapter 6), added to ``compute_metrics``.
 
 Per UAV ``i`` (``uavN.*``, with the extreme over the team unprefixed):
 

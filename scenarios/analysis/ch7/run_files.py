@@ -1,4 +1,4 @@
-"""Metrics and files of a chapter 7 mission run (thesis 7.6, eq. 7.20; SPEC 5).
+"""Metrics and files of a chapter 7 mission run (thesis 7.6, eq. 7.20).
 
 :func:`mission_summary` adds to ``metrics.json`` (flat ``name -> number or
 string``):
