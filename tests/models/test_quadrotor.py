@@ -1,4 +1,4 @@
-"""Physics of the rigid-body quadrotor (SPEC 2.3) and its PD cascade (thesis 5.3)."""
+"""Physics of the rigid-body quadrotor (thesis 5.2) and its PD cascade (thesis 5.3)."""
 from __future__ import annotations
 
 import casadi as ca

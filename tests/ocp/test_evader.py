@@ -1,4 +1,4 @@
-"""Evader maximiser (SPEC 3.2): optimal against an independent brute-force max-min, rest, inputs, failures."""
+"""Evader maximiser (thesis 3.16-3.23): optimal against an independent brute-force max-min, rest, inputs, failures."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Min-max tracker (SPEC 3.1): optimal against an independent brute force, warm starts, 3D modes, failures."""
+"""Min-max tracker (thesis 3.12-3.15): optimal against an independent brute force, warm starts, 3D modes, failures."""
 from __future__ import annotations
 
 import math

@@ -3,8 +3,8 @@
 Nothing here uses the closed forms or the toolkit's formulas: the costs are the
 distance sums of thesis (3.13)-(3.15) and (3.20)-(3.23) written out with
 positions, the inner problem is a dense grid over the adversary's angle refined
-on a finer local grid, feasibility is the constraint formulas of SPEC 2.1/2.2
-evaluated directly, and the outer problem is a dense grid over the control
+on a finer local grid, feasibility is the constraint formulas (3.9)-(3.11), (3.18) of
+``docs/models.md`` evaluated directly, and the outer problem is a dense grid over the control
 followed by zoomed local grids around the best cells.
 """
 from __future__ import annotations
@@ -95,7 +95,7 @@ def heading_frame(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def target_frame(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The ground target's heading frame, world-aligned at rest (SPEC 2.2, GroundTarget.saturate)."""
+    """The ground target's heading frame, world-aligned at rest (3.18b-c, GroundTarget.saturate)."""
     if math.hypot(v[0], v[1]) > 1e-6:
         return heading_frame(v)
     return np.array([1.0, 0.0]), np.array([0.0, 1.0])
@@ -103,7 +103,7 @@ def target_frame(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class UavLimits:
-    """The fixed-wing envelope of SPEC 2.1 in 2D (None switches a limit off)."""
+    """The fixed-wing envelope (3.9)-(3.11) in 2D (None switches a limit off)."""
 
     v_min: float
     v_max: float
@@ -149,7 +149,7 @@ class UavLimits:
 
 @dataclass(frozen=True)
 class TargetLimits:
-    """The ground target's envelope of SPEC 2.2 in 2D."""
+    """The ground target's envelope (3.18) in 2D."""
 
     v_gmax: float
     ax: tuple[float, float]

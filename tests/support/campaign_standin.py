@@ -25,7 +25,7 @@ DEFAULTS: dict[str, Any] = {
     "steps": 300,
 }
 
-SPEC_TABLE: dict[str, Any] = {
+CAMPAIGN_TABLE: dict[str, Any] = {
     "runs": 6,
     "randomise": {
         "uav.pos": {"low": [-50.0, -50.0], "high": [50.0, 50.0]},
@@ -92,7 +92,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=DEFAULTS["steps"])
     parser.add_argument("--resume", action="store_true")
     args = parser.parse_args()
-    table = dict(SPEC_TABLE, variants={"slow": {"uav.speed": 11.0, "steps": args.steps},
+    table = dict(CAMPAIGN_TABLE, variants={"slow": {"uav.speed": 11.0, "steps": args.steps},
                                        "fast": {"uav.speed": 16.0, "steps": args.steps}})
     run_campaign("standin", CampaignSpec.from_table(table), importable_run, args.out, runs=args.runs,
                  workers=args.workers, resume=args.resume)

@@ -1,4 +1,4 @@
-"""The canonical NMPC problem of the performance issue, shared by the chapter-7 tests.
+"""The canonical NMPC problem of the benchmarks (benchmarks/README.md), shared by the chapter-7 tests.
 
 UAV at ``p = [100, -50, 0]``, ``v = [0, 10, 0]``; target on the circle
 ``[60 cos(0.1 t), 60 sin(0.1 t), 30]`` (speed 6 m/s), predicted with constant

@@ -19,10 +19,10 @@ from chase.scenarios.campaigns.runner import plan_tasks, run_campaign
 from chase.scenarios.campaigns.store import dumps
 from chase.scenarios.config.campaign import CampaignSpec, run_seed, run_seed_sequences
 from tests.support import ROOT
-from tests.support.campaign_standin import SPEC_TABLE
+from tests.support.campaign_standin import CAMPAIGN_TABLE
 from tests.support.campaign_standin import run as standin
 
-SPEC = CampaignSpec.from_table(SPEC_TABLE)
+CAMPAIGN = CampaignSpec.from_table(CAMPAIGN_TABLE)
 
 
 def _rows(db: Path) -> list[tuple]:
@@ -39,10 +39,10 @@ def _without_wall_time(rows: list[tuple]) -> list[tuple]:
 
 
 def test_run_seeds_depend_only_on_campaign_seed_and_index():
-    short = plan_tasks(standin, "s", SPEC, runs=3, seed=7, quick=False)
-    long = plan_tasks(standin, "s", SPEC, runs=5, seed=7, quick=False)
+    short = plan_tasks(standin, "s", CAMPAIGN, runs=3, seed=7, quick=False)
+    long = plan_tasks(standin, "s", CAMPAIGN, runs=5, seed=7, quick=False)
     assert long[: len(short)] == short
-    other = plan_tasks(standin, "s", SPEC, runs=3, seed=8, quick=False)
+    other = plan_tasks(standin, "s", CAMPAIGN, runs=3, seed=8, quick=False)
     assert {t.seed for t in other}.isdisjoint({t.seed for t in short})
     # Paired variants: run i of every variant shares the seed and the sampled initial conditions.
     by_index: dict[int, list] = {}
@@ -115,7 +115,7 @@ def test_non_loopback_scheduler_addresses_are_refused(address):
 
 def _campaign(out: Path, **kwargs) -> dict:
     kwargs.setdefault("runs", 6)
-    return run_campaign("standin", SPEC, standin, out, **kwargs)
+    return run_campaign("standin", CAMPAIGN, standin, out, **kwargs)
 
 
 @pytest.fixture(scope="module")
@@ -230,7 +230,7 @@ def test_sigkill_then_resume_loses_nothing_and_duplicates_nothing(tmp_path):
     with pytest.raises(ValueError, match="already holds a campaign; pass --resume"):
         run_campaign("standin", CampaignSpec.from_table(_kill_table()), standin, out, runs=runs)
     with pytest.raises(ValueError, match="--resume: .* holds a different campaign"):
-        run_campaign("standin", SPEC, standin, out, runs=runs, resume=True)
+        run_campaign("standin", CAMPAIGN, standin, out, runs=runs, resume=True)
     summary = run_campaign("standin", CampaignSpec.from_table(_kill_table()), standin, out, runs=runs, resume=True)
 
     after = _rows(db)
@@ -251,7 +251,7 @@ def test_sigkill_then_resume_loses_nothing_and_duplicates_nothing(tmp_path):
 
 def _kill_table() -> dict:
     """The table ``campaign_standin.main`` builds for ``--steps 3000``."""
-    return dict(SPEC_TABLE, variants={"slow": {"uav.speed": 11.0, "steps": 3000},
+    return dict(CAMPAIGN_TABLE, variants={"slow": {"uav.speed": 11.0, "steps": 3000},
                                       "fast": {"uav.speed": 16.0, "steps": 3000}})
 
 
@@ -454,5 +454,5 @@ def test_an_existing_campaign_folder_needs_resume(capsys, tmp_path):
 def test_a_folder_holding_something_else_is_refused(tmp_path):
     (tmp_path / "notes.txt").write_text("not a campaign")
     with pytest.raises(ValueError, match="does not hold a chase campaign"):
-        run_campaign("standin", SPEC, standin, tmp_path, runs=1)
+        run_campaign("standin", CAMPAIGN, standin, tmp_path, runs=1)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]

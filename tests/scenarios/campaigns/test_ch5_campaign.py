@@ -1,7 +1,7 @@
 """Chapter 5 campaigns: the safety controller over randomised evasive engagements, and Table 5.1's analogue.
 
 The default suite flies the ``--quick`` forms (a few runs of 20 s); the
-100-run campaigns of the issue's acceptance are slow. The Table 5.1 logic is
+100-run campaigns of thesis 5.8.2 are marked slow. The Table 5.1 logic is
 checked exactly on hand-made run records.
 """
 from __future__ import annotations
@@ -23,7 +23,7 @@ from chase.scenarios.config.campaign import CampaignSpec
 from chase.scenarios.config.scenario import resolve_path
 
 D_SAFE = 10.0
-MARGIN = 0.5  # m: the issue's tolerance on the safety controller's d_safe
+MARGIN = 0.5  # m: how far inside d_safe a run may come with the safety controller on
 VARIANTS = ("original", "heuristic", "pd", "original_gust", "heuristic_gust", "pd_gust")
 
 

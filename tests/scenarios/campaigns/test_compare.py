@@ -37,7 +37,7 @@ def test_opti_against_sampling_on_the_evasive_scenario(tmp_path, capsys, quick):
     ok = np.array([r["success_a"] == "True" and r["success_b"] == "True" for r in rows])
     assert ok.mean() > 0.95
     rel = (cost_b - cost_a) / cost_a
-    # The same exact worst case for both: IPOPT is within 0.1 % of the optimum (SPEC 3.1; the lower speed
+    # The same exact worst case for both: IPOPT is within 0.1 % of the optimum (thesis 3.13-3.14; the lower speed
     # band makes the set non-convex, so sampling may win by a hair), the sampling reference within 1 %.
     assert np.all(rel[ok] > -1e-3) and np.all(rel[ok] < 0.01)
     assert doc["steps"]["rel_gap_min"] == pytest.approx(rel.min())

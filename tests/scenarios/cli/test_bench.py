@@ -52,13 +52,13 @@ def test_quick_bench_writes_the_table(quick_bench, capsys):
     assert all(name in table for name in expected)
 
 
-# Known gap of the performance issue, diagnosed on the canonical loop: structure detection is right (nx 6, nu 3,
-# ng [9, 4, ..., 4, 1]), but on the transient steps 14-18 (speed limit active at all 20 stages, u_x at -5)
-# fatrop's inertia correction adds a regularisation (10^-5 scaled, 10^0.5..10^2 unscaled) larger than the
-# Hessian in u (2 w_u dt = 0.02, times the objective scale ~1e-4): scaled it stops at its dual tolerance with
-# u 1.5e-3 off, unscaled it stalls (dual infeasibility -1 % per iteration) and fails 43 times in 300. Not the
-# formulation: from IPOPT's state at step 15 it also fails on the QP with each speed limit replaced by its
-# tangent plane at the optimum (500 iterations, u 3e-2 off), which IPOPT solves.
+# Known gap of fatrop (docs/deviations.md, "fatrop"), diagnosed on the canonical NMPC loop: structure detection is
+# right (nx 6, nu 3, ng [9, 4, ..., 4, 1]), but on the transient steps 14-18 (speed limit active at all 20 stages, u_x
+# at -5) fatrop's inertia correction adds a regularisation (10^-5 scaled, 10^0.5..10^2 unscaled) larger than the
+# Hessian in u (2 w_u dt = 0.02, times the objective scale ~1e-4): scaled it stops at its dual tolerance with u 1.5e-3
+# off, unscaled it stalls (dual infeasibility -1 % per iteration) and fails 43 times in 300. Not the formulation: from
+# IPOPT's state at step 15 it also fails on the QP with each speed limit replaced by its tangent plane at the optimum
+# (500 iterations, u 3e-2 off), which IPOPT solves.
 @pytest.mark.parametrize("backend", [pytest.param(b, marks=pytest.mark.xfail(strict=True, reason="fatrop accuracy"))
                                      if b == "fatrop" else b for b in (*NMPC_BACKENDS, "ipopt (codegen)")])
 def test_quick_bench_backends_agree_with_ipopt(quick_bench, backend):

@@ -103,7 +103,7 @@ UAV0 = np.array([30.0, 10.0, 20.0, 5.0, 3.0, 2.0])
 TARGETS0 = np.array([[15.0, 30.0, 40.0, 2.0, 1.0, 2.0],
                      [20.0, 60.0, 20.0, 2.0, 1.0, 2.0],
                      [50.0, 60.0, 40.0, 2.0, 1.0, 2.0]])
-# 7.6.1's UAV inputs [2, 2, 2] and intruder inputs [1.5, 2, 1] read as acceleration limits; SPEC 4's speed band.
+# 7.6.1's UAV inputs [2, 2, 2] and intruder inputs [1.5, 2, 1] read as acceleration limits; ch7's 5-15 m/s band.
 UAV_PARAMS = FixedWingParams(v_min=5.0, v_max=15.0, ux=(-2.0, 2.0), uy=(-2.0, 2.0), uz=(-2.0, 2.0), r_min=10.0)
 TARGET_PARAMS = AgileTargetParams(a_min=(-1.5, -2.0, -1.0), a_max=(1.5, 2.0, 1.0), v_max=5.0)
 

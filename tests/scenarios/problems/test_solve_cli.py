@@ -1,4 +1,4 @@
-"""``chase solve minmax|evader|altitude``: the JSON contract of SPEC 6, checked against independent numpy.
+"""``chase solve minmax|evader|altitude``: the JSON contract (``chase solve --help``) against independent numpy.
 
 The worst cases are recomputed here from the thesis' definitions (3.13)-(3.15)
 and (3.20)-(3.23) on a dense theta grid, and the UAV's limits from (3.9) and

@@ -1,4 +1,4 @@
-"""`chase solve coop` (SPEC 6): the JSON contract, the two solvers agree, one-line input errors."""
+"""`chase solve coop` (thesis 6.3-6.16): the JSON contract, the two solvers agree, one-line input errors."""
 from __future__ import annotations
 
 import json

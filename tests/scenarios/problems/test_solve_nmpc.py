@@ -1,4 +1,4 @@
-"""``chase solve nmpc`` (SPEC 6): the JSON contract checked against the problem's own equations,
+"""``chase solve nmpc`` (thesis 7.8-7.10): the JSON contract checked against the problem's own equations,
 an independent KKT solve, the backends agreeing, and one-line errors for bad input."""
 from __future__ import annotations
 
