@@ -1,4 +1,4 @@
-"""The canonical NMPC problem of the performance issue, standalone (casadi and numpy only).
+"""The canonical NMPC problem of the benchmarks (``benchmarks/README.md``), standalone (casadi and numpy only).
 
 3D point-mass UAV ``x = [p, v]``, ``u`` = acceleration, exact zero-order hold,
 ``dt = 0.1 s``, ``N = 20``; ``-5 <= u_i <= 5``; ``|v| <= 20`` at stages 1..N; cost
