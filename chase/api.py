@@ -196,7 +196,7 @@ def register(kind: str, name: str, params: type, build: Callable[[Any, registry.
         ``build(params, ctx) -> component``; ``ctx`` is a :class:`BuildContext` (the agent's
         index, its built model, ``dt_ctrl``, its own seeded ``rng``, the loop's ``shared``
         dict). A controller has ``plan_dt`` and ``solve(obs, time_limit=None) -> Solution``; a
-        behaviour ``command(obs) -> (3,)`` (``chase/scenarios/README.md``).
+        behaviour ``command(obs) -> (3,)`` (``scenarios/README.md``, "Contracts").
     replace : bool
         Allow replacing a component of the same name.
 
