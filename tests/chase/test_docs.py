@@ -1,6 +1,7 @@
-"""The docs pages: every scenario key documented, the models page's thesis numbers, the links."""
+"""The docs pages: every scenario key documented, the models page's thesis numbers, the links, the names."""
 from __future__ import annotations
 
+import importlib
 import re
 
 import pytest
@@ -64,3 +65,45 @@ def test_relative_links_resolve(page):
     links = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", path.read_text())
     broken = [link for link in links if "://" not in link and not (path.parent / link).exists()]
     assert links and not broken
+
+
+PAGES = ["README.md", "docs/models.md", "docs/deviations.md", "docs/scenario-format.md", "scenarios/README.md",
+         "models/README.md", "benchmarks/README.md"]
+ENTRY_POINT_GROUPS = {"chase.controllers", "chase.behaviours"}  # named in the docs, not modules
+
+
+def _resolves(dotted: str) -> bool:
+    """``chase.a.b.C``: the longest importable module prefix, then attributes."""
+    parts = dotted.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        for name in parts[i:]:
+            if not hasattr(obj, name):
+                return False
+            obj = getattr(obj, name)
+        return True
+    return False
+
+
+@pytest.mark.parametrize("page", PAGES)
+def test_named_modules_and_files_exist(page):
+    """Every ``chase.*`` name a page mentions resolves, and every repository path in backquotes exists.
+
+    A path is looked up from the repository root and from the page's folder (``scenarios/README.md``
+    writes ``sim/engine.py``); paths under folders that are neither (output folders) are not checked.
+    """
+    path = ROOT / page
+    text = path.read_text()
+    names = set(re.findall(r"(?<![\w.])chase(?:\.\w+)+", text)) - ENTRY_POINT_GROUPS
+    missing = [n for n in sorted(names) if not _resolves(n)]
+    files = set(re.findall(r"`((?:[\w.-]+/)+[\w-]+\.(?:py|md|toml|ipynb))`", text))
+    bases = [b for b in (ROOT, path.parent)]
+    for f in sorted(files):
+        top = f.split("/")[0]
+        where = [b for b in bases if (b / top).is_dir()]
+        if "NAME" not in f and where and not any((b / f).exists() for b in where):
+            missing.append(f)
+    assert not missing, f"{page} names what the tree does not have: {missing}"
