@@ -75,7 +75,7 @@ class Quadrotor:
     Parameters
     ----------
     params : QuadrotorParams, optional
-        Physical parameters; the thesis' vehicle by default.
+        Physical parameters; by default the 0.18 kg frame of ``QuadrotorParams``.
     n_sub : int
         RK4 sub-steps of :attr:`rk4`.
 

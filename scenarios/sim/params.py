@@ -17,9 +17,10 @@ INNER_DT_MAX = 0.01  # s: the attitude loop's design rate is 100 Hz
 class QuadrotorTargetParams:
     """Table ``[target]`` with ``model = "quadrotor"``: vehicle, attitude loop and inner rate.
 
-    The vehicle fields are :class:`chase.models.QuadrotorParams` (the thesis' 0.18 kg
-    frame of 5.2), the loop fields :class:`chase.models.CascadeGains`' attitude part
-    (its position gains are unused: the behaviour is the outer loop).
+    The vehicle fields are :class:`chase.models.QuadrotorParams` (the 0.18 kg frame
+    of the defaults; 5.2 prints no numbers), the loop fields
+    :class:`chase.models.CascadeGains`' attitude part (its position gains are
+    unused: the behaviour is the outer loop).
     ``compensate_tilt`` defaults to True here, unlike the thesis' ``u1 = m (g + a_z)``:
     a behaviour's acceleration command has no position loop behind it to
     correct the sag of ``g (1 - cos(tilt))``, 0.8 m/s^2 at 4 m/s^2 sideways.
