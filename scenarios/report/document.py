@@ -51,7 +51,7 @@ THESIS_SECTIONS = {
     "7.6.2": "NMPC versus optimal control (Table 7.1)",
     "7.6.3": "Projectile deployment",
 }
-"""Thesis experiment sections and their headings (``shared/thesis.txt``)."""
+"""Thesis experiment sections and their headings, as the thesis numbers and titles them."""
 THESIS_TABLES = {"5.6-5.7": ("Table 5.1", TABLE_5_1), "7.6.2": ("Table 7.1", TABLE_7_1)}
 """The thesis' own numbers, shown when the campaign that reproduces them did not complete."""
 FIGURE_ORDER = ("trajectories", "distance", "states", "solve_time")
