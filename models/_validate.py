@@ -9,6 +9,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 def finite(name: str, value: float) -> float:
@@ -62,7 +63,7 @@ def interval(name: str, value: Sequence[float], *, contains_zero: bool = False) 
     return lo, hi
 
 
-def vector(name: str, value: Sequence[float], size: int | tuple[int, ...]) -> np.ndarray:
+def vector(name: str, value: ArrayLike, size: int | tuple[int, ...]) -> np.ndarray:
     """Require a finite vector of one of the given lengths; returns a float copy."""
     sizes = (size,) if isinstance(size, int) else size
     arr = np.asarray(value, dtype=float)
