@@ -145,7 +145,8 @@ class MissionSupervisor(LoopExtension):
         return COMPLETE if self.mission.done else None
 
     def _record(self, step: int, t: float, e: MissionEvent, monitor: EventMonitor) -> None:
-        if e.kind not in (NEUTRALISED, REACHED_FACILITY):
+        # Both kinds always name their target (only ``complete`` and an empty ``select`` have none).
+        if e.kind not in (NEUTRALISED, REACHED_FACILITY) or e.target is None:
             return
         name = self.target_names[e.target]
         monitor.active[e.target] = False

@@ -145,7 +145,9 @@ class Mission:
         if q.shape != (self.n_targets, 6) or not np.all(np.isfinite(q)):
             raise ValueError(f"target_states: must be a finite ({self.n_targets}, 6) array, got shape {q.shape}")
         events: list[MissionEvent] = []
-        if self._net is not None and self._net.in_flight and self._selected is not None:
+        # A net in flight was launched at an earlier update, which set _t and _previous.
+        if (self._net is not None and self._net.in_flight and self._selected is not None
+                and self._t is not None and self._previous is not None):
             j = self._selected
             outcome = self._net.advance(self._previous[j], q[j], t - self._t)
             if outcome == NET:
@@ -161,7 +163,7 @@ class Mission:
                 self._drop_selection()
         self._select(t, uav, q, events)
         if self._selected is not None:
-            self._apply_rules(t, uav, q, events)
+            self._apply_rules(t, self._selected, uav, q, events)
             self._select(t, uav, q, events)
         if self.done and not any(e.kind == COMPLETE for e in self._log):
             events.append(MissionEvent(t, COMPLETE, None))
@@ -186,9 +188,8 @@ class Mission:
         self._selected = select_target(scores)
         events.append(MissionEvent(t, SELECT, self._selected, tuple(float(s) for s in scores)))
 
-    def _apply_rules(self, t: float, uav: np.ndarray, q: np.ndarray, events: list[MissionEvent]) -> None:
+    def _apply_rules(self, t: float, j: int, uav: np.ndarray, q: np.ndarray, events: list[MissionEvent]) -> None:
         p = self.params
-        j = self._selected
         d = float(np.linalg.norm(q[j, :3] - uav[:3]))
         if "capture" in p.rules and d <= p.capture_radius:
             self._neutralise(t, j, "capture", d, events)
