@@ -70,10 +70,11 @@ class SwarmParams:
             raise ValueError(f"evade_planar: must be true or false, got {self.evade_planar!r}")
 
 
-def _unit(a: np.ndarray, norm: np.ndarray) -> np.ndarray:
-    """``a / norm`` along the last axis, zero where ``norm`` vanishes."""
-    safe = np.where(norm > _EPS, norm, 1.0)
-    return np.where(norm[..., None] > _EPS, a / safe[..., None], 0.0)
+def _unit(a: np.ndarray, norm: ArrayLike) -> np.ndarray:
+    """``a / norm`` along the last axis, zero where ``norm`` vanishes (``norm`` may be one scalar norm)."""
+    n = np.asarray(norm)
+    safe = np.where(n > _EPS, n, 1.0)
+    return np.where(n[..., None] > _EPS, a / safe[..., None], 0.0)
 
 
 def swarm_accelerations(positions: ArrayLike, velocities: ArrayLike, uav_positions: ArrayLike,
