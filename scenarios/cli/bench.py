@@ -297,8 +297,9 @@ def bench_campaign(runs: int, workers: int) -> Row:
 def machine() -> dict[str, Any]:
     """nproc, CPU model (as the report finds it), load, Python and CasADi versions."""
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    casadi_version = ca.__version__  # type: ignore[attr-defined]  # casadi's stubs omit what its __init__ sets
     return {"nproc": os.cpu_count(), "cpu": cpu_model(), "load_avg": [round(x, 2) for x in load],
-            "python": platform.python_version(), "casadi": ca.__version__, "numpy": np.__version__}
+            "python": platform.python_version(), "casadi": casadi_version, "numpy": np.__version__}
 
 
 def checks(rows: list[dict[str, Any]]) -> dict[str, Any]:

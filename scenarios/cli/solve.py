@@ -56,7 +56,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     except ValueError as exc:
         return _fail(str(exc).splitlines()[0])
     sol = solve()
-    if inp is not None:
+    # parse_problem gives a minmax or evader input both players' problems, which the plot draws.
+    if inp is not None and inp.tracker is not None and inp.evader is not None:
         s = inp.state
         plot_cost_contours(s.uav_pos, s.uav_vel, s.target_pos, s.target_vel, inp.tracker, inp.evader,
                            solver=inp.solver, path=args.plot)

@@ -32,6 +32,8 @@ from chase.solvers.sampling import SamplingSolver, build_evader, build_tracker
 
 def _solve_altitude(inp: ProblemInput) -> Solution:
     s, b = inp.state, inp.band
+    if b is None:  # parse_problem always sets it; an input built by hand may not
+        raise ValueError("altitude: the input has no band (h and z_d or h_d)")
     z_d = b["z_d"] if "z_d" in b else float(s.target_pos[2]) + b["h_d"]
     values = {"z_a": float(s.uav_pos[2]), "v_z": float(s.uav_vel[2]), "z_d": z_d, "h": b["h"],
               "v_xy": float(np.hypot(*s.uav_vel[:2])), "d": float(np.linalg.norm(s.uav_pos - s.target_pos))}
