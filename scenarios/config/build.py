@@ -34,7 +34,7 @@ def _pursuer(spec: UavSpec, index: int, dt_ctrl: float, seq: np.random.SeedSeque
     own, ref_seq = seq.spawn(2)
     ctx = registry.BuildContext(index, model, dt_ctrl, np.random.default_rng(own), shared)
     controller = registry.CONTROLLERS[spec.controller.type].build(spec.controller.params, ctx)
-    layers = []
+    layers: list[AdaptiveLayer | SafetyLayer] = []
     if spec.adaptive is not None:
         adapter = registry.ADAPTERS[spec.adaptive.type].build(spec.adaptive.params, ctx)
         controller = AdaptiveLayer(controller, adapter)

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from chase.models._validate import finite
 
@@ -56,7 +57,7 @@ def _same_shape(path: str, a: float | tuple[float, ...], b: float | tuple[float,
         raise ValueError(f"{path}: both bounds must have the same length, got {np.shape(a)} and {np.shape(b)}")
 
 
-def _as_value(x: np.ndarray | float) -> float | list[float]:
+def _as_value(x: ArrayLike) -> float | list[float]:
     """Plain Python numbers, so the override is JSON- and TOML-serialisable."""
     arr = np.asarray(x, dtype=float)
     return float(arr) if arr.ndim == 0 else [float(v) for v in arr]

@@ -54,11 +54,12 @@ def parse_override(text: str) -> tuple[str, list[str | int], Any]:
 
 def _assign(table: dict[str, Any], parts: list[str | int], value: Any, where: str) -> None:
     """Set ``parts`` (a key, its indices, then the rest) below ``table``, whose path is ``where``."""
-    key, rest = parts[0], list(parts[1:])
-    here = f"{where}.{key}" if where else str(key)
-    indices = []
+    key, rest = str(parts[0]), list(parts[1:])  # a path starts with a key, and so does what follows its indices
+    here = f"{where}.{key}" if where else key
+    indices: list[int] = []
     while rest and isinstance(rest[0], int):
-        indices.append(rest.pop(0))
+        indices.append(rest[0])
+        del rest[0]
     if not rest and not indices:
         table[key] = value
         return
@@ -66,7 +67,10 @@ def _assign(table: dict[str, Any], parts: list[str | int], value: Any, where: st
         if indices:
             raise ValueError(f"{here}: not in the scenario, cannot index it")
         table[key] = {}
-    parent, slot, node = table, key, table[key]
+    # The slot to set is a key of a table or, below an index, a position in an array: parent is either.
+    parent: Any = table
+    slot: str | int = key
+    node = table[key]
     for i in indices:
         if isinstance(node, dict):
             if i == 0:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -153,7 +154,7 @@ class Scenario:
         val.positive("quick_duration", self.quick_duration)
         if not self.uav:
             raise ValueError("uav: at least one UAV is required")
-        names = [a.name for a in (*self.uav, *self.target)]
+        names = [a.name for a in self.uav] + [a.name for a in self.target]
         duplicate = next((n for n in names if names.count(n) > 1), None)
         if duplicate is not None:
             raise ValueError(f"name: agent names must be unique, {duplicate!r} is repeated")
@@ -168,7 +169,7 @@ class Scenario:
         check_team(self)
 
 
-def _component(table_name: str, entries: dict[str, registry.Entry]):
+def _component(table_name: str, entries: Mapping[str, registry.Entry]) -> Callable[[Any, str], ComponentSpec]:
     def parse(table: Any, path: str) -> ComponentSpec:
         if not isinstance(table, dict):
             raise ValueError(f"{path}: must be a table with a 'type' key")
@@ -202,12 +203,12 @@ def _agent(kind: str, table: Any, path: str, index: int) -> Any:
 
 
 # Per agent key: spec class, models, component key, component registry, default model.
-_KINDS: dict[str, tuple[type, dict, str, dict, str]] = {
+_KINDS: dict[str, tuple[type, registry.Registry, str, registry.Registry, str]] = {
     "uav": (UavSpec, registry.UAV_MODELS, "controller", registry.CONTROLLERS, "fixed_wing"),
     "target": (TargetSpec, registry.TARGET_MODELS, "behaviour", registry.BEHAVIOURS, "ground"),
 }
 # Per agent key: its optional components chosen by type, and their registries.
-_LAYERS: dict[str, dict[str, dict]] = {"uav": {"adaptive": registry.ADAPTERS}}
+_LAYERS: dict[str, dict[str, registry.Registry]] = {"uav": {"adaptive": registry.ADAPTERS}}
 
 
 def _agents(kind: str, value: Any, single: bool) -> tuple[Any, ...]:

@@ -54,7 +54,7 @@ def coerce(value: Any, annotation: Any, path: str) -> Any:
         if len(value) != len(args):
             raise ValueError(f"{path}: must be an array of {len(args)} entries, got {len(value)}")
         return tuple(coerce(v, a, join(path, i)) for i, (v, a) in enumerate(zip(value, args)))
-    if dataclasses.is_dataclass(annotation):
+    if isinstance(annotation, type) and dataclasses.is_dataclass(annotation):
         return build(annotation, value, path)
     if annotation is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):

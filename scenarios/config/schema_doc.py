@@ -133,10 +133,10 @@ def default_text(f: dataclasses.Field) -> str:
 def _nested(annotation: Any) -> type | None:
     """The dataclass a field's annotation holds (directly, optionally, or as array entries)."""
     for a in (annotation, *typing.get_args(annotation)):
-        if dataclasses.is_dataclass(a):
+        if isinstance(a, type) and dataclasses.is_dataclass(a):
             return a
         for b in typing.get_args(a):
-            if dataclasses.is_dataclass(b):
+            if isinstance(b, type) and dataclasses.is_dataclass(b):
                 return b
     return None
 
