@@ -71,14 +71,16 @@ class GradientOC:
                                      names, ["f", "grad"])
         self._plan_outputs = ca.Function("gradient_oc_plan", args, [X, J], names, ["X", "J"])
         self._previous: np.ndarray | None = None
-        self._open_loop: tuple[Solution, int] | None = None
+        # The open-loop plan, its control and state plans and the stage last returned.
+        self._open_loop: tuple[Solution, np.ndarray, np.ndarray, int] | None = None
 
     def reset(self) -> None:
         """Forget the previous plan (the next receding-horizon solve starts from coasting)."""
         self._previous = None
         self._open_loop = None
 
-    def _descend(self, U: np.ndarray, args: list, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, int, str]:
+    def _descend(self, U: np.ndarray, args: list[np.ndarray | float], lo: np.ndarray,
+                 hi: np.ndarray) -> tuple[np.ndarray, int, str]:
         """Projected gradient descent with BB trial steps and Armijo backtracking from ``U`` (3 x N)."""
         p = self.params
         f_dm, g_dm = self._gradient(U, *args)
@@ -105,12 +107,14 @@ class GradientOC:
         return U, p.max_iter, "max_iter"
 
     def _optimise(self, x0: ArrayLike, target: ArrayLike | tuple[ArrayLike, ArrayLike],
-                  weights: TrackingWeights | ArrayLike | None, U0: np.ndarray | None) -> Solution:
+                  weights: TrackingWeights | ArrayLike | None,
+                  U0: np.ndarray | None) -> tuple[Solution, np.ndarray, np.ndarray]:
+        """Optimise from ``U0`` (3 x N; coasting if ``None``): the solution, its ``U (N, 3)`` and ``X (N + 1, 6)``."""
         start = time.perf_counter()
         p = self.params
         x0 = vector("x0", x0, 6)
         R = target_trajectory(target, p.N, p.dt)
-        args = [x0, R.T, weights_array(weights, p.weights), p.v_max]
+        args: list[np.ndarray | float] = [x0, R.T, weights_array(weights, p.weights), p.v_max]
         lo, hi = np.array(p.u_min)[:, None], np.array(p.u_max)[:, None]
         U = np.zeros((3, p.N)) if U0 is None else U0
         U, iterations, status = self._descend(np.clip(U, lo, hi), args, lo, hi)
@@ -122,8 +126,10 @@ class GradientOC:
         speed = np.linalg.norm(X[3:, 1:], axis=0)
         extra = {"objective": float(self._objective(U, *args)),
                  "max_speed_excess": float(max(0.0, speed.max() - p.v_max))}
-        return Solution(u=U[:, 0].copy(), cost=float(J), success=success, status=status, iterations=iterations,
-                        solve_time=time.perf_counter() - start, U=U.T.copy(), X=X.T.copy(), extra=extra)
+        U_plan, X_plan = U.T.copy(), X.T.copy()
+        sol = Solution(u=U[:, 0].copy(), cost=float(J), success=success, status=status, iterations=iterations,
+                       solve_time=time.perf_counter() - start, U=U_plan, X=X_plan, extra=extra)
+        return sol, U_plan, X_plan
 
     def solve(self, x0: ArrayLike, target: ArrayLike | tuple[ArrayLike, ArrayLike],
               weights: TrackingWeights | ArrayLike | None = None) -> Solution:
@@ -146,8 +152,8 @@ class GradientOC:
             ``success`` means a stopping test was met before ``max_iter``.
         """
         U0 = None if self._previous is None else np.hstack([self._previous[:, 1:], self._previous[:, -1:]])
-        sol = self._optimise(x0, target, weights, U0)
-        self._previous = sol.U.T.copy() if np.all(np.isfinite(sol.U)) else None
+        sol, U, _ = self._optimise(x0, target, weights, U0)
+        self._previous = U.T.copy() if np.all(np.isfinite(U)) else None
         return sol
 
     def step_open_loop(self, x0: ArrayLike, target: ArrayLike | tuple[ArrayLike, ArrayLike],
@@ -161,12 +167,12 @@ class GradientOC:
         when planning.
         """
         start = time.perf_counter()
-        if replan or self._open_loop is None or self._open_loop[1] + 1 >= self.params.N:
-            plan = self._optimise(x0, target, weights, None)
-            self._open_loop = (plan, 0)
+        if replan or self._open_loop is None or self._open_loop[3] + 1 >= self.params.N:
+            plan, U, X = self._optimise(x0, target, weights, None)
+            self._open_loop = (plan, U, X, 0)
             return plan.replace(extra={**plan.extra, "stage": 0})
-        plan, k = self._open_loop
+        plan, U, X, k = self._open_loop
         k += 1
-        self._open_loop = (plan, k)
-        return plan.replace(u=plan.U[k].copy(), U=plan.U[k:].copy(), X=plan.X[k:].copy(), iterations=0,
+        self._open_loop = (plan, U, X, k)
+        return plan.replace(u=U[k].copy(), U=U[k:].copy(), X=X[k:].copy(), iterations=0,
                             solve_time=time.perf_counter() - start, extra={**plan.extra, "stage": k})

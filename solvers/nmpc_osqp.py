@@ -46,6 +46,7 @@ from chase.models._validate import vector
 from chase.models.discretise import zoh_matrices
 from chase.ocp.horizon.nmpc import NMPC, NMPCParams
 from chase.ocp.horizon.tracking import TrackingWeights, solve_limits, target_trajectory, weights_array
+from chase.ocp.nlp.backend import as_backend
 from chase.ocp.nlp.solution import Solution
 
 log = logging.getLogger(__name__)
@@ -97,8 +98,9 @@ class OSQPNMPC:
 
     def __init__(self, params: NMPCParams | None = None) -> None:
         self.params = p = params or NMPCParams(backend="osqp")
-        if p.backend.name != "osqp":
-            raise ValueError(f"backend.name: OSQPNMPC needs 'osqp', got {p.backend.name!r}")
+        self._backend = backend = as_backend(p.backend)  # already a Backend (NMPCParams makes it one), typed so
+        if backend.name != "osqp":
+            raise ValueError(f"backend.name: OSQPNMPC needs 'osqp', got {backend.name!r}")
         N, dt = p.N, p.dt
         self._F, self._G = zoh_matrices(3, dt)
         self._nu = nu = _NU * N
@@ -120,7 +122,7 @@ class OSQPNMPC:
         self._P.data[:] = self._px
         self._solver = osqp.OSQP()
         self._solver.setup(self._P, np.zeros(self.nz), self._A, self._l, self._u,
-                           time_limit=p.backend.max_cpu_time, **_OSQP_SETTINGS)
+                           time_limit=backend.max_cpu_time, **_OSQP_SETTINGS)
         self._previous: tuple[np.ndarray, np.ndarray] | None = None
 
     # -- structure, built once ---------------------------------------------------------------
@@ -268,7 +270,7 @@ class OSQPNMPC:
             s, e_N = self._r_soft, R[N] - x0[:3] - self._steps[-1] * x0[3:]
             self._u[s:s + 3], self._l[s + 3:s + 6] = e_N, e_N
         solved, status, qps, admm, polished, violation = False, "not_solved", 0, 0, 0, np.inf
-        while qps < p.backend.max_iter:
+        while qps < self._backend.max_iter:
             Hc, a_changed = self._linearise(x0, z, y[self._r_cut:self._r_cut + N], vmax, refresh=qps > 0)
             H = self._H
             self._q[:nu] = q_track
@@ -284,10 +286,10 @@ class OSQPNMPC:
             z, y = z_new, y_new
             X = self._rollout(x0, z[:nu])
             violation = float(np.sqrt(np.max(np.einsum("ij,ij->i", X[1:, 3:], X[1:, 3:]))) - vmax)
-            if violation <= p.backend.tol:
+            if violation <= self._backend.tol:
                 break
             status = "speed_limit_linearisation_not_converged"
-        success = solved and violation <= p.backend.tol
+        success = solved and violation <= self._backend.tol
         self._previous = (z, y) if success else None
         if not success:
             log.info("NMPC osqp failed: %s after %d QPs", status, qps)
@@ -411,4 +413,4 @@ class OSQPNMPC:
 def make_nmpc(params: NMPCParams | None = None) -> NMPC | OSQPNMPC:
     """The NMPC for ``params.backend``: :class:`OSQPNMPC` for ``"osqp"``, else :class:`chase.ocp.horizon.nmpc.NMPC`."""
     params = params or NMPCParams()
-    return OSQPNMPC(params) if params.backend.name == "osqp" else NMPC(params)
+    return OSQPNMPC(params) if as_backend(params.backend).name == "osqp" else NMPC(params)

@@ -4,10 +4,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, DTypeLike
 
 
-def _frozen(a: np.ndarray, shape: tuple[int, ...], name: str, dtype: type = float) -> np.ndarray:
-    arr = np.array(a, dtype=dtype)
+def _frozen(a: ArrayLike, shape: tuple[int, ...], name: str, dtype: DTypeLike = float) -> np.ndarray:
+    arr: np.ndarray = np.array(a, dtype=dtype)
     if arr.shape != shape:
         raise ValueError(f"{name}: must have shape {shape}, got {arr.shape}")
     arr.setflags(write=False)

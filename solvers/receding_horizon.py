@@ -233,13 +233,17 @@ class RecedingHorizonDriver:
             first = self._counts["exceptions"] == 0
             log.log(logging.WARNING if first else logging.DEBUG, "controller raised at t = %.3f s: %s%s", obs.t,
                     exc, " (further exceptions are counted and logged at debug level)" if first else "")
-            sol, reason = None, "exceptions"
+            return self._fall_back(obs, "exceptions", time.process_time() - start)
         cpu = time.process_time() - start
         if reason is None and self.cpu_time_cap is not None and cpu > self.cpu_time_cap:
             reason = "timeouts"
         if reason is None:
             self._plan = (obs.t, sol)
             return Decision(np.asarray(sol.u, dtype=float), "controller", sol, cpu, True)
+        return self._fall_back(obs, reason, cpu)
+
+    def _fall_back(self, obs: Observation, reason: str, cpu: float) -> Decision:
+        """Count a solve that cannot be applied (``reason``, a counter) and decide by the fallback chain."""
         self._counts["failures"] += 1
         self._counts[reason] += 1
         log.debug("solve unusable at t = %.3f s (%s)", obs.t, reason)

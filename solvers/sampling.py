@@ -33,7 +33,7 @@ decreases, so it never loses to Algorithm 1).
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import casadi as ca
@@ -81,6 +81,8 @@ class SamplingSolver:
         self.rays = directions(problem.nu, params.n_rays) if params.n_rays else np.zeros((0, problem.nu))
         u, w, p = ca.SX.sym("u", problem.nu), ca.SX.sym("w", problem.nw), ca.SX.sym("p", problem.layout.size)
         self._closed: BatchFunction | None = None
+        # d phi / du: of (u, p) with the closed-form inner optimum, else of (u, w, p); a DM or an array.
+        self._grad: Callable[..., Any]
         if params.closed_form_inner and problem.closed_form is not None:
             self._closed = BatchFunction(problem.closed_form)
             phi = problem.sign * problem.closed_form(u, p)[0]
