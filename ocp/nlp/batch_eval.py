@@ -118,8 +118,8 @@ class BatchFunction:
         inputs = [np.asarray(a, dtype=float).reshape(size, -1) for a, size in zip(args, self.size_in)]
         n = max(a.shape[1] for a in inputs) if inputs else 1
         # A single column (a parameter vector, one point) enters as numpy scalars, not 1-element arrays.
-        inputs = [list(a[:, 0]) if a.shape[1] == 1 else a for a in inputs]
+        columns = [list(a[:, 0]) if a.shape[1] == 1 else a for a in inputs]
         out = [np.zeros((size, n)) for size in self.size_out]
         with np.errstate(all="ignore"):  # as CasADi: inf and nan propagate silently
-            self._run(inputs, out)
+            self._run(columns, out)
         return out

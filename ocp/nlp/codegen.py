@@ -55,9 +55,10 @@ def structure_key(nlp: Mapping[str, ca.MX], plugin: str, opts: Mapping[str, Any]
     """Hex SHA-256 of the problem's structure, plugin, derivative options, CasADi version and compiler."""
     graph = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]]).expand()
     x, p = ca.SX.sym("x", graph.size1_in(0)), ca.SX.sym("p", graph.size1_in(1))
-    canonical = ca.Function("nlp", [x, p], graph(x, p))
+    canonical = ca.Function("nlp", [x, p], graph.call([x, p]))
+    version = ca.__version__  # type: ignore[attr-defined]  # casadi's stubs omit what its __init__ sets
     h = hashlib.sha256()
-    for part in (canonical.serialize(), plugin, repr(_derivative_options(opts)), ca.__version__,
+    for part in (canonical.serialize(), plugin, repr(_derivative_options(opts)), version,
                  _compiler(), " ".join(CC_FLAGS)):
         h.update(part.encode())
         h.update(b"\0")

@@ -141,21 +141,21 @@ class MinMaxNLP:
         self.search = search if search is not None or not self.epigraph else AdversarySearch(problem, n_dense)
         # With correctly rounded operations only, numpy gives CasADi's values bit for bit
         # and is faster from Python, on one point (no DM conversions) as on hundreds.
-        exact = problem.closed_form is not None and correctly_rounded(problem.closed_form)
-        self._closed_batch = BatchFunction(problem.closed_form) if exact else None
+        closed_form = problem.closed_form
+        exact = closed_form if closed_form is not None and correctly_rounded(closed_form) else None
+        self._closed_batch = BatchFunction(exact) if exact is not None else None
         # Screening only ranks boundary samples for multi-start points, so numpy may stand in
         # where its transcendental functions differ from libm's in the last bit (ch6's sin, cos).
         self._screen_batch = self._closed_batch
-        if self._screen_batch is None and problem.closed_form is not None:
+        if self._screen_batch is None and closed_form is not None:
             try:
-                self._screen_batch = BatchFunction(problem.closed_form)
+                self._screen_batch = BatchFunction(closed_form)
             except ValueError:  # an operation without a numpy form: CasADi ranks them
                 pass
         self._point: BatchFunction | None = None
-        if exact and correctly_rounded(problem.constraints):
+        if exact is not None and correctly_rounded(problem.constraints):
             us, ps = ca.SX.sym("u", problem.nu), ca.SX.sym("p", problem.layout.size)
-            self._point = BatchFunction(ca.Function("point", [us, ps], [*problem.closed_form(us, ps),
-                                                                      problem.constraints(us, ps)]))
+            self._point = BatchFunction(ca.Function("point", [us, ps], [*exact(us, ps), problem.constraints(us, ps)]))
         opti = ca.Opti()
         u = opti.variable(problem.nu)
         p = opti.parameter(problem.layout.size)
@@ -208,13 +208,15 @@ class MinMaxNLP:
         pr = self.problem
         if pr.nw == 0:
             return pr.sign * np.asarray(pr.cost(u.T, ca.DM.zeros(0, u.shape[0]), p)).ravel(), None
-        if pr.closed_form is not None:
-            if self._closed_batch is not None:
-                value, w = self._closed_batch(u.T, p)
-            else:
-                value, w = pr.closed_form.call([ca.DM(u.T), ca.DM(p)])
-            return pr.sign * np.asarray(value).ravel(), np.asarray(w).T
-        return self.search.worst(u, p, polish=polish)
+        if pr.closed_form is None:
+            if self.search is None:  # __init__ builds one for the epigraph, which such an adversary makes
+                raise RuntimeError(f"{pr.name}: an adversary without a closed form needs an adversary search")
+            return self.search.worst(u, p, polish=polish)
+        if self._closed_batch is not None:
+            value, w = self._closed_batch(u.T, p)
+        else:
+            value, w = map(np.asarray, pr.closed_form.call([ca.DM(u.T), ca.DM(p)]))
+        return pr.sign * np.asarray(value).ravel(), np.asarray(w).T
 
     def screen(self, p: np.ndarray, u: np.ndarray, k: int, min_separation: float,
                below: float = np.inf) -> list[np.ndarray]:
@@ -385,13 +387,13 @@ class MinMaxNLP:
         horizon the worst cases move little, so few new rounds are needed.
         """
         slots, mask = np.zeros((self.problem.nw, self.n_slots)), np.zeros(self.n_slots)
-        if prev is None:
+        if prev is None or prev.lam_g is None:  # a previous solution always has multipliers
             return slots, mask, None, 0
         lam = prev.lam_g.copy()
         old = lam[self._slot_rows].copy()
         lam[self._slot_rows] = 0.0
         k = 0
-        if prev.slots is not None:
+        if prev.slots is not None and prev.mask is not None:  # set together by the exchange loop
             active = (prev.mask > 0) & (np.abs(old) > 1e-8 * max(1.0, float(np.max(np.abs(lam)))))
             for j in sorted(np.flatnonzero(active), key=lambda i: -abs(old[i]))[: self.n_slots // 2]:
                 slots[:, k], mask[k] = prev.slots[:, j], 1.0

@@ -55,7 +55,7 @@ class Solution:
         for a, b in pairs:
             if (a is None) != (b is None):
                 return False
-            if a is not None and not np.allclose(a, b, atol=atol, rtol=rtol):
+            if a is not None and b is not None and not np.allclose(a, b, atol=atol, rtol=rtol):
                 return False
         return bool(np.isclose(self.cost, other.cost, atol=atol, rtol=rtol))
 

@@ -108,9 +108,10 @@ class StageProblem:
         Evaluated by numpy over all rows at once (:class:`~chase.ocp.nlp.batch_eval.BatchFunction`).
         """
         u = np.atleast_2d(np.asarray(u, dtype=float))
-        if "constraints" not in self._batch:
-            self._batch["constraints"] = BatchFunction(self.constraints)
-        g = self._batch["constraints"](u.T, np.asarray(p, dtype=float))[0]
+        constraints = self._batch.get("constraints")
+        if constraints is None:  # built on first use (never cached as None, unlike the box)
+            constraints = self._batch["constraints"] = BatchFunction(self.constraints)
+        g = constraints(u.T, np.asarray(p, dtype=float))[0]
         return np.maximum(g.max(axis=0), 0.0) if g.size else np.zeros(u.shape[0])
 
     def bounding_box(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
