@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, fields
-from typing import Any, Protocol
+from typing import Any, Generic, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -122,10 +122,16 @@ def _state(uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike,
             val.vector("target_pos", target_pos, 3), val.vector("target_vel", target_vel, 3))
 
 
-class _FPALaw:
-    """An FPA law: ``sigma`` from the geometry, then ``v_z = |v_xy| tan(sigma)`` (4.3d)."""
+_P = TypeVar("_P", bound=FPAParams)
 
-    params: FPAParams
+
+class _FPALaw(Generic[_P]):
+    """An FPA law: ``sigma`` from the geometry, then ``v_z = |v_xy| tan(sigma)`` (4.3d).
+
+    Generic in its parameters, which each option extends with its own.
+    """
+
+    params: _P
 
     def flight_path_angle(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike,
                           target_vel: ArrayLike) -> float:
@@ -148,7 +154,7 @@ class _FPALaw:
         raise NotImplementedError
 
 
-class Option1(_FPALaw):
+class Option1(_FPALaw[Option1Params]):
     """Option 1, FPA from relative altitudes, (4.1)-(4.3).
 
     ``sigma = clip((z_d - z_a) / max(|z_d - z_g|, z_scale_min), +-sigma_max)``. The
@@ -165,7 +171,7 @@ class Option1(_FPALaw):
         return (z_d - p_a[2]) / scale
 
 
-class Option2(_FPALaw):
+class Option2(_FPALaw[Option2Params]):
     """Option 2, FPA from the 3D speed, (4.4)-(4.5) made convergent.
 
     ``sigma = clip(atan((z_d - z_a) / (|v| tau)), +-sigma_max)``. As printed,
@@ -183,7 +189,7 @@ class Option2(_FPALaw):
         return math.atan((z_d - p_a[2]) / (speed * self.params.tau))
 
 
-class Option3(_FPALaw):
+class Option3(_FPALaw[FPAParams]):
     """Option 3, FPA from the triangle geometry of Fig. 4.4, (4.17).
 
     ``sigma = sign(z_d - z_a) atan(sqrt((z_d - z_a)^2 / (d_h^2 - (z_d - z_g)^2)))``

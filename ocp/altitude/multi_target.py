@@ -164,7 +164,7 @@ class MultiTargetAltitude:
         self._previous = raw if usable else None
         if not raw.success:
             log.info("multi-target altitude %s failed: %s after %d iterations",
-                     p.backend.name, raw.status, raw.iterations)
+                     self._compiled.backend.name, raw.status, raw.iterations)
         a_z, h, j_h, j_x, j_rho, s, t = (float(o.item()) for o in raw.outputs)
         return Solution(u=np.array([a_z]), cost=j_h, success=raw.success, status=raw.status,
                         iterations=raw.iterations, solve_time=time.perf_counter() - start,

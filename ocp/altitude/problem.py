@@ -227,7 +227,7 @@ class AltitudeOCP:
         self._previous = raw if usable else None
         if not raw.success:
             log.info("altitude OCP %s failed: %s after %d iterations",
-                     self.params.backend.name, raw.status, raw.iterations)
+                     self._compiled.backend.name, raw.status, raw.iterations)
         U, X, S = raw.outputs[0].T.copy(), raw.outputs[1].T.copy(), raw.outputs[2].ravel()
         return Solution(u=U[0].copy(), cost=raw.cost, success=raw.success, status=raw.status,
                         iterations=raw.iterations, solve_time=time.perf_counter() - start, U=U, X=X,

@@ -129,7 +129,7 @@ def cooperative_problem(params: CooperativeParams) -> StageProblem:
     box = ca.Function("coop_box", [pp], list(base.box(pp[:n_tr])), ["p"], ["u_lb", "u_ub"])
 
     def boundary(values: np.ndarray, n: int) -> np.ndarray:
-        return base.boundary(np.asarray(values, dtype=float).ravel()[:n_tr], n)
+        return base.sample_boundary(np.asarray(values, dtype=float).ravel()[:n_tr], n)
 
     return StageProblem(name=f"cooperative_{prm.index}_of_{prm.n_uav}", nu=3, nw=2, layout=layout, cost=cost,
                         outer="min", inner="max", constraints=g, box=box, closed_form=closed, lift=lift,
@@ -299,7 +299,7 @@ class CooperativeTracker(CooperativeSolver):
             box_lb, box_ub = self.problem.bounding_box(p)
             # As the min-max tracker: after a successful solve, only boundary samples
             # already better than it are worth a start.
-            starts = self._nlp.screen(p, self.problem.boundary(p, _SCREEN_PER_EDGE), _N_STARTS,
+            starts = self._nlp.screen(p, self.problem.sample_boundary(p, _SCREEN_PER_EDGE), _N_STARTS,
                                       0.05 * float(np.linalg.norm(box_ub - box_lb)),
                                       below=res.phi if res.success else np.inf)
             if starts or not res.success:

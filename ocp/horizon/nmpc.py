@@ -29,6 +29,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -84,14 +85,15 @@ class NMPCParams(TrackingProblem):
         if not isinstance(self.soft_terminal, bool):
             raise ValueError(f"soft_terminal: must be true or false, got {self.soft_terminal!r}")
         object.__setattr__(self, "terminal_penalty", positive("terminal_penalty", self.terminal_penalty))
-        object.__setattr__(self, "backend", as_backend(self.backend))
+        backend = as_backend(self.backend)
+        object.__setattr__(self, "backend", backend)
         if self.scale_objective is not None and not isinstance(self.scale_objective, bool):
             raise ValueError(f"scale_objective: must be true, false or None, got {self.scale_objective!r}")
         if not isinstance(self.codegen, bool):
             raise ValueError(f"codegen: must be true or false, got {self.codegen!r}")
-        if self.codegen and self.backend.name not in PLUGINS_WITH_LIBRARIES:
+        if self.codegen and backend.name not in PLUGINS_WITH_LIBRARIES:
             raise ValueError(f"codegen: needs backend {' or '.join(PLUGINS_WITH_LIBRARIES)}, "
-                             f"got {self.backend.name!r}")
+                             f"got {backend.name!r}")
 
 
 class NMPC:
@@ -156,7 +158,7 @@ class NMPC:
         outputs = [Umat, Xmat, J] + ([S] if S is not None else [])
         self._compiled = CompiledOpti(opti, parameters, decision, outputs, p.backend, codegen=p.codegen)
         self._shift_g = self._dual_shift(rows)
-        self._scaled = p.backend.name == "fatrop" if p.scale_objective is None else p.scale_objective
+        self._scaled = self._compiled.backend.name == "fatrop" if p.scale_objective is None else p.scale_objective
         self._previous: tuple[Raw, float] | None = None
 
     def _dual_shift(self, rows: dict[tuple[str, int], np.ndarray]) -> np.ndarray:
@@ -241,9 +243,9 @@ class NMPC:
         usable = raw.success and np.all(np.isfinite(raw.x)) and np.all(np.isfinite(raw.lam_g))
         self._previous = (raw, scale) if usable else None
         if not raw.success:
-            log.info("NMPC %s failed: %s after %d iterations", p.backend.name, raw.status, raw.iterations)
+            log.info("NMPC %s failed: %s after %d iterations", self._compiled.backend.name, raw.status, raw.iterations)
         U, X = raw.outputs[0].T.copy(), raw.outputs[1].T.copy()
-        extra = {"backend": p.backend.name}
+        extra: dict[str, Any] = {"backend": self._compiled.backend.name}
         if p.soft_terminal:
             extra["terminal_slack"] = raw.outputs[3].ravel()
         return Solution(u=U[0].copy(), cost=float(raw.outputs[2].item()), success=raw.success, status=raw.status,

@@ -13,7 +13,6 @@ weight products ``w1 Q_p``, ``w2 R_u``, ``w3 Q_f`` are scalars here
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,8 +48,9 @@ class TrackingWeights:
         return np.array([self.w_pos, self.w_u, self.w_final])
 
 
-def _box(name: str, value: Sequence[float]) -> tuple[float, float, float]:
-    return tuple(float(v) for v in vector(name, value, 3))  # type: ignore[return-value]
+def _box(name: str, value: ArrayLike) -> tuple[float, float, float]:
+    x, y, z = vector(name, value, 3)
+    return float(x), float(y), float(z)
 
 
 @dataclass(frozen=True)

@@ -56,8 +56,7 @@ class EvaderParams:
         val.positive("dt", self.dt)
         val.positive("v_amax", self.v_amax)
         if self.target is None:
-            object.__setattr__(self, "target", GroundTargetParams(dim=2, v_gmax=16.7, ax=(-2.0, 4.0),
-                                                                  ay=(-2.0, 2.0)))
+            object.__setattr__(self, "target", evader_target(self))
         elif not isinstance(self.target, GroundTargetParams):
             raise ValueError(f"target: must be GroundTargetParams, got {type(self.target).__name__}")
         if self.target_model not in TARGET_MODELS:
@@ -70,9 +69,19 @@ class EvaderParams:
         object.__setattr__(self, "backend", as_backend(self.backend))
 
 
+def evader_target(params: EvaderParams) -> GroundTargetParams:
+    """The target's limits in ``params``: its ``target``, by default (``None``) the (3.5.4) ground target.
+
+    ``EvaderParams`` fills the default in, so this is ``params.target`` typed as set.
+    """
+    if params.target is not None:
+        return params.target
+    return GroundTargetParams(dim=2, v_gmax=16.7, ax=(-2.0, 4.0), ay=(-2.0, 2.0))
+
+
 def resolve_evader_bounds(params: EvaderParams, bounds: Mapping[str, Any] | None) -> dict[str, Any]:
     """The evader's adaptive limits (``v_amax, v_gmax, ax, ay``), overridden by ``bounds``."""
-    t = params.target
+    t = evader_target(params)
     out: dict[str, Any] = {"v_amax": params.v_amax, "v_gmax": t.v_gmax, "ax": t.ax, "ay": t.ay}
     for key, value in (bounds or {}).items():
         if key not in out:
@@ -89,7 +98,8 @@ class EvaderStage:
 
     def __init__(self, params: EvaderParams | None = None) -> None:
         self.params = params = params or EvaderParams()
-        self.problem: StageProblem = evader_problem(params.target, params.dt, params.target_model, params.eps)
+        self.target = evader_target(params)
+        self.problem: StageProblem = evader_problem(self.target, params.dt, params.target_model, params.eps)
         self.search = AdversarySearch(self.problem, params.n_dense) if params.target_model == "flee" else None
 
     def parameters(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
@@ -169,7 +179,7 @@ class EvaderMaximiser:
         """
         p = self.stage.parameters(uav_pos, uav_vel, target_pos, target_vel, bounds)
         lb, ub = self.problem.bounding_box(p)
-        starts = self._nlp.screen(p, self.problem.boundary(p, self.params.n_edge), self.params.n_starts,
+        starts = self._nlp.screen(p, self.problem.sample_boundary(p, self.params.n_edge), self.params.n_starts,
                                   0.05 * float(np.linalg.norm(ub - lb)))
         res = self._nlp.solve(p, [np.zeros(2), *starts], warm=self.params.warm_start)
         return self.stage.solution(res.u, res.w, p, np.asarray(target_pos).size, violation=res.violation,

@@ -96,7 +96,7 @@ class MinMaxTracker:
         res = self._nlp.solve(st.p, warm=self.params.warm_start)
         if self.params.n_starts and self.stage.nonconvex_active(res.u, st.p):
             lb, ub = self.problem.bounding_box(st.p)
-            starts = self._nlp.screen(st.p, self.problem.boundary(st.p, _SCREEN_PER_EDGE), self.params.n_starts,
+            starts = self._nlp.screen(st.p, self.problem.sample_boundary(st.p, _SCREEN_PER_EDGE), self.params.n_starts,
                                       0.05 * float(np.linalg.norm(ub - lb)), below=res.phi)
             if starts:
                 again = self._nlp.refine(st.p, starts)

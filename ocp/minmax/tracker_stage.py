@@ -68,7 +68,7 @@ class TrackerParams:
             raise ValueError(f"mode: must be one of {', '.join(MODES)}, got {self.mode!r}")
         dim = 2 if self.mode == "2d" else 3
         if self.uav is None:
-            object.__setattr__(self, "uav", FixedWingParams(dim=dim))
+            object.__setattr__(self, "uav", tracker_uav(self))
         elif not isinstance(self.uav, FixedWingParams) or self.uav.dim != dim:
             raise ValueError(f"uav: must be FixedWingParams with dim={dim} for mode {self.mode!r}, got {self.uav!r}")
         validate_settings(self.n_grid, self.n_dense, self.exchange_tol, self.max_rounds, self.eps)
@@ -81,6 +81,14 @@ class TrackerParams:
     def dim(self) -> int:
         """Length of the position and velocity vectors ``solve`` takes."""
         return 2 if self.mode == "2d" else 3
+
+
+def tracker_uav(params: TrackerParams) -> FixedWingParams:
+    """The UAV limits of ``params``: its ``uav``, by default (``None``) ``FixedWingParams`` of the mode's dimension.
+
+    ``TrackerParams`` fills the default in, so this is ``params.uav`` typed as set.
+    """
+    return params.uav if params.uav is not None else FixedWingParams(dim=params.dim)
 
 
 def resolve_bounds(uav: FixedWingParams, v_gmax: float, bounds: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -133,12 +141,13 @@ class TrackerStage:
 
     def __init__(self, params: TrackerParams | None = None) -> None:
         self.params = params = params or TrackerParams()
-        inner_uav = dataclasses.replace(params.uav, dim=2) if params.mode == "moving_frame" else params.uav
+        self.uav = uav = tracker_uav(params)
+        inner_uav = dataclasses.replace(uav, dim=2) if params.mode == "moving_frame" else uav
         self.problem: StageProblem = tracker_problem(inner_uav, params.dt, params.target_model, params.eps)
         self.search = AdversarySearch(self.problem, params.n_dense) if params.target_model == "flee" else None
         if params.mode == "moving_frame":
             u, p = ca.SX.sym("u", 3), ca.SX.sym("p", tracker_layout(3).size)
-            rows = uav_constraint_rows(FixedWing(params.uav), tracker_layout(3), u, p, params.dt)
+            rows = uav_constraint_rows(FixedWing(uav), tracker_layout(3), u, p, params.dt)
             self._world_constraints = ca.Function("tracker_constraints_3d", [u, p], [rows])
 
     def state(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
@@ -147,7 +156,7 @@ class TrackerStage:
         d = self.params.dim
         p_a, v_a = val.vector("uav_pos", uav_pos, d), val.vector("uav_vel", uav_vel, d)
         p_g, v_g = val.vector("target_pos", target_pos, d), val.vector("target_vel", target_vel, d)
-        b = resolve_bounds(self.params.uav, self.params.v_gmax, bounds)
+        b = resolve_bounds(self.uav, self.params.v_gmax, bounds)
         own = {k: v for k, v in b.items() if k in self.problem.layout.names}
         if self.params.mode != "moving_frame":
             return StageState(self.problem.layout.pack({"p_a": p_a, "v_a": v_a, "p_g": p_g, **own}))
@@ -188,7 +197,7 @@ class TrackerStage:
         speed = float(np.hypot(v_next[0], v_next[1]))
         if speed <= f["v_min"] * (1 + 1e-6):
             return True
-        sigma = self.params.uav.sigma_max
+        sigma = self.uav.sigma_max
         return self.problem.nu == 3 and sigma is not None and abs(v_next[2]) >= math.tan(sigma) * speed * (1 - 1e-6)
 
     def solution(self, st: StageState, u: np.ndarray, w: np.ndarray | None, *, violation: float, success: bool,
@@ -209,7 +218,7 @@ class TrackerStage:
         if w is not None and w.size == 2:
             info["theta"] = float(math.atan2(w[1], w[0]))
         u_world = u
-        if st.rot is not None:
+        if st.rot is not None and st.world_p is not None:  # both set together, in moving-frame mode
             u_world = st.rot[:, :2] @ u
             g = np.asarray(self._world_constraints(u_world, st.world_p)).ravel()
             info.update(u_moving=u, frame="horizontal" if st.fallback else "moving",

@@ -97,6 +97,15 @@ class StageProblem:
         if self.box.n_in() != 1 or self.box.n_out() != 2:
             raise ValueError(f"box: must be a Function p[{np_}] -> (u_lb, u_ub)")
 
+    def sample_boundary(self, p: np.ndarray, n_edge: int) -> np.ndarray:
+        """:attr:`boundary` at ``p``: ``(m, nu)`` candidates for multi-start solves.
+
+        Raises ``ValueError`` for a problem without a boundary sampler.
+        """
+        if self.boundary is None:
+            raise ValueError(f"{self.name}: the problem has no boundary sampler")
+        return self.boundary(p, n_edge)
+
     @property
     def sign(self) -> float:
         """``+1`` for a minimiser, ``-1`` for a maximiser: ``phi = sign J`` is always minimised."""
