@@ -112,7 +112,7 @@ class Trajectory:
 
     def eval(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration and jerk at ``t`` (s), each ``t.shape + (3,)``."""
-        return tuple(self.derivative(t, j) for j in range(4))
+        return self.derivative(t, 0), self.derivative(t, 1), self.derivative(t, 2), self.derivative(t, 3)
 
     def snap_cost(self) -> float:
         """The objective ``integral |d^4 p / dt^4|^2 dt`` summed over the axes, m^2/s^7."""

@@ -15,6 +15,8 @@ their guesses strictly inside the box, where its derivative is defined.
 """
 from __future__ import annotations
 
+from typing import TypeVar
+
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
@@ -26,7 +28,9 @@ from chase.models.params import QuadrotorParams
 STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r")
 CONTROL_NAMES = ("F1", "F2", "F3", "F4")
 
-Expr = ca.SX | ca.MX | ca.DM | float  # symbolic or numeric, as Opti and simulation use them
+# Symbolic (SX, MX) or numeric (DM), as Opti and simulation use them: one kind per call, as CasADi
+# does not mix SX and MX in one expression.
+Expr = TypeVar("Expr", ca.SX, ca.MX, ca.DM)
 
 
 def rotation_matrix(roll: Expr, pitch: Expr, yaw: Expr) -> Expr:

@@ -10,7 +10,7 @@ from chase.models.params import Hill, Terrain
 
 def smooth_hills(centres: Sequence[tuple[float, float]], height: float, width: float) -> Terrain:
     """A terrain of equal hills at ``centres`` (a convenience for scenario files)."""
-    return Terrain(hills=tuple(Hill(tuple(c), height, width) for c in centres))
+    return Terrain(hills=tuple(Hill(c, height, width) for c in centres))  # Hill makes each centre a float pair
 
 
 def terrain_function(terrain: Terrain) -> ca.Function:
