@@ -10,7 +10,7 @@ the same three members.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -34,6 +34,15 @@ class Agent(Protocol):
     def step(self, u: np.ndarray, dt: float) -> np.ndarray:
         """Advance ``dt`` seconds under the desired acceleration ``u`` (m/s^2, ``(3,)``);
         returns the acceleration actually applied, ``(3,)``."""
+        ...
+
+
+@runtime_checkable
+class Drifting(Protocol):
+    """A plant the air mass can carry (the wind of :mod:`chase.scenarios.sim.wind`)."""
+
+    def drift(self, displacement: np.ndarray) -> None:
+        """Move the position by ``displacement`` (m, ``(3,)``), the air-relative velocity untouched."""
         ...
 
 

@@ -156,10 +156,9 @@ class _Log:
     def __init__(self, T: int, nu: int, nq: int) -> None:
         nan = np.nan
         self.t = np.full(T, nan)
-        for name in ("uav_pos", "uav_vel", "uav_acc", "uav_cmd"):
-            setattr(self, name, np.full((T, nu, 3), nan))
-        for name in ("target_pos", "target_vel", "target_acc", "target_est_pos", "target_est_vel"):
-            setattr(self, name, np.full((T, nq, 3), nan))
+        self.uav_pos, self.uav_vel, self.uav_acc, self.uav_cmd = (np.full((T, nu, 3), nan) for _ in range(4))
+        self.target_pos, self.target_vel, self.target_acc, self.target_est_pos, self.target_est_vel = (
+            np.full((T, nq, 3), nan) for _ in range(5))
         self.target_active = np.zeros((T, nq), dtype=bool)
         self.control_update = np.zeros(T, dtype=bool)
         self.solve_time = np.full((T, nu), nan)

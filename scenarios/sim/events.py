@@ -109,7 +109,7 @@ class EventMonitor:
             if p.capture_radius is not None and d[i, j] <= p.capture_radius:
                 self.events.append(Event(t, step, "capture", (self.uav_names[i], self.target_names[j]),
                                          f"range {d[i, j]:.2f} m"))
-                self._neutralise(t, step, j, f"captured by {self.uav_names[i]}")
+                self._neutralise(t, step, int(j), f"captured by {self.uav_names[i]}")
                 new.add("capture")
         if p.engage_radius is not None:
             inside = (d < p.engage_radius) & self.active[None, :]

@@ -50,7 +50,7 @@ class QuadrotorTargetParams:
         val.in_range("inner_dt", self.inner_dt, 0.0, INNER_DT_MAX, open_lo=True)
         if (self.a_min is None) != (self.a_max is None):
             raise ValueError("a_min: give both a_min and a_max, or neither")
-        if self.a_min is not None:
+        if self.a_min is not None and self.a_max is not None:
             lo, hi = val.vector("a_min", self.a_min, 3), val.vector("a_max", self.a_max, 3)
             for i, axis in enumerate("xyz"):
                 val.interval(f"a[{axis}]", (lo[i], hi[i]), contains_zero=True)

@@ -59,32 +59,33 @@ class ConstantVelocityKalman:
     @property
     def position(self) -> np.ndarray:
         """Estimated position, m."""
-        return self._state()[:3].copy()
+        return self._estimate()[0][:3].copy()
 
     @property
     def velocity(self) -> np.ndarray:
         """Estimated velocity, m/s."""
-        return self._state()[3:].copy()
+        return self._estimate()[0][3:].copy()
 
-    def _state(self) -> np.ndarray:
-        if self.x is None:
+    def _estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """The state and its covariance, both set by the first measurement."""
+        if self.x is None or self.P is None:
             raise RuntimeError("the filter has no estimate before its first measurement")
-        return self.x
+        return self.x, self.P
 
     def predict(self, dt: float) -> None:
         """Propagate the estimate and its covariance over ``dt`` seconds."""
-        self._state()
+        x, P = self._estimate()
         dt = val.nonnegative("dt", dt)
         eye = np.eye(3)
         F = np.block([[eye, dt * eye], [np.zeros((3, 3)), eye]])
         Q = self.q * np.block([[dt**3 / 3 * eye, dt**2 / 2 * eye], [dt**2 / 2 * eye, dt * eye]])
-        self.x = F @ self.x
-        self.P = F @ self.P @ F.T + Q
+        self.x = F @ x
+        self.P = F @ P @ F.T + Q
 
     def update(self, z: np.ndarray) -> None:
         """Fuse one position measurement ``z`` (m); the first one initialises the filter."""
         z = np.asarray(z, dtype=float)
-        if self.x is None:
+        if self.x is None or self.P is None:
             self.x = np.concatenate([z, np.zeros(3)])
             self.P = np.diag([self.sigma**2] * 3 + [self.v0_std**2] * 3)
             return

@@ -17,7 +17,7 @@ import numpy as np
 from chase.models import _validate as val
 from chase.models.params import GustParams
 from chase.models.wind import coloured_noise, gust_velocity
-from chase.scenarios.sim.agents import Agent
+from chase.scenarios.sim.agents import Agent, Drifting
 from chase.scenarios.sim.extension import LoopExtension
 
 
@@ -79,6 +79,8 @@ class WindField(LoopExtension):
 
     def after_uav_step(self, k: int, agent: Agent, dt: float) -> None:
         """The air mass carries the UAV by ``w_k dt`` (its air-relative velocity state is unchanged)."""
+        if not isinstance(agent, Drifting):
+            raise TypeError(f"wind: UAV {agent.name!r} has a plant the wind cannot move (no drift method)")
         agent.drift(self.samples[k] * dt)
 
     def log(self, n_samples: int, control_update: np.ndarray) -> WindLog:
