@@ -15,6 +15,7 @@ constraints.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -45,7 +46,8 @@ class AltitudeChannel:
         self.airframe = airframe
         self.dt = val.positive("dt_ctrl", dt_ctrl)
         self.tau_v = max(spec.tau_v, self.dt) if spec.tau_v is not None else self.dt
-        kwargs = spec.law_params(airframe.sigma_max)
+        # Floats, passed on as keywords of the law or of AltitudeParams, whose other fields are not all floats.
+        kwargs: dict[str, Any] = spec.law_params(airframe.sigma_max)
         self._law = self._ocp = None
         if spec.law == "ocp":
             self._ocp = AltitudeOCP(AltitudeParams(uz=airframe.uz, **kwargs))

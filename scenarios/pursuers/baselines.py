@@ -19,13 +19,13 @@ from __future__ import annotations
 import math
 import time
 from abc import ABC, abstractmethod
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
 from chase.models import _validate as val
 from chase.ocp.nlp.solution import Solution
-from chase.scenarios.pursuers.params import PursuitParams
+from chase.scenarios.pursuers.params import ProportionalNavigationParams, PurePursuitParams, PursuitParams
 from chase.solvers.observation import Observation
 
 
@@ -49,10 +49,16 @@ def pursuit_turn(r: np.ndarray, v: np.ndarray, gain: float) -> np.ndarray:
     return gain * float(np.linalg.norm(v)) * e * n
 
 
-class _Pursuer(ABC):
-    """The common frame of both laws: target choice, speed and altitude holds, projection."""
+_P = TypeVar("_P", bound=PursuitParams)
 
-    def __init__(self, params: PursuitParams, model: Any, dt: float) -> None:
+
+class _Pursuer(ABC, Generic[_P]):
+    """The common frame of both laws: target choice, speed and altitude holds, projection.
+
+    Generic in its parameters, which each law extends with its own.
+    """
+
+    def __init__(self, params: _P, model: Any, dt: float) -> None:
         self.params = params
         self.model = model
         self.plan_dt = val.positive("dt", dt)
@@ -99,14 +105,14 @@ class _Pursuer(ABC):
                         solve_time=time.perf_counter() - start)
 
 
-class PurePursuit(_Pursuer):
+class PurePursuit(_Pursuer[PurePursuitParams]):
     """Pure (velocity) pursuit: :func:`pursuit_turn` points the velocity at the target."""
 
     def lateral(self, r: np.ndarray, v_rel: np.ndarray, v: np.ndarray) -> np.ndarray:
         return pursuit_turn(r, v, self.params.heading_gain)
 
 
-class ProportionalNavigation(_Pursuer):
+class ProportionalNavigation(_Pursuer[ProportionalNavigationParams]):
     """Pure proportional navigation (PPN).
 
     ``a_lat = N |v| (Omega x v/|v|)``, LOS rate ``Omega = (r x v_rel) / |r|^2``

@@ -164,15 +164,16 @@ class CooperativePursuer:
         """
         p, v = np.array(obs.position), np.array(obs.velocity)
         assigned = self.team.assignment(obs)
-        pursuing = assigned is not None and assigned.uav == self.index and self.pursuit is not None
+        tracker, target = self.tracker, None
+        if assigned is not None and assigned.uav == self.index and self.pursuit is not None:
+            tracker, target = self.pursuit, assigned.target  # the target the team assigned to this UAV
+        pursuing = target is not None
         mode = "pursue" if pursuing else "cluster"
         phase = self.params.spread_phase
-        tracker = self.pursuit if pursuing else self.tracker
         if mode != self._mode:
             tracker.reset()
             self._mode = mode
-        if pursuing:
-            target = assigned.target
+        if target is not None:
             aim_vel = np.array(obs.opponent_vel[target])
             aim = np.array(obs.opponent_pos[target]) + _LEAD * aim_vel * self.params.dt
             seen, centre = obs.opponent_pos[[target]], np.array(obs.opponent_pos[target])
@@ -186,14 +187,15 @@ class CooperativePursuer:
             aim, aim_vel = cluster.centre, cluster.velocity
             seen, centre = obs.opponent_pos[cluster.members], cluster.centre
             watch = self._watch(obs, assigned)
-            if watch is not None:
+            radius = self.params.watch_radius
+            if watch is not None and radius is not None:  # _watch answers only with a watch radius
                 prm = self.params
-                phi, aim, aim_vel = orbit_aim(p, cluster.centre, cluster.velocity, prm.watch_radius, prm.watch_speed,
+                phi, aim, aim_vel = orbit_aim(p, cluster.centre, cluster.velocity, radius, prm.watch_speed,
                                               prm.watch_lead, watch.sense)
                 # Goal bearing from the orbit point: toward the centre, which keeps the UAV inside the circle.
                 phase = phi + math.pi - spread_angle(self.index, self.team.n_uav)
-            if self.altitude is not None:
-                band = self.team.spec.altitude
+            band = self.team.spec.altitude
+            if self.altitude is not None and band is not None:  # the altitude problem comes with the team's band
                 offsets = (band.h_min_offset, band.h_max_offset)
                 if watch is not None and self.params.watch_band is not None:
                     offsets = self.params.watch_band

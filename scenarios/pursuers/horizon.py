@@ -180,7 +180,7 @@ class GradientPursuer(HorizonPursuer):
             t0, plan = self._open
             # The slack keeps a stage boundary that rounding puts just short of t in the next stage.
             k = int(math.floor((t - t0) / self.plan_dt + 1e-9))
-            if k < len(plan.U):
+            if plan.U is not None and plan.X is not None and k < len(plan.U):  # a gradient plan has both
                 return plan.replace(u=plan.U[k].copy(), U=plan.U[k:].copy(), X=plan.X[k:].copy(), iterations=0,
                                     solve_time=time.perf_counter() - start, extra={**plan.extra, "stage": k})
         plan = self.gradient.step_open_loop(x0, target, weights, replan=True)

@@ -84,7 +84,7 @@ class MinMaxPursuer:
         self.dt_ctrl = val.positive("dt_ctrl", dt_ctrl)
         self.airframe = dataclasses.replace(airframe, dim=3)
         self.tracker = build_tracker(params, airframe)
-        self._sampling: dict[int, SamplingTracker] = {}
+        self._sampling: dict[int, MinMaxTracker | SamplingTracker] = {}
         self.altitude = None
         if self.dim == 3 and (params.mode == "2d" or params.altitude.law != "none"):
             self.altitude = AltitudeChannel(params.altitude, self.airframe, dt_ctrl)

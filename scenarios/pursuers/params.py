@@ -172,7 +172,7 @@ class HorizonParams:
         if (self.u_min is None) != (self.u_max is None):
             raise ValueError("u_min: give both u_min and u_max, or neither (then both come from the airframe)")
         # TrackingProblem holds the checks of N, dt, the box, v_max and the weights.
-        placeholder = {} if self.u_min is None else {"u_min": self.u_min, "u_max": self.u_max}
+        placeholder = {} if self.u_min is None or self.u_max is None else {"u_min": self.u_min, "u_max": self.u_max}
         TrackingProblem(N=self.N, dt=self.dt, v_max=1.0 if self.v_max is None else self.v_max,
                         w_pos=self.w_pos, w_u=self.w_u, w_final=self.w_final, **placeholder)
         if not isinstance(self.adaptive, bool):
