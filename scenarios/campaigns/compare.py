@@ -153,8 +153,9 @@ def _mean_metrics(runs: list[dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key in runs[0]:
         values = [r.get(key) for r in runs]
-        if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-            finite = [float(v) for v in values if math.isfinite(float(v))]
+        numbers = [float(v) for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        if len(numbers) == len(values):
+            finite = [v for v in numbers if math.isfinite(v)]
             out[key] = float(np.mean(finite)) if finite else math.nan
         else:
             out[key] = values[0]
@@ -237,8 +238,13 @@ def compare(source: str, names: tuple[str, str], *, runs: int = 1, seed: int | N
         loop = build_loop(scenarios[names[0]])
         for i, pursuer in enumerate(loop.pursuers):
             primary = pursuer.driver.controller
-            shadow = ShadowedCooperative if isinstance(primary, CooperativePursuer) else ShadowedPursuer
-            pursuer.driver.controller = shadow(primary, names[1], i, records)
+            if isinstance(primary, CooperativePursuer):
+                pursuer.driver.controller = ShadowedCooperative(primary, names[1], i, records)
+            elif isinstance(primary, MinMaxPursuer):
+                pursuer.driver.controller = ShadowedPursuer(primary, names[1], i, records)
+            else:  # a safety or adaptive layer: the shadow would not see the tracker's own problem
+                raise ValueError(f"--controllers: a shadow solve needs the bare tracker, UAV {i}'s is wrapped in "
+                                 f"{type(primary).__name__}")
         loop.run()
     return Comparison(names, metrics, runs, records, step_summary(records))
 

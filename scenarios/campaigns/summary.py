@@ -17,7 +17,7 @@ import os
 import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -42,7 +42,7 @@ def _atomic_write(path: Path, write: Any) -> None:
     os.replace(tmp, path)
 
 
-def _numeric(value: Any) -> bool:
+def _numeric(value: Any) -> TypeGuard[float]:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
@@ -81,9 +81,10 @@ def _stats(values: Sequence[float]) -> dict[str, float | int | None]:
 def _metric_summary(records: Sequence[RunRecord], variant: str, metric: str) -> dict[str, Any]:
     raw = [r.metrics.get(metric) for r in records if r.variant == variant and r.status == "ok"]
     present = [v for v in raw if v is not None]
-    if present and all(isinstance(v, str) for v in present):
+    words = [v for v in present if isinstance(v, str)]
+    if present and len(words) == len(present):
         counts: dict[str, int] = {}
-        for v in present:
+        for v in words:
             counts[v] = counts.get(v, 0) + 1
         return {"n": len(present), "counts": dict(sorted(counts.items()))}
     return _stats(list(_values(records, variant, metric).values()))
@@ -179,10 +180,10 @@ def plot_histogram(path: Path, records: Sequence[RunRecord], *, metric: str, var
     lo, hi = float(every.min()), float(every.max())
     if hi - lo <= 1e-12 * max(1.0, abs(hi)):
         half = 0.5 if lo == 0 else 0.01 * abs(lo)  # one narrow bin around the common value
-        edges = np.array([lo - half, lo + half])
+        edges = [lo - half, lo + half]
     else:
         per = max(len(x) for x in per_variant.values())
-        edges = np.linspace(lo, hi, int(np.clip(round(2 * per ** (1 / 3)), 5, 30)) + 1)  # Rice rule
+        edges = np.linspace(lo, hi, int(np.clip(round(2 * per ** (1 / 3)), 5, 30)) + 1).tolist()  # Rice rule
     fig = Figure(figsize=(6.4, 4.0), layout="constrained")
     ax = fig.add_subplot()
     colours = [f"C{i % 10}" for i in range(len(variants))]

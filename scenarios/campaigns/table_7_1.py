@@ -34,7 +34,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -107,7 +107,7 @@ def _values(records: Sequence[RunRecord], variant: str, metric: str) -> dict[int
     return out
 
 
-def _stats(values: Sequence[float]) -> dict[str, float | int | None]:
+def _stats(values: Iterable[float]) -> dict[str, float | int | None]:
     x = np.asarray(list(values), dtype=float)
     return {"n": int(x.size), "mean": float(x.mean()) if x.size else None,
             "std": float(x.std(ddof=1)) if x.size > 1 else None}

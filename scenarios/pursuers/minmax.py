@@ -41,6 +41,9 @@ from chase.solvers import sampling
 from chase.solvers.observation import Observation
 from chase.solvers.sampling import SamplingTracker
 
+# The tracker's state arguments: uav_pos, uav_vel, target_pos, target_vel.
+TrackerState = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
 
 def tracker_airframe(airframe: FixedWingParams, mode: str) -> FixedWingParams:
     """The limits the tracker plans with: the airframe's, planar in ``"2d"`` mode."""
@@ -89,7 +92,7 @@ class MinMaxPursuer:
         if self.dim == 3 and (params.mode == "2d" or params.altitude.law != "none"):
             self.altitude = AltitudeChannel(params.altitude, self.airframe, dt_ctrl)
 
-    def tracker_inputs(self, obs: Observation) -> tuple[int, tuple[np.ndarray, ...]] | None:
+    def tracker_inputs(self, obs: Observation) -> tuple[int, TrackerState] | None:
         """The nearest active target's index and the tracker's ``(uav_pos, uav_vel, target_pos, target_vel)``.
 
         Planar components in ``"2d"`` mode; ``None`` when no target is active.
@@ -98,8 +101,9 @@ class MinMaxPursuer:
         if j is None:
             return None
         d = 2 if self.params.mode == "2d" else 3
-        state = (obs.position, obs.velocity, obs.opponent_pos[j], obs.opponent_vel[j])
-        return j, tuple(np.array(x[:d]) for x in state)
+        p_a, v_a, p_g, v_g = (np.array(x[:d]) for x in (obs.position, obs.velocity, obs.opponent_pos[j],
+                                                          obs.opponent_vel[j]))
+        return j, (p_a, v_a, p_g, v_g)
 
     def _solver(self, bounds: Mapping[str, Any]) -> Any:
         """The tracker for this solve: the sampling backend is rebuilt (once per value) for an adapted ``n_sam``."""
