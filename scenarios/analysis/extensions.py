@@ -9,7 +9,7 @@ decides from the scenario what applies to it
 """
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +24,7 @@ from chase.scenarios.analysis.ch7.run_files import chapter7_metrics
 from chase.scenarios.analysis.metrics import compute_metrics
 from chase.scenarios.sim.engine import ClosedLoopResult
 
-METRICS: tuple[Callable[[Any, ClosedLoopResult], dict[str, float | int | str]], ...] = (
+METRICS: tuple[Callable[[Any, ClosedLoopResult], Mapping[str, float | int | str]], ...] = (
     chapter7_metrics, chapter_metrics, chapter5_metrics, chapter6_metrics)
 PLOTS: tuple[Callable[[Any, ClosedLoopResult, Path], list[Path]], ...] = (
     chapter_plots, chapter5_plots, mission_outputs, team_plots)

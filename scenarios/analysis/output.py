@@ -74,7 +74,8 @@ def write_run(out: Path, scenario: Scenario, result: ClosedLoopResult, metrics: 
     check_out(out)
     with staged_folder(out) as tmp:
         (tmp / "metrics.json").write_text(json.dumps(json_ready(metrics), indent=2, allow_nan=False) + "\n")
-        np.savez_compressed(tmp / "log.npz", **result.arrays())
+        # allow_pickle given by name (its default), so mypy does not match the arrays against it
+        np.savez_compressed(tmp / "log.npz", allow_pickle=True, **result.arrays())
         header = f"Resolved configuration of a chase run of {scenario.name!r}; `chase run` accepts this file."
         (tmp / "scenario.toml").write_text(dumps(scenario_table(scenario), header=header))
         save_plots(result, tmp, scenario.name, scenario.metrics)

@@ -155,7 +155,8 @@ def plot_solve_times(result: ClosedLoopResult, path: Path, title: str) -> Path:
     if finite.size:
         lo, hi = finite.min(), finite.max()
         wide = hi > 10 * lo
-        bins = np.geomspace(lo / 1.05, hi * 1.05, 30) if wide else np.linspace(lo, hi, 30) if hi > lo else 10
+        edges = np.geomspace(lo / 1.05, hi * 1.05, 30) if wide else np.linspace(lo, hi, 30) if hi > lo else None
+        bins = 10 if edges is None else edges.tolist()  # Axes.hist is typed for a list of edges, not an array
         for i, name in enumerate(result.uav_names):
             col = ms[:, i]
             ax.hist(col[np.isfinite(col) & (col > 0)], bins=bins, color=palette_colour(UAV_COLOURS, i), alpha=0.7,

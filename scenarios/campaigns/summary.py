@@ -178,6 +178,7 @@ def plot_histogram(path: Path, records: Sequence[RunRecord], *, metric: str, var
     if every.size == 0:
         return False
     lo, hi = float(every.min()), float(every.max())
+    # The bin edges as a list, the type Axes.hist declares.
     if hi - lo <= 1e-12 * max(1.0, abs(hi)):
         half = 0.5 if lo == 0 else 0.01 * abs(lo)  # one narrow bin around the common value
         edges = [lo - half, lo + half]

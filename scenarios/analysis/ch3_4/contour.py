@@ -30,6 +30,7 @@ from chase.models.ground_target import GroundTarget
 from chase.models.params import GroundTargetParams
 from chase.ocp.minmax.evader import EvaderParams
 from chase.ocp.minmax.tracker import TrackerParams
+from chase.ocp.minmax.tracker_stage import tracker_uav
 from chase.ocp.nlp.solution import Solution
 from chase.solvers.sampling import build_evader, build_tracker
 
@@ -71,7 +72,7 @@ def _draw_limits(ax: Any, X: np.ndarray, Y: np.ndarray, fields: list, colour: st
     The outline is the zero level of ``max_c max(lb_c - g_c, g_c - ub_c)``,
     continuous in ``u``, so it follows the true boundary between grid points.
     """
-    excess = np.full(X.size, -np.inf)
+    excess: np.ndarray = np.full(X.size, -np.inf)
     for name, values, lb, ub in fields:
         excess = np.maximum(excess, np.maximum(lb - values, values - ub))
         levels = sorted({b for b in (lb, ub) if np.isfinite(b) and values.min() < b < values.max()})
@@ -112,7 +113,7 @@ def plot_cost_contours(uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: Array
         ``target.u`` the target's max-min acceleration).
     """
     p_a, v_a, p_g, v_g = (_planar(x) for x in (uav_pos, uav_vel, target_pos, target_vel))
-    planar = dataclasses.replace(tracker, mode="2d", uav=dataclasses.replace(tracker.uav, dim=2))
+    planar = dataclasses.replace(tracker, mode="2d", uav=dataclasses.replace(tracker_uav(tracker), dim=2))
     uav_solver, target_solver = build_tracker(planar, solver), build_evader(evader, solver)
     uav_sol = uav_solver.solve(p_a, v_a, p_g, v_g)
     target_sol = target_solver.solve(p_a, v_a, p_g, v_g)
@@ -128,8 +129,8 @@ def plot_cost_contours(uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: Array
     J_uav = uav_solver.stage.worst_case(grid, st.p).reshape(X.shape)
     J_target = target_solver.stage.best_response(grid, q).reshape(X.shape)
 
-    uav_model = FixedWing(planar.uav)
-    t = evader.target
+    uav_model = FixedWing(uav_solver.stage.uav)
+    t = target_solver.stage.target
     target_model = GroundTarget(GroundTargetParams(dim=2, v_gmax=t.v_gmax, ax=t.ax, ay=t.ay,
                                                    turn_rate_max=t.turn_rate_max))
     uav_fields = _constraint_fields(lambda u: uav_model.constraints(ca.DM(v_a), u, planar.dt), grid)

@@ -26,6 +26,7 @@ lengths are the engine's own ``dist_area``, ``control_effort`` and
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -33,11 +34,13 @@ import numpy as np
 from chase.scenarios.analysis.ch3_4.metrics import opponent_track
 from chase.scenarios.analysis.ch5.indices import thesis_energy, thesis_score, wind_score
 from chase.scenarios.analysis.metrics import tracking_distance
-from chase.scenarios.evaders import predefined_path, z_manoeuvre
+from chase.scenarios.evaders import PathFollowing, predefined_path, z_manoeuvre
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 WIND_RECOVERY = 10.0  # s after the gust counted by wind_score_gust: the tracker's recovery (5.7.3)
-_REFERENCES = {"predefined_path": predefined_path, "z_manoeuvre": z_manoeuvre}
+# Per behaviour type with a reference path, the behaviour built from its params (each type its own params).
+_REFERENCES: dict[str, Callable[[Any], PathFollowing]] = {"predefined_path": predefined_path,
+                                                         "z_manoeuvre": z_manoeuvre}
 
 
 def _applies(scenario: Any, result: ClosedLoopResult) -> bool:

@@ -125,7 +125,7 @@ def _altitude(result: ClosedLoopResult, members: np.ndarray) -> dict[str, float]
 
 
 def _breakaway(result: ClosedLoopResult, members: np.ndarray) -> dict[str, float]:
-    team = result.extensions.get("team")
+    team = result.extensions["team"]
     assigned = np.flatnonzero(team.pursued >= 0)
     if assigned.size == 0:
         return {"breakaway_detected": 0.0, "breakaway_intercepted": 0.0}

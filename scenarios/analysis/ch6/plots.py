@@ -47,7 +47,7 @@ def plot_team_trajectories(result: ClosedLoopResult, path: Path, title: str) -> 
     fig = Figure(figsize=(13.0, 5.8), layout="constrained")
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax2 = fig.add_subplot(1, 2, 2)
-    team = result.extensions.get("team")
+    team = result.extensions["team"]
     for j in range(len(result.target_names)):
         p = result.target_pos[:, j]
         style = _target_style(result, j)
@@ -93,7 +93,9 @@ def _histories(result: ClosedLoopResult, path: Path, title: str, uav: np.ndarray
     style = {"drawstyle": "steps-post"} if steps else {}
     names = [*AXES, "norm"]
     for c, ax in enumerate(axes):
-        pick = (lambda a: np.linalg.norm(a, axis=-1)) if c == 3 else (lambda a, c=c: a[..., c])
+        def pick(a: np.ndarray, c: int = c) -> np.ndarray:
+            return np.linalg.norm(a, axis=-1) if c == 3 else a[..., c]
+
         for j in range(len(result.target_names)):
             ax.plot(result.t, pick(target[:, j]), ls="--", **_target_style(result, j), **style)
         for i, name in enumerate(result.uav_names):
@@ -167,14 +169,15 @@ def plot_altitude_cost(result: ClosedLoopResult, path: Path, title: str) -> Path
     ax = fig.add_subplot()
     cost = result.extensions["team"].alt_cost
     finite = cost[np.isfinite(cost) & (cost > 0)]
-    bins = np.geomspace(finite.min(), finite.max(), 40) if finite.max() > finite.min() else 10
+    # Edges as a list, the type Axes.hist declares; an int (bin count) when all costs are equal.
+    bins = np.geomspace(finite.min(), finite.max(), 40).tolist() if finite.max() > finite.min() else 10
     for i, name in enumerate(result.uav_names):
         col = cost[:, i]
         col = col[np.isfinite(col) & (col > 0)]
         focal = result.extensions["team"].focal_lengths[i] * 1e3
         ax.hist(col, bins=bins, color=palette_colour(UAV_COLOURS, i), alpha=0.55,
                 label=f"{name} ({focal:g} mm): median {np.median(col):.3g}")
-    if isinstance(bins, np.ndarray):
+    if isinstance(bins, list):
         ax.set_xscale("log")
     ax.set_xlabel("altitude cost $J_h$ (6.20)")
     ax.set_ylabel("updates")

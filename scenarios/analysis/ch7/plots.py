@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from chase.scenarios.analysis.ch7.run_files import shots, write_events
+from chase.scenarios.analysis.ch7.run_files import mission_log, shots, write_events
 from chase.scenarios.analysis.plots import AXES, TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure
 from chase.scenarios.mission.events import NEUTRALISED, SELECT
 from chase.scenarios.sim.engine import ClosedLoopResult
@@ -39,7 +39,7 @@ def _in_mission(result: ClosedLoopResult, j: int) -> np.ndarray:
 
 def plot_mission_trajectories(result: ClosedLoopResult, path: Path, title: str) -> Path:
     """Fig. 7.3: 3D tracks, neutralisations, selections, facility and projectiles."""
-    log = result.extensions.get("mission")
+    log = mission_log(result)
     fig = Figure(figsize=(8.0, 6.5))
     ax = fig.add_subplot(projection="3d")
     p_u = result.uav_pos[:, 0]
@@ -61,10 +61,10 @@ def plot_mission_trajectories(result: ClosedLoopResult, path: Path, title: str) 
             ax.scatter(*result.target_pos[k, e.target], color="k", marker="X", s=90, depthshade=False,
                        label="neutralised" if first else None)
             first = False
-    selections = [e for e in log.events if e.kind == SELECT and e.target is not None]
-    for n, e in enumerate(selections):
-        k = _sample(result, e.t)
-        ax.scatter(*p_u[k], color=palette_colour(TARGET_COLOURS, e.target), edgecolor="k", marker="D", s=45,
+    selections = [(e.t, e.target) for e in log.events if e.kind == SELECT and e.target is not None]
+    for n, (t_select, j) in enumerate(selections):
+        k = _sample(result, t_select)
+        ax.scatter(*p_u[k], color=palette_colour(TARGET_COLOURS, j), edgecolor="k", marker="D", s=45,
                    depthshade=False, label="selection" if n == 0 else None)
     for n in range(len(shots(result))):
         flight = log.projectile_pos[log.shot == n]
@@ -80,7 +80,7 @@ def plot_mission_trajectories(result: ClosedLoopResult, path: Path, title: str) 
 
 def plot_mission_distances(result: ClosedLoopResult, path: Path, title: str, params: Any) -> Path:
     """Figs. 7.4-7.5: UAV-target distances, the tracked target shaded, selections with their scores."""
-    log = result.extensions.get("mission")
+    log = mission_log(result)
     fig = Figure(figsize=(9.0, 4.8), layout="constrained")
     ax = fig.add_subplot()
     t = result.t
@@ -146,7 +146,7 @@ def plot_mission_states(result: ClosedLoopResult, path: Path, title: str, band: 
 
 def plot_projectile(result: ClosedLoopResult, path: Path, title: str, capture_radius: float) -> Path:
     """Fig. 7.8: every projectile flight against its target, and the range over time."""
-    log = result.extensions.get("mission")
+    log = mission_log(result)
     fig = Figure(figsize=(11.0, 4.8), layout="constrained")
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax_r = fig.add_subplot(1, 2, 2)

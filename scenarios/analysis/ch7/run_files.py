@@ -32,11 +32,20 @@ import numpy as np
 
 from chase.scenarios.analysis.ch7.metrics import mission_metrics
 from chase.scenarios.mission.events import COMPLETE, LAUNCH, MISS, NEUTRALISED, REACHED_FACILITY, SELECT
+from chase.scenarios.mission.loop import MissionLog
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 
 def _joined(values: list[Any]) -> str:
     return ",".join(str(v) for v in values)
+
+
+def mission_log(result: ClosedLoopResult) -> MissionLog:
+    """The ``mission`` log of a run with a chapter 7 mission (``ValueError`` for any other run)."""
+    log = result.extensions.get("mission")
+    if log is None:
+        raise ValueError("result: has no mission log")
+    return log
 
 
 def shots(result: ClosedLoopResult) -> list[tuple[int, int, float, str]]:
@@ -50,18 +59,18 @@ def shots(result: ClosedLoopResult) -> list[tuple[int, int, float, str]]:
     miss it is an upper bound of the true closest approach, which is above the
     deployment range.
     """
-    log = result.extensions.get("mission")
-    launches = [e for e in log.events if e.kind == LAUNCH]
+    log = mission_log(result)
+    # Time and target of each launch (a launch always names its target).
+    launches = [(e.t, e.target) for e in log.events if e.kind == LAUNCH and e.target is not None]
     out = []
-    for n, launch in enumerate(launches):
+    for n, (t_launch, j) in enumerate(launches):
         samples = np.flatnonzero(log.shot == n)
-        j = int(launch.target)
         r = np.linalg.norm(log.projectile_pos[samples] - result.target_pos[samples, j], axis=1)
-        end = launches[n + 1].t if n + 1 < len(launches) else math.inf
-        outcome = next((e for e in log.events if launch.t < e.t <= end and e.target == j
+        end = launches[n + 1][0] if n + 1 < len(launches) else math.inf
+        outcome = next((e for e in log.events if t_launch < e.t <= end and e.target == j
                         and (e.kind == MISS or (e.kind == NEUTRALISED and e.detail == "net"))), None)
         label = "" if outcome is None else "miss" if outcome.kind == MISS else "net"
-        out.append((int(samples[0]) if samples.size else _sample(result, launch.t), j,
+        out.append((int(samples[0]) if samples.size else _sample(result, t_launch), j,
                     float(r.min()) if r.size else math.nan, label))
     return out
 
@@ -83,9 +92,7 @@ def chapter7_metrics(scenario: Any, result: ClosedLoopResult) -> dict[str, float
 
 def mission_summary(result: ClosedLoopResult) -> dict[str, float | str]:
     """The mission's metrics (module docstring) of a one-UAV run whose ``mission`` log is set."""
-    log = result.extensions.get("mission")
-    if log is None:
-        raise ValueError("result: has no mission log")
+    log = mission_log(result)
     out: dict[str, float | str] = dict(mission_metrics(result.t, result.uav_pos[:, 0], result.target_pos,
                                                        log.tracked, log.neutralised).as_dict())
     events = log.events
