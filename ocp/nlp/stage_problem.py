@@ -97,6 +97,15 @@ class StageProblem:
         if self.box.n_in() != 1 or self.box.n_out() != 2:
             raise ValueError(f"box: must be a Function p[{np_}] -> (u_lb, u_ub)")
 
+    def sample_boundary(self, p: np.ndarray, n_edge: int) -> np.ndarray:
+        """:attr:`boundary` at ``p``: ``(m, nu)`` candidates for multi-start solves.
+
+        Raises ``ValueError`` for a problem without a boundary sampler.
+        """
+        if self.boundary is None:
+            raise ValueError(f"{self.name}: the problem has no boundary sampler")
+        return self.boundary(p, n_edge)
+
     @property
     def sign(self) -> float:
         """``+1`` for a minimiser, ``-1`` for a maximiser: ``phi = sign J`` is always minimised."""
@@ -108,9 +117,10 @@ class StageProblem:
         Evaluated by numpy over all rows at once (:class:`~chase.ocp.nlp.batch_eval.BatchFunction`).
         """
         u = np.atleast_2d(np.asarray(u, dtype=float))
-        if "constraints" not in self._batch:
-            self._batch["constraints"] = BatchFunction(self.constraints)
-        g = self._batch["constraints"](u.T, np.asarray(p, dtype=float))[0]
+        constraints = self._batch.get("constraints")
+        if constraints is None:  # built on first use (never cached as None, unlike the box)
+            constraints = self._batch["constraints"] = BatchFunction(self.constraints)
+        g = constraints(u.T, np.asarray(p, dtype=float))[0]
         return np.maximum(g.max(axis=0), 0.0) if g.size else np.zeros(u.shape[0])
 
     def bounding_box(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

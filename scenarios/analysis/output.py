@@ -36,7 +36,7 @@ MANIFEST_LIMIT = 1 << 22  # bytes: a manifest larger than this was not written b
 
 def _entries(folder: Path) -> set[str]:
     """Every file and folder under ``folder``, as POSIX paths relative to it (symbolic links not followed)."""
-    out = set()
+    out: set[str] = set()
     for root, dirs, files in os.walk(folder):
         rel = Path(root).relative_to(folder)
         out.update((rel / name).as_posix() for name in (*dirs, *files))
@@ -134,7 +134,8 @@ def write_run(out: Path, scenario: Scenario, result: ClosedLoopResult, metrics: 
     """Write metrics, log, resolved scenario and plots into ``out``; returns the files written."""
     with staged_folder(Path(out), "run") as tmp:
         (tmp / "metrics.json").write_text(json.dumps(json_ready(metrics), indent=2, allow_nan=False) + "\n")
-        np.savez_compressed(tmp / "log.npz", **result.arrays())
+        # allow_pickle given by name (its default), so mypy does not match the arrays against it
+        np.savez_compressed(tmp / "log.npz", allow_pickle=True, **result.arrays())
         header = f"Resolved configuration of a chase run of {scenario.name!r}; `chase run` accepts this file."
         (tmp / "scenario.toml").write_text(dumps(scenario_table(scenario), header=header))
         save_plots(result, tmp, scenario.name, scenario.metrics)

@@ -11,13 +11,14 @@ smooth ramps) plus the seeded Gauss-Markov turbulence sample ``k``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
 from chase.models import _validate as val
 from chase.models.params import GustParams
 from chase.models.wind import coloured_noise, gust_velocity
-from chase.scenarios.sim.agents import Agent
+from chase.scenarios.sim.agents import Agent, Drifting
 from chase.scenarios.sim.extension import LoopExtension
 
 
@@ -79,7 +80,8 @@ class WindField(LoopExtension):
 
     def after_uav_step(self, k: int, agent: Agent, dt: float) -> None:
         """The air mass carries the UAV by ``w_k dt`` (its air-relative velocity state is unchanged)."""
-        agent.drift(self.samples[k] * dt)
+        # Every UAV plant is a DoubleIntegratorAgent, which drifts; no per-step runtime check.
+        cast(Drifting, agent).drift(self.samples[k] * dt)
 
     def log(self, n_samples: int, control_update: np.ndarray) -> WindLog:
         """The wind on the first ``n_samples - 1`` steps and a NaN last row."""
