@@ -24,7 +24,8 @@ from chase.scenarios.cli.compare import add_compare_parser
 from chase.scenarios.cli.mc import add_mc_parser
 from chase.scenarios.cli.solve import add_solve_parser
 from chase.scenarios.config.build import run_scenario
-from chase.scenarios.config.scenario import load_scenario, scenario_names
+from chase.scenarios.config.claims import judge
+from chase.scenarios.config.scenario import load_claims, load_scenario, scenario_names
 from chase.scenarios.report.build import add_report_parser
 from chase.scenarios.sim.engine import SimulationError
 from chase.solvers import interrupts
@@ -95,6 +96,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return _fail(_user_error(exc))
     print(f"{scenario.name}: {metrics['termination']} after {metrics['duration']:.4g} s ({metrics['steps']} steps)")
     print(summary_table(metrics))
+    for claim in (c for c in load_claims(args.name) if not c.campaign):
+        j = judge(claim, metrics)
+        value = "-" if j.value is None else f"{j.value:.4g}"
+        print(f"{claim.thesis}: {j.verdict} ({claim.metric} = {value}, reproduced if {j.rule})"
+              + (f"; {j.detail}" if j.detail else ""))
     print(f"wrote {out}")
     return 0
 

@@ -30,6 +30,7 @@ from chase.models import _validate as val
 from chase.models.params import GustParams
 from chase.scenarios.config import registry
 from chase.scenarios.config.campaign import CampaignSpec
+from chase.scenarios.config.claims import Claim, split_claims
 from chase.scenarios.config.overrides import apply_overrides
 from chase.scenarios.config.schema import build, join, unparse
 from chase.scenarios.mission.params import MissionParams
@@ -303,9 +304,10 @@ def scenario_from_table(table: dict[str, Any], overrides: list[str] | tuple[str,
                         seed: int | None = None, quick: bool = False) -> Scenario:
     """:func:`load_scenario` for an already parsed TOML table (not modified)."""
     table = copy.deepcopy(table)
-    campaign = table.pop("campaign", None)  # the Monte Carlo table is not part of one run,
-    if campaign is not None:  # but a broken one is an error of the file for `chase run` too
+    campaign = table.pop("campaign", None)  # the Monte Carlo table and the thesis' claims are not part of
+    if campaign is not None:  # one run, but a broken one is an error of the file for `chase run` too
         CampaignSpec.from_table(campaign)
+    split_claims(table)
     apply_overrides(table, list(overrides))
     if seed is not None:
         table["seed"] = seed
@@ -314,6 +316,17 @@ def scenario_from_table(table: dict[str, Any], overrides: list[str] | tuple[str,
     if quick and scenario.duration > scenario.quick_duration:
         scenario = dataclasses.replace(scenario, duration=max(scenario.quick_duration, scenario.dt_ctrl))
     return scenario
+
+
+def load_claims(source: str | Path) -> tuple[Claim, ...]:
+    """The validated ``[[claim]]`` tables of a scenario (:mod:`chase.scenarios.config.claims`)."""
+    path = resolve_path(source)
+    try:
+        with path.open("rb") as fh:
+            table = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    return split_claims(table)
 
 
 def scenario_table(scenario: Scenario) -> dict[str, Any]:

@@ -1,14 +1,14 @@
 """The document of ``chase report``: markdown built from the jobs' output folders.
 
-One section per thesis experiment (scenarios grouped by the section their
-description names, "Thesis 5.8.2 ..."), each scenario with its status, its
-metrics (one column per UAV when there are several), a line of solver
-statistics and its figures, and its Monte Carlo campaign when it has one:
-the campaign's own tables (``table_5_1.md``, ``comparison.md``: Tables 5.1
-and 7.1 beside the thesis' numbers) and histograms. Then the solver
-statistics of every run, the deviations from the thesis (``docs/deviations.md``),
-the versions and the machine, and every job's wall and CPU time. Every path
-in the document is relative to the report folder.
+It leads with the results: one table of every thesis claim (experiment, the claim and the thesis'
+number, ours, the verdict computed from the data by the scenario's ``[[claim]]`` rules,
+:mod:`chase.scenarios.config.claims`), then Tables 5.1 and 7.1. Then one section per thesis
+experiment (scenarios grouped by the section their description names, "Thesis 5.8.2 ..."), each
+scenario with its claims and their verdicts, the metrics that bear on them (all of them one click
+away in ``metrics.json``), a line of solver statistics in ms and its figures, captioned with the
+thesis figure each answers; its Monte Carlo campaign when it has one. Then the solver statistics of
+every run, the deviations from the thesis (``docs/deviations.md``), the versions and the machine,
+and every job's wall and CPU time. Every path in the document is relative to the report folder.
 """
 from __future__ import annotations
 
@@ -29,6 +29,7 @@ from chase.scenarios.campaigns.table_5_1 import THESIS as TABLE_5_1
 from chase.scenarios.campaigns.table_7_1 import THESIS as TABLE_7_1
 from chase.scenarios.campaigns.table_7_1 import UNITS as MISSION_UNITS
 from chase.scenarios.campaigns.task import MAIN_METRICS
+from chase.scenarios.config.claims import VERDICTS, Claim, Judgement, judge
 from chase.scenarios.report.html import slug
 from chase.scenarios.report.jobs import JobResult
 from chase.scenarios.report.machine import machine, versions
@@ -55,6 +56,21 @@ THESIS_SECTIONS = {
 THESIS_TABLES = {"5.6-5.7": ("Table 5.1", TABLE_5_1), "7.6.2": ("Table 7.1", TABLE_7_1)}
 """The thesis' own numbers, shown when the campaign that reproduces them did not complete."""
 FIGURE_ORDER = ("trajectories", "distance", "states", "solve_time")
+FIGURE_CAPTIONS = {
+    "trajectories": "the paths of the UAVs and targets",
+    "distance": "the UAV-target distance over time, with the tracking band",
+    "states": "speeds, flight-path angles and commanded accelerations over time",
+    "solve_time": "CPU time of every controller solve",
+    "ch5_tracking": "tracking distance and the layers' activity (safety, adaptation, wind)",
+    "team_trajectories": "the team's and the cluster's paths",
+    "velocities": "the UAVs' velocities",
+    "accelerations": "the UAVs' commanded and flown accelerations",
+    "separations": "UAV-UAV and UAV-target separations against their minima",
+    "altitude_band": "the UAVs' altitudes against the band above the cluster",
+    "altitude_cost": "each UAV's multi-target altitude cost",
+    "projectile": "the net projectile's flights",
+}
+"""What each figure of a run shows; the claims a figure answers add the thesis figure to its caption."""
 CAMPAIGN_SOLVER = ("solver_failures", "fallbacks")
 """Solver statistics shown for every campaign beside its own metrics (with the solve times of ``timing.json``)."""
 SOLVER_KEYS = re.compile(r"^(solve_time_|solver_|failures_|fallback)")
@@ -85,6 +101,8 @@ class Entry:
         The campaign's histogram metrics (its table rows).
     duration, quick_duration : float
         s, the closed loop's length in a full and in a ``--quick`` report.
+    claims : tuple of Claim
+        The thesis' results the scenario reproduces, and their rules.
     """
 
     source: str
@@ -97,6 +115,7 @@ class Entry:
     histograms: tuple[str, ...] = ()
     duration: float = 0.0
     quick_duration: float = 0.0
+    claims: tuple[Claim, ...] = ()
 
 
 def unit(metric: str) -> str:
@@ -195,35 +214,96 @@ def solver_line(metrics: Mapping[str, Any]) -> str:
     return text + ("; CPU time per solve " + ", ".join(times) if times else "") + "."
 
 
-def figures(root: Path, folder: str) -> list[str]:
-    """Every PNG of ``folder`` as an image, the engine's generic figures first."""
+def figures(root: Path, folder: str, claims: Sequence[Claim] = ()) -> list[str]:
+    """Every PNG of ``folder``, the engine's generic figures first, each with its caption.
+
+    A figure that a claim names (``figure``) says which thesis figure it answers.
+    """
     paths = sorted((root / folder).glob("*.png"),
                    key=lambda p: (FIGURE_ORDER.index(p.stem) if p.stem in FIGURE_ORDER else len(FIGURE_ORDER),
                                   not p.stem.startswith("fig"), p.name))
-    return [image(f"{folder}/{p.name}", p.stem.replace("_", " ")) for p in paths]
+    out = []
+    for p in paths:
+        answers = sorted({c.thesis for c in claims if c.figure == p.stem})
+        what = FIGURE_CAPTIONS.get(p.stem, p.stem.replace("_", " "))
+        caption = f"*{p.stem.replace('_', ' ')}: {what}" + (f"; answers thesis {', '.join(answers)}" if answers
+                                                            else "") + ".*"
+        out += [image(f"{folder}/{p.name}", p.stem.replace("_", " ")), "", caption, ""]
+    return out
+
+
+def judgements(root: Path, entry: Entry, run: JobResult | None, campaign: JobResult | None) -> list[Judgement]:
+    """Every claim of ``entry`` judged on its run's or its campaign's output."""
+    out = []
+    for claim in entry.claims:
+        result = campaign if claim.campaign else run
+        if result is None or not result.ok:
+            what = "campaign" if claim.campaign else "closed loop"
+            note = f"the {what} {'did not run' if result is None else 'failed'}"
+            out.append(Judgement(claim, "not comparable", None, claim.reproduced.describe(claim.thesis_value), note))
+            continue
+        out.append(judge(claim, _read_json(root / result.job.out / claim.file)))
+    return out
+
+
+def _claim_metric(claim: Claim) -> str:
+    """The metric a claim's path ends in (``variants.pd.metrics.thesis_energy_mean.mean`` -> ``thesis_energy_mean``)."""
+    parts = [p for p in claim.metric.split(".") if p not in ("mean", "std", "median", "metrics", "variants")]
+    return parts[-1] if parts else claim.metric
+
+
+def _value(j: Judgement) -> str:
+    if j.value is None:
+        return "-"
+    u = unit(_claim_metric(j.claim))
+    return f"{cell(j.value)} {u}".strip()
+
+
+def verdict_rows(entry: Entry, js: Sequence[Judgement], link: bool = True) -> list[list[Any]]:
+    """Rows of the claims table: experiment, thesis, claim, the thesis' number, ours, the rule, the verdict."""
+    rows = []
+    for j in js:
+        c = j.claim
+        name = f"[{entry.name}](#{slug(entry.name)})" if link else entry.name
+        thesis = "-" if c.thesis_value is None else f"{cell(c.thesis_value)} {unit(_claim_metric(c))}".strip()
+        verdict = f"**{j.verdict}**" + (f" ({j.detail})" if j.detail else "")
+        rows.append([name, c.thesis, c.text, thesis, _value(j), j.rule, verdict])
+    return rows
+
+
+CLAIM_HEAD = ("experiment", "thesis", "claim", "thesis' number", "ours", "reproduced if", "verdict")
 
 
 def _status(result: JobResult | None) -> str:
     if result is None:
         return "not run"
     if result.ok:
-        return f"**ok** in {result.wall_time:.1f} s (`chase {' '.join(result.job.argv)}`)"
+        return f"completed in {result.wall_time:.1f} s (`chase {' '.join(result.job.argv)}`)"
     return (f"**failed** after {result.wall_time:.1f} s (`chase {' '.join(result.job.argv)}`): "
             f"`{result.error}`; its output is in [{result.job.log}]({quote(result.job.log)})")
 
 
-def run_block(root: Path, entry: Entry, result: JobResult | None) -> list[str]:
-    """A scenario's subsection: description, status, metrics, solver statistics, figures."""
+HEADLINE = ("termination", "duration")
+"""Metrics shown for every run beside those its claims read."""
+
+
+def run_block(root: Path, entry: Entry, result: JobResult | None, js: Sequence[Judgement]) -> list[str]:
+    """A scenario's subsection: description, status, claims, the metrics they read, solver statistics, figures."""
     lines = [f"### {entry.name}", "", entry.description or "(no description)", "", f"Run: {_status(result)}.", ""]
+    if js:
+        lines += [f"#### Claims of {entry.name}", "", *table(CLAIM_HEAD[1:], [r[1:] for r in
+                                                                            verdict_rows(entry, js, False)]), ""]
     if result is None or not result.ok:
         return lines
     folder = result.job.out
     metrics = _read_json(root / folder / "metrics.json") or {}
-    lines += [f"Output: [{folder}]({quote(folder)}/) (`metrics.json`, `log.npz`, `scenario.toml`, figures).", "",
-              solver_line(metrics), ""]
-    head, rows = metric_rows(metrics, _uav_names(root / folder))
-    lines += [f"#### Metrics of {entry.name}", "", *table(head, rows), ""]
-    lines += [f"#### Figures of {entry.name}", "", *figures(root, folder), ""]
+    wanted = {*HEADLINE, *(c.metric for c in entry.claims if not c.campaign)}
+    shown = {k: v for k, v in metrics.items() if k in wanted or _UAV_KEY.sub(r"\2", k) in wanted}
+    lines += [f"Output: [{folder}]({quote(folder)}/): every metric in [metrics.json]({quote(folder)}/metrics.json), "
+              "the log in `log.npz`, the resolved scenario in `scenario.toml`.", "", solver_line(metrics), ""]
+    head, rows = metric_rows(shown, _uav_names(root / folder))
+    lines += [f"#### Metrics of {entry.name} that bear on its claims", "", *table(head, rows), ""]
+    lines += [f"#### Figures of {entry.name}", "", *figures(root, folder, entry.claims), ""]
     return lines
 
 
@@ -259,11 +339,13 @@ def thesis_table(section: str) -> list[str]:
             *table(["thesis", *columns], [[row, *[numbers[row][c] for c in columns]] for row in numbers]), ""]
 
 
-def campaign_block(root: Path, entry: Entry, result: JobResult | None) -> list[str]:
-    """A scenario's campaign: status, per-variant table, the campaign's own tables, histograms."""
+def campaign_block(root: Path, entry: Entry, result: JobResult | None, js: Sequence[Judgement] = ()) -> list[str]:
+    """A scenario's campaign: status, its claims, per-variant table, the campaign's own tables, histograms."""
     runs = result.job.units // max(entry.variants, 1) if result else 0
     lines = [f"#### Monte Carlo campaign of {entry.name}: {runs} runs per variant", "",
              f"Campaign: {_status(result)}.", ""]
+    if js:
+        lines += [*table(CLAIM_HEAD[1:], [r[1:] for r in verdict_rows(entry, js, False)]), ""]
     if result is None or not result.ok:
         return lines + (thesis_table(entry.section) if entry.section in THESIS_TABLES else [])
     folder = result.job.out
@@ -273,8 +355,28 @@ def campaign_block(root: Path, entry: Entry, result: JobResult | None) -> list[s
         metrics = entry.histograms or MAIN_METRICS
         lines += [*campaign_table(summary, _read_json(root / folder / "timing.json"), metrics), ""]
     for md in sorted((root / folder).glob("*.md")):
-        lines += [demote(md.read_text().strip(), 4), ""]
+        if md.name in LEADING_TABLES:
+            title = LEADING_TABLES[md.name]
+            lines += [f"{title} of this campaign leads the report: [{title}](#{slug(title)}).", ""]
+        else:
+            lines += [demote(md.read_text().strip(), 4), ""]
     lines += [*figures(root, folder), ""]
+    return lines
+
+
+LEADING_TABLES = {"table_5_1.md": "Table 5.1", "comparison.md": "Table 7.1"}
+"""The campaign tables that follow the claims at the top of the report, by file."""
+
+
+def leading_tables(root: Path, campaigns: Mapping[str, JobResult]) -> list[str]:
+    """Tables 5.1 and 7.1 from the campaigns that wrote them, each under its own heading."""
+    lines = []
+    for name, title in LEADING_TABLES.items():
+        found = [r for r in campaigns.values() if r.ok and (root / r.job.out / name).is_file()]
+        for r in found:
+            lines += [f"## {title}", "", f"From the campaign [{r.job.name}](#{slug(r.job.name)}) "
+                      f"([{r.job.out}]({quote(r.job.out)}/)).", "",
+                      demote((root / r.job.out / name).read_text().strip(), 2), ""]
     return lines
 
 
@@ -303,10 +405,6 @@ def deviations() -> list[str]:
     return [demote(body.strip(), 1)]
 
 
-def _outcome(result: JobResult | None) -> str:
-    return "-" if result is None else "ok" if result.ok else "**failed**"
-
-
 def render_markdown(root: Path, entries: Sequence[Entry], results: Sequence[JobResult],
                     settings: Mapping[str, Any]) -> str:
     """The whole report as markdown (see the module docstring)."""
@@ -317,27 +415,36 @@ def render_markdown(root: Path, entries: Sequence[Entry], results: Sequence[JobR
     for e in sorted(entries, key=lambda e: _section_key(e.section)):
         sections.setdefault(e.section, []).append(e)
     titles = [section_title(s) for s in sections]
-    fixed = ["Summary", "Solver statistics", "Deviations from the thesis", "Versions and machine", "Run times"]
+    js = {e.name: judgements(root, e, runs.get(e.name), campaigns.get(e.name)) for e in entries}
+    tables = leading_tables(root, campaigns)
+    fixed = ["Results", *[t for t in LEADING_TABLES.values() if f"## {t}" in tables], "Solver statistics",
+             "Deviations from the thesis", "Versions and machine", "Run times"]
     mode = ("a quick report: closed loops shortened as by `chase run --quick` and "
             f"{settings['runs']} runs per campaign variant, so its numbers are not the thesis' full experiments"
             if settings["quick"] else f"a full report: full-length closed loops and {settings['runs']} runs per "
             "campaign variant")
+    every = [j for e in entries for j in js[e.name]]
+    counts = ", ".join(f"{sum(j.verdict == v for j in every)} {v}" for v in VERDICTS)
     lines = ['# chase: reproduction of "Fixed-wing UAV Tracking of Evasive Targets in 3-Dimensional Space"', "",
              f"`{settings['command']}` started {settings['started']} and took {settings['wall_time'] / 60:.1f} min "
              f"on {machine()['cpu']} ({settings['jobs']} jobs at a time): {len(runs)} closed loops and "
              f"{len(campaigns)} Monte Carlo campaigns, {len(failed)} failed. This is {mode}.", "",
-             "## Contents", "", *[f"- [{t}](#{slug(t)})" for t in [fixed[0], *titles, *fixed[1:]]], "",
-             "## Summary", ""]
-    lines += table(["scenario", "thesis", "closed loop", "campaign"],
-                   [[f"[{e.name}](#{slug(e.name)})", e.section or "-", _outcome(runs.get(e.name)),
-                     _outcome(campaigns.get(e.name))] for e in entries])
-    lines.append("")
+             "## Contents", "", *[f"- [{t}](#{slug(t)})" for t in [*fixed[:-4], *titles, *fixed[-4:]]], "",
+             "## Results", "",
+             f"Every result of the thesis that an experiment reproduces, judged on this report's data by the rule "
+             f"its scenario file states (`[[claim]]`): {len(every)} claims, {counts}. A verdict other than "
+             "reproduced carries its reason.", ""]
+    lines += table(CLAIM_HEAD, [row for e in entries for row in verdict_rows(e, js[e.name])])
+    unjudged = [e.name for e in entries if not e.claims]
+    if unjudged:
+        lines += ["", "No claim is stated for: " + ", ".join(f"[{n}](#{slug(n)})" for n in unjudged) + "."]
+    lines += ["", *tables]
     for section, members in sections.items():
         lines += [f"## {section_title(section)}", ""]
         for e in members:
-            lines += run_block(root, e, runs.get(e.name))
+            lines += run_block(root, e, runs.get(e.name), [j for j in js[e.name] if not j.claim.campaign])
             if e.campaign:
-                lines += campaign_block(root, e, campaigns.get(e.name))
+                lines += campaign_block(root, e, campaigns.get(e.name), [j for j in js[e.name] if j.claim.campaign])
     lines += ["## Solver statistics", "", "Every closed loop's controller solves: CPU time per solve, failed solves "
               "and the receding-horizon driver's fallbacks.", "", *solver_overview(entries, runs, root), "",
               "## Deviations from the thesis", "", *deviations(), "",

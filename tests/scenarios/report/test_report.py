@@ -15,9 +15,18 @@ from pathlib import Path
 import pytest
 
 from chase.scenarios.cli.main import main
+from chase.scenarios.config.claims import parse_claims
 from chase.scenarios.config.scenario import data_dir
 from chase.scenarios.report.build import check_report_out, describe, plan
-from chase.scenarios.report.document import Entry, campaign_block, demote, metric_rows, section_title, solver_line
+from chase.scenarios.report.document import (
+    Entry,
+    campaign_block,
+    demote,
+    judgements,
+    metric_rows,
+    section_title,
+    solver_line,
+)
 from chase.scenarios.report.html import html_page, inline, markdown_to_html, slug
 from chase.scenarios.report.jobs import JobResult, error_line
 
@@ -30,6 +39,32 @@ histograms = ["dist_min"]
 [campaign.variants]
 pn3 = {"uav.controller.gain" = 3.0}
 pn5 = {"uav.controller.gain" = 5.0}
+"""
+
+
+CLAIMS = """
+[[claim]]
+thesis = "Fig. 0.1"
+text = "the UAV gets within a kilometre"
+metric = "dist_min"
+thesis_value = 10.0
+reproduced = { below = 1000.0 }
+figure = "distance"
+
+[[claim]]
+thesis = "Fig. 0.2"
+text = "the UAV gets within a millimetre"
+metric = "dist_min"
+reproduced = { below = 0.001 }
+direction = { below = 1e9 }
+reason = "a fixed wing cannot hover over its target"
+
+[[claim]]
+thesis = "Table 0.3"
+text = "every campaign run completes"
+metric = "variants.pn3.ok"
+file = "summary.json"
+reproduced = { at_least = 2 }
 """
 
 
@@ -144,7 +179,7 @@ def _sections(page: str) -> dict[str, str]:
 @pytest.fixture(scope="module")
 def small_report(tmp_path_factory):
     root = tmp_path_factory.mktemp("report")
-    files = {"demo": _shortened("demo-pursuit", 3.0, CAMPAIGN),
+    files = {"demo": _shortened("demo-pursuit", 3.0, CAMPAIGN + CLAIMS),
              "mission": _shortened("ch7-compare", 3.0),
              "broken": _shortened("demo-pursuit", 3.0).replace("r_min = 100.0", "r_min = -3.0")}
     for name, text in files.items():
@@ -176,8 +211,9 @@ def test_every_image_exists_and_every_section_has_content(small_report):
     assert len(images) >= 8
     assert [src for src in images if not (out / html.unescape(src)).is_file()] == []
     sections = _sections(page)
-    assert {"Summary", "Thesis 7.6.2: NMPC versus optimal control (Table 7.1)", "Other scenarios",
+    assert {"Results", "Table 7.1", "Thesis 7.6.2: NMPC versus optimal control (Table 7.1)", "Other scenarios",
             "Solver statistics", "Deviations from the thesis", "Versions and machine", "Run times"} <= set(sections)
+    assert list(sections)[:3] == ["Contents", "Results", "Table 7.1"]  # the report leads with its results
     empty = [title for title, body in sections.items() if len(re.sub(r"<[^>]+>|\s", "", body)) < 40]
     assert not empty
 
@@ -185,7 +221,7 @@ def test_every_image_exists_and_every_section_has_content(small_report):
 def test_sections_hold_the_tables(small_report):
     _, out = small_report
     sections = _sections((out / "index.html").read_text())
-    mission = sections["Thesis 7.6.2: NMPC versus optimal control (Table 7.1)"]
+    mission = sections["Table 7.1"]
     assert "957.2" in mission and "800.2" in mission  # Table 7.1's numbers beside ours
     assert "nmpc (ours)" in mission and "gradient (ours)" in mission
     other = sections["Other scenarios"]
@@ -195,6 +231,29 @@ def test_sections_hold_the_tables(small_report):
     assert "Bank-angle limit" in sections["Deviations from the thesis"]
     md = (out / "report.md").read_text()
     assert md.count("\n## ") == len(sections) and "![trajectories](runs/demo/trajectories.png)" in md
+
+
+def test_the_results_table_judges_every_claim_on_the_data(small_report):
+    _, out = small_report
+    md = (out / "report.md").read_text()
+    results = md.split("## Results")[1].split("\n## ")[0]
+    rows = [r for r in results.splitlines() if r.startswith("| [demo]")]
+    assert len(rows) == 3
+    within, hover, campaign = rows
+    assert "**reproduced**" in within and "< 1000" in within and "| 10 m |" in within
+    assert "**direction only** (a fixed wing cannot hover over its target)" in hover
+    assert "**reproduced**" in campaign and ">= 2" in campaign
+    assert "claims, 2 reproduced, 1 direction only, 0 not reproduced" in results
+    assert "answers thesis Fig. 0.1" in md  # the distance figure's caption
+    metrics = md.split("#### Metrics of demo that bear on its claims")[1].split("####")[0]
+    assert "dist_min" in metrics and "control_effort" not in metrics  # only what the claims read
+
+
+def test_a_claim_of_a_failed_run_is_not_comparable(tmp_path):
+    claim = Entry("x", "x", "", "", claims=(parse_claims([{"thesis": "Fig. 1", "text": "t", "metric": "dist_min",
+                                                           "reproduced": {"below": 1.0}}])))
+    (j,) = judgements(tmp_path, claim, None, None)
+    assert j.verdict == "not comparable" and j.detail == "the closed loop did not run"
 
 
 def test_a_second_report_replaces_the_first(tmp_path, monkeypatch):
