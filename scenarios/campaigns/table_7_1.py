@@ -113,11 +113,15 @@ def _stats(values: Iterable[float]) -> dict[str, float | int | None]:
             "std": float(x.std(ddof=1)) if x.size > 1 else None}
 
 
+MIN_PAIRS = 10
+"""Paired runs below which no verdict is given: two standard errors of fewer pairs decide nothing."""
+
+
 def paired_verdict(records: Sequence[RunRecord], a: str, b: str, metric: str, better: str) -> dict[str, Any]:
     """Which of controllers ``a``, ``b`` did better on ``metric`` over the runs both completed.
 
     Returns ``winner`` (``a``, ``b`` or ``None`` when the paired difference
-    ``b - a`` is within two standard errors of zero, or fewer than two pairs),
+    ``b - a`` is within two standard errors of zero, or there are fewer than :data:`MIN_PAIRS` pairs),
     the pair count ``n``, the mean difference and its standard error.
     """
     va, vb = _values(records, a, metric), _values(records, b, metric)
@@ -129,11 +133,17 @@ def paired_verdict(records: Sequence[RunRecord], a: str, b: str, metric: str, be
         return out
     se = float(d.std(ddof=1) / math.sqrt(d.size))
     out["standard_error"] = se
+    if d.size < MIN_PAIRS:
+        return out
     mean = float(d.mean())
     if abs(mean) > 2.0 * se and mean != 0.0:
         b_higher = mean > 0
         out["winner"] = b if b_higher == (better == "higher") else a
     return out
+
+
+MS = frozenset({"solve_time_median", "solve_time_p90", "solve_time_max"})
+"""Metrics stored in s and shown in ms."""
 
 
 def _number(x: float | None) -> str:
@@ -142,15 +152,20 @@ def _number(x: float | None) -> str:
     return f"{x:.0f}" if abs(x) >= 1e4 else f"{x:.4g}"
 
 
-def _cell(stats: Mapping[str, Any]) -> str:
+def _shown(metric: str, x: float | None) -> float | None:
+    """``x`` in the unit the table shows ``metric`` in (solve times in ms)."""
+    return None if x is None else 1e3 * x if metric in MS else x
+
+
+def _cell(stats: Mapping[str, Any], metric: str = "") -> str:
     if not stats["n"]:
         return "-"
-    spread = f" ± {_number(stats['std'])}" if stats["std"] is not None else ""
-    return f"{_number(stats['mean'])}{spread}"
+    spread = f" ± {_number(_shown(metric, stats['std']))}" if stats["std"] is not None else ""
+    return f"{_number(_shown(metric, stats['mean']))}{spread}"
 
 
 def _label(metric: str) -> str:
-    u = _unit(metric)
+    u = "ms" if metric in MS else _unit(metric)
     return f"{metric} [{u}]" if u else metric
 
 
@@ -159,8 +174,8 @@ def _sentence(v: Mapping[str, Any], means: Mapping[str, float | None], a: str, b
     u = f" {_unit(metric)}" if _unit(metric) else ""
     what = f"{'higher' if v['better'] == 'higher' else 'lower'} is better"
     shown = ", ".join(f"{c} {_number(means[c])}{u if means[c] is not None else ''}" for c in (a, b))
-    if v["n"] < 2:
-        return f"- {metric} ({what}): too few paired runs to tell ({v['n']}); {shown}."
+    if v["n"] < MIN_PAIRS:
+        return f"- {metric} ({what}): no verdict on {v['n']} paired runs (it takes {MIN_PAIRS}); {shown}."
     diff = f"paired difference {b} - {a} = {_number(v['mean_difference'])} ± {_number(v['standard_error'])}{u} " \
            f"over {v['n']} runs"
     if v["winner"] is None:
@@ -210,7 +225,7 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
              "", "Runs completed: " + ", ".join(f"{c} {ok[c]}" for c in controllers) + ".", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for metric, better in metrics:
-        row = [_label(metric), *[_cell(stats[metric][c]) for c in controllers]]
+        row = [_label(metric), *[_cell(stats[metric][c], metric) for c in controllers]]
         row += [_number(THESIS[t].get(metric)) if metric in THESIS[t] else "" for t in thesis_rows]
         winners = {v["winner"] for v in verdicts if v["metric"] == metric and v["winner"] is not None}
         row.append(", ".join(sorted(winners)) if winners else "no clear difference")
@@ -222,7 +237,9 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
         lines.append("| " + " | ".join(row) + " |")
     lines += ["", "Mean ± sample standard deviation over the runs where the metric is defined. The thesis' "
               "table is not internally consistent (its eps_f is not s_qtot / s_utot, and p_met follows from "
-              "none of its columns); compare directions, not values. Solve times are CPU seconds per solve.",
+              "none of its columns); compare directions, not values. Solve times are CPU milliseconds per solve (the "
+              f"median, 90th percentile and largest of each run, averaged over the runs). No verdict on fewer than "
+              f"{MIN_PAIRS} paired runs.",
               "", "## Verdict", ""]
     table_names = {m for m, _ in TABLE_METRICS}
     for a, b in pairs:

@@ -41,13 +41,22 @@ def test_noise_around_zero_names_no_winner(rng):
 
 
 def test_pairing_uses_only_runs_both_completed():
-    recs = records({"nmpc": [10.0, 20.0, 30.0], "gradient": [9.0, 19.0, 29.0]})
+    nmpc = [10.0 * i for i in range(1, 13)]
+    recs = records({"nmpc": nmpc, "gradient": [x - 1.0 for x in nmpc]})
     recs[2] = RunRecord("nmpc", 2, 2, "failed", "boom", (), {}, 0.0)
     v = paired_verdict(recs, "nmpc", "gradient", "s_utot", "lower")
-    assert v["n"] == 2 and v["mean_difference"] == pytest.approx(-1.0) and v["standard_error"] == 0.0
+    assert v["n"] == 11 and v["mean_difference"] == pytest.approx(-1.0) and v["standard_error"] == 0.0
     assert v["winner"] == "gradient"  # the same improvement on every shared run
-    one_pair = paired_verdict(recs[:1] + recs[3:4], "nmpc", "gradient", "s_utot", "lower")
+    one_pair = paired_verdict(recs[:1] + recs[12:13], "nmpc", "gradient", "s_utot", "lower")
     assert one_pair["n"] == 1 and one_pair["winner"] is None and one_pair["standard_error"] is None
+
+
+def test_no_verdict_on_fewer_than_ten_pairs():
+    recs = records({"nmpc": [10.0, 20.0, 30.0, 40.0], "gradient": [9.0, 19.0, 29.0, 39.0]})
+    v = paired_verdict(recs, "nmpc", "gradient", "s_utot", "lower")
+    assert v["n"] == 4 and v["standard_error"] == 0.0 and v["winner"] is None  # a clear difference, too few runs
+    text = compare_records(recs, ["nmpc", "gradient"], scenario="x", runs=4).text
+    assert "- s_utot (lower is better): no verdict on 4 paired runs (it takes 10)" in text
 
 
 def test_table_sets_the_thesis_beside_ours_and_says_who_did_better(rng):
@@ -96,7 +105,8 @@ def test_quick_comparison_writes_the_table_histograms_and_verdict(quick):
     assert text == c.text and text.strip() in printed
     for metric in ("s_utot", "s_qtot", "eps_f", "d_rel", "t_tot", "p_met"):
         line = next(x for x in text.splitlines() if x.startswith(f"- {metric} "))
-        assert "did better" in line or "neither did clearly better" in line
+        assert "no verdict on 4 paired runs" in line  # four runs decide nothing
+    assert "solve_time_median [ms]" in text
     doc = json.loads((out / "comparison.json").read_text())
     assert doc["controllers"] == ["nmpc", "gradient"] and doc["thesis_row"]["gradient"] == "optimal"
     assert all(c.stats[m][name]["n"] == 4 for m in ("s_utot", "d_rel") for name in ("nmpc", "gradient"))
