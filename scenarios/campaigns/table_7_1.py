@@ -13,8 +13,9 @@ besides the campaign's files (``runs.sqlite``, ``runs.csv``, ``summary.json``,
 - ``comparison.json``: the same as data;
 - ``fig7_7_s_utot.png`` (Fig. 7.7): the UAV path length, one histogram per
   controller (the campaign's ``hist_s_utot.png`` overlays them);
-- ``compare_trajectories.png`` (Fig. 7.6): each controller flown once on the
-  scenario's nominal start.
+- ``compare_trajectories.png`` and ``compare_axes.png`` (Fig. 7.6): each controller
+  flown once on the scenario's nominal start, its track, distance and ``|u|``, then
+  its position and acceleration per axis.
 
 "Better" follows the thesis' reading (7.7): shorter paths ``s_utot``,
 ``s_qtot``, a larger ``eps_f``, a smaller ``d_rel``, a shorter ``t_tot`` and a
@@ -292,6 +293,29 @@ def plot_compare_trajectories(results: Mapping[str, ClosedLoopResult], path: Pat
     return save_figure(fig, path)
 
 
+def plot_compare_axes(results: Mapping[str, ClosedLoopResult], path: Path, title: str) -> Path:
+    """Fig. 7.6's histories: per axis, each controller's UAV position and applied acceleration on the nominal start."""
+    fig = Figure(figsize=(11.0, 7.5), layout="constrained")
+    axes = fig.subplots(3, 2, sharex=True)
+    for i, (name, r) in enumerate(results.items()):
+        colour, style = palette_colour(UAV_COLOURS, i), ("-", "--", ":", "-.")[i % 4]
+        for a, axis in enumerate("xyz"):
+            axes[a, 0].plot(r.t, r.uav_pos[:, 0, a], color=colour, lw=1.3, ls=style, label=name)
+            axes[a, 1].plot(r.t, r.uav_acc[:, 0, a], color=colour, lw=1.0, ls=style, drawstyle="steps-post",
+                            label=name)
+            axes[a, 0].set_ylabel(f"{axis} [m]")
+            axes[a, 1].set_ylabel(f"$u_{axis}$ [m/s$^2$]")
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8, frameon=False)
+    axes[2, 0].set_xlabel("time [s]")
+    axes[2, 1].set_xlabel("time [s]")
+    axes[0, 0].set_title("UAV position", fontsize=9)
+    axes[0, 1].set_title("applied acceleration", fontsize=9)
+    fig.suptitle(f"{title}: position and control histories per axis (Fig. 7.6)")
+    return save_figure(fig, path)
+
+
 def plot_histogram_panels(records: Sequence[RunRecord], controllers: Sequence[str], metric: str,
                           path: Path, title: str) -> Path:
     """Fig. 7.7: one histogram of ``metric`` per controller, side by side on shared bins."""
@@ -376,6 +400,7 @@ def run_comparison(source: str, controllers: Sequence[str], out: Path, *, runs: 
                           f"{Path(source).stem}: UAV path length per controller (Fig. 7.7)")
     (out / "comparison.md").write_text(comparison.text)
     (out / "comparison.json").write_text(json.dumps(comparison.as_json(), indent=2, allow_nan=False) + "\n")
-    plot_compare_trajectories(nominal_runs(source, variants, quick=quick), out / "compare_trajectories.png",
-                              f"{Path(source).stem}: nominal start")
+    nominal = nominal_runs(source, variants, quick=quick)
+    plot_compare_trajectories(nominal, out / "compare_trajectories.png", f"{Path(source).stem}: nominal start")
+    plot_compare_axes(nominal, out / "compare_axes.png", f"{Path(source).stem}: nominal start")
     return comparison

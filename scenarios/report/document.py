@@ -68,7 +68,23 @@ FIGURE_CAPTIONS = {
     "separations": "UAV-UAV and UAV-target separations against their minima",
     "altitude_band": "the UAVs' altitudes against the band above the cluster",
     "altitude_cost": "each UAV's multi-target altitude cost",
-    "projectile": "the net projectile's flights",
+    "projectile": "the net projectile's flights (Fig. 7.8)",
+    "manoeuvre": "bank angle and turn rate against their limits (Fig. 3.9)",
+    "engagements": "each UAV with its nearest target in 3D",
+    "altitude": "flight-path angle, vertical speed and altitude against the desired one (Fig. 4.6)",
+    "image_size": "image size, image offset x_c and height above the target (Fig. 4.7)",
+    "feasible_sets": "both players' feasible control sets, costs and optima at the start (Figs. 3.3, 3.6)",
+    "cluster": "the cluster's hull, centroid and equivalent diameter in plan view (Figs. 6.3, 6.4)",
+    "mission_trajectories": "the UAV and the intruders in 3D (Fig. 7.3)",
+    "mission_distances": "distances to every intruder, selections and their scores (Figs. 7.4, 7.5)",
+    "mission_states": "the UAV's speed against its band and its commands (Fig. 7.4)",
+    "path_lengths": "cumulative path lengths of the UAV and the tracked target, and their distance (Fig. 7.5)",
+    "compare_trajectories": "each controller on the nominal start: track, distance, |u| (Fig. 7.6)",
+    "compare_axes": "each controller's position and acceleration per axis (Fig. 7.6)",
+    "fig7_7_s_utot": "the UAV path length per controller over the runs (Fig. 7.7)",
+    "fig_5_3_energy": "energy per variant over the runs (Fig. 5.3)",
+    "fig_5_4_score": "performance score per variant over the runs (Fig. 5.4)",
+    "fig_5_5_area": "area under the distance per variant over the runs (Fig. 5.5)",
 }
 """What each figure of a run shows; the claims a figure answers add the thesis figure to its caption."""
 CAMPAIGN_SOLVER = ("solver_failures", "fallbacks")
@@ -225,7 +241,8 @@ def figures(root: Path, folder: str, claims: Sequence[Claim] = ()) -> list[str]:
     out = []
     for p in paths:
         answers = sorted({c.thesis for c in claims if c.figure == p.stem})
-        what = FIGURE_CAPTIONS.get(p.stem, p.stem.replace("_", " "))
+        what = FIGURE_CAPTIONS.get(p.stem) or (f"the distribution of {p.stem[5:]} over the runs, per variant"
+                                               if p.stem.startswith("hist_") else p.stem.replace("_", " "))
         caption = f"*{p.stem.replace('_', ' ')}: {what}" + (f"; answers thesis {', '.join(answers)}" if answers
                                                             else "") + ".*"
         out += [image(f"{folder}/{p.name}", p.stem.replace("_", " ")), "", caption, ""]

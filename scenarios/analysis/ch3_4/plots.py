@@ -7,6 +7,9 @@
 - ``altitude.png``: flight-path angle, vertical velocity and altitude of every
   UAV with a chapter 4 altitude law, the desired altitude and its band
   (Fig. 4.6, and Figs. 4.9-4.10's relative altitude);
+- ``feasible_sets.png`` (Figs. 3.3, 3.6), for a min-max tracker against a ground
+  target: both players' feasible control sets at the run's start, their cost
+  contours and their optima (:mod:`chase.scenarios.analysis.ch3_4.contour`);
 - ``image_size.png``: image size against the desired one and its 5 % band,
   and the height above the target (Fig. 4.7).
 
@@ -15,6 +18,7 @@ Figures 3.13-3.15 (accelerations and positions per axis) are the engine's
 """
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -22,8 +26,11 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from chase.ocp.altitude.laws import ImageSizeParams
+from chase.ocp.minmax.evader import EvaderParams
+from chase.scenarios.analysis.ch3_4.contour import plot_cost_contours
 from chase.scenarios.analysis.ch3_4.metrics import IMAGE_TOLERANCE, manoeuvre, nearest_target, opponent_track
 from chase.scenarios.analysis.plots import TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure, scale_3d_axes
+from chase.scenarios.pursuers.minmax import tracker_params
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 
@@ -148,8 +155,8 @@ def plot_altitude(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
 
 def plot_image_size(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
     """Image size (mm) against the desired size and its tolerance band; height above the target."""
-    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
-    ax_size, ax_h = fig.subplots(2, 1, sharex=True)
+    fig = Figure(figsize=(8.0, 8.0), layout="constrained")
+    ax_size, ax_c, ax_h = fig.subplots(3, 1, sharex=True)
     t = result.t
     for i, name in enumerate(result.uav_names):
         alt = _law(scenario, i)
@@ -160,6 +167,11 @@ def plot_image_size(scenario: Any, result: ClosedLoopResult, path: Path) -> Path
         height = result.uav_pos[:, i, 2] - opponent_track(result, i, result.target_pos)[:, 2]
         size = camera.x_sw * camera.f_c / np.where(height > 0, height, np.nan)
         ax_size.plot(t, size * 1e3, color=colour, lw=1.4, label=f"{name} image size")
+        # x_c (Fig. 4.7): the target image's offset from the image centre, f_c times the horizontal
+        # offset over the height (pinhole camera looking down).
+        offset = np.linalg.norm(result.uav_pos[:, i, :2] - opponent_track(result, i, result.target_pos)[:, :2], axis=1)
+        ax_c.plot(t, camera.f_c * offset / np.where(height > 0, height, np.nan) * 1e3, color=colour, lw=1.4,
+                  label=f"{name} $x_c$")
         des = camera.x_si_des * 1e3
         ax_size.axhline(des, color="k", ls="--", lw=0.9, label="desired")
         ax_size.axhspan(des * (1 - IMAGE_TOLERANCE), des * (1 + IMAGE_TOLERANCE), color="0.8", alpha=0.5, lw=0,
@@ -167,13 +179,32 @@ def plot_image_size(scenario: Any, result: ClosedLoopResult, path: Path) -> Path
         ax_h.plot(t, height, color=colour, lw=1.4, label=f"{name} height above target")
         ax_h.axhline(camera.h_d, color="k", ls="--", lw=0.9, label="desired height")
     ax_size.set_ylabel("image size [mm]")
+    ax_c.set_ylabel("image offset $x_c$ [mm]")
     ax_h.set_ylabel("height above target [m]")
     ax_h.set_xlabel("time [s]")
-    for ax in (ax_size, ax_h):
+    for ax in (ax_size, ax_c, ax_h):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, frameon=False)
     fig.suptitle(f"{scenario.name}: image-size altitude control (x_si = x_sw f_c / h)")
     return save_figure(fig, path)
+
+
+def plot_feasible_sets(scenario: Any, result: ClosedLoopResult, path: Path) -> Path:
+    """Figs. 3.3 and 3.6 at the run's first sample: the UAV's and the target's feasible control sets, costs, optima."""
+    uav, target = scenario.uav[0], scenario.target[0]
+    tracker = tracker_params(uav.controller.params, uav.params)
+    ground = dataclasses.replace(target.params, dim=2, terrain=None)
+    evader = EvaderParams(dt=tracker.dt, v_amax=uav.params.v_max, target=ground)
+    plot_cost_contours(result.uav_pos[0, 0], result.uav_vel[0, 0], result.target_pos[0, 0], result.target_vel[0, 0],
+                       tracker, evader, path=path, n_grid=121,
+                       title=f"{scenario.name}: feasible control sets and costs at t = 0 (thesis Figs. 3.3, 3.6)")
+    return Path(path)
+
+
+def _feasible_sets_apply(scenario: Any) -> bool:
+    """A min-max tracker against a ground target: the problem pair of chapter 3."""
+    return (bool(scenario.uav) and bool(scenario.target) and scenario.uav[0].controller.type == "minmax"
+            and scenario.target[0].model == "ground")
 
 
 def chapter_plots(scenario: Any, result: ClosedLoopResult, folder: Path) -> list[Path]:
@@ -187,4 +218,6 @@ def chapter_plots(scenario: Any, result: ClosedLoopResult, folder: Path) -> list
         out.append(plot_altitude(scenario, result, folder / "altitude.png"))
     if any(a is not None and a.law == "image_size" for a in laws) and result.target_names:
         out.append(plot_image_size(scenario, result, folder / "image_size.png"))
+    if _feasible_sets_apply(scenario):
+        out.append(plot_feasible_sets(scenario, result, folder / "feasible_sets.png"))
     return out

@@ -7,6 +7,9 @@
 - ``separations.png``: the smallest UAV-UAV and UAV-target distances with the
   safety limits;
 - ``altitude_band.png``: each UAV's altitude against the band, with ``[team.altitude]``;
+- ``cluster.png`` (Figs. 6.3, 6.4), with two or more targets: the cluster's
+  convex hull (6.18-6.19), its area centroid, the equivalent-diameter circle
+  (6.23) and the UAVs, in plan view at the start, the middle and the end;
 - ``altitude_cost.png`` (Fig. 6.9): histogram of each UAV's multi-target
   altitude cost ``J_h`` (6.20), when it was logged.
 """
@@ -21,6 +24,7 @@ from matplotlib.figure import Figure
 from chase.scenarios.analysis.ch6.metrics import cluster_members
 from chase.scenarios.analysis.plots import AXES, TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure
 from chase.scenarios.sim.engine import ClosedLoopResult
+from chase.scenarios.team.cluster import cluster_geometry
 from chase.solvers.params import SafetyFilterParams
 
 # Above this many targets they are drawn in one grey, unlabelled but the first.
@@ -187,6 +191,38 @@ def plot_altitude_cost(result: ClosedLoopResult, path: Path, title: str) -> Path
     return save_figure(fig, path)
 
 
+def plot_cluster(result: ClosedLoopResult, path: Path, title: str) -> Path:
+    """Figs. 6.3-6.4: the cluster's hull, centroid and equivalent diameter with the UAVs, at three instants."""
+    updates = np.flatnonzero(result.control_update)
+    moments = [int(updates[0]), int(updates[len(updates) // 2]), int(updates[-1])]
+    fig = Figure(figsize=(12.0, 4.4), layout="constrained")
+    axes = fig.subplots(1, 3)
+    for ax, k in zip(axes, moments):
+        live = np.flatnonzero(result.target_active[k])
+        xy = result.target_pos[k, live, :2]
+        ax.plot(*xy.T, "o", color=palette_colour(TARGET_COLOURS, 0), ms=5, label="targets")
+        if live.size >= 2:
+            g = cluster_geometry(xy)
+            ring = np.vstack([g.vertices, g.vertices[:1]])
+            ax.fill(*ring.T, color=palette_colour(TARGET_COLOURS, 0), alpha=0.15, lw=0)
+            ax.plot(*ring.T, color=palette_colour(TARGET_COLOURS, 0), lw=1.2, label="hull (6.18)")
+            ax.plot(*g.centroid, "+", color="k", ms=11, mew=1.8, label="centroid C (6.19)")
+            circle = np.linspace(0.0, 2.0 * np.pi, 121)
+            r = 0.5 * g.diameter
+            ax.plot(g.centroid[0] + r * np.cos(circle), g.centroid[1] + r * np.sin(circle), color="0.4", lw=0.9,
+                    ls="--", label=f"$d_p$ = {g.diameter:.1f} m (6.23)")
+        for i, name in enumerate(result.uav_names):
+            ax.plot(*result.uav_pos[k, i, :2], "^", color=palette_colour(UAV_COLOURS, i), ms=8, label=name)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(f"t = {result.t[k]:.1f} s", fontsize=9)
+        ax.set_xlabel("x [m]")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("y [m]")
+    axes[0].legend(fontsize=7, frameon=False, loc="best")
+    fig.suptitle(f"{title}: the target cluster in plan view (Figs. 6.3-6.4)")
+    return save_figure(fig, path)
+
+
 def team_plots(scenario: Any, result: ClosedLoopResult, folder: Path) -> list[Path]:
     """The figures of the module docstring that apply to ``result`` (none without a team log)."""
     if "team" not in result.extensions:
@@ -204,6 +240,8 @@ def team_plots(scenario: Any, result: ClosedLoopResult, folder: Path) -> list[Pa
     ]
     if np.all(np.isfinite(result.extensions["team"].band)):
         out.append(plot_altitude_band(result, folder / "altitude_band.png", title))
+    if len(result.target_names) >= 2:
+        out.append(plot_cluster(result, folder / "cluster.png", title))
     if np.isfinite(result.extensions["team"].alt_cost).any():
         out.append(plot_altitude_cost(result, folder / "altitude_cost.png", title))
     return out

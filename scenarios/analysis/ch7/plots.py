@@ -7,6 +7,8 @@
 - ``mission_distances.png`` (Figs. 7.4-7.5): the distance from the UAV to every
   target while it is in the mission, the tracked target shaded, the selections
   annotated with their decision scores (7.5), ``d_eng`` and the capture radius;
+- ``path_lengths.png`` (Fig. 7.5): the cumulative path lengths of the UAV and of
+  the target it tracks, ``s_u(t)`` and ``s_q(t)`` of (7.20a-b), and their distance;
 - ``mission_states.png`` (Fig. 7.4): the UAV's planar speed against its band,
   its altitude against the targets', and its applied acceleration per axis;
 - ``projectile.png`` (Fig. 7.8), when a projectile was launched: each flight
@@ -113,6 +115,38 @@ def plot_mission_distances(result: ClosedLoopResult, path: Path, title: str, par
     return save_figure(fig, path)
 
 
+def plot_path_lengths(result: ClosedLoopResult, path: Path, title: str) -> Path:
+    """Fig. 7.5: cumulative path lengths of the UAV and of the tracked target (7.20a-b), and their distance."""
+    log = mission_log(result)
+    t, p_u = result.t, result.uav_pos[:, 0]
+    tracked = log.tracked
+    step_u = np.linalg.norm(np.diff(p_u, axis=0), axis=1)
+    k = np.arange(len(t) - 1)
+    chased = tracked[:-1] >= 0
+    step_q = np.zeros(len(t) - 1)
+    j = tracked[:-1][chased]
+    step_q[chased] = np.linalg.norm(result.target_pos[k[chased] + 1, j] - result.target_pos[k[chased], j], axis=1)
+    fig = Figure(figsize=(9.0, 5.2), layout="constrained")
+    ax_s, ax_d = fig.subplots(2, 1, sharex=True)
+    ax_s.plot(t, np.concatenate([[0.0], np.cumsum(step_u)]), color=palette_colour(UAV_COLOURS, 0), lw=1.6,
+              label=f"UAV $s_u$ = {step_u.sum():.0f} m")
+    ax_s.plot(t, np.concatenate([[0.0], np.cumsum(step_q)]), color=palette_colour(TARGET_COLOURS, 0), lw=1.6,
+              label=f"tracked target $s_q$ = {step_q.sum():.0f} m")
+    d = np.full(len(t), np.nan)
+    on = tracked >= 0
+    d[on] = np.linalg.norm(p_u[on] - result.target_pos[np.flatnonzero(on), tracked[on]], axis=1)
+    ax_d.plot(t, d, color="0.25", lw=1.3, label="distance to the tracked target")
+    ax_s.set_ylabel("path length [m]")
+    ax_d.set_ylabel("distance [m]")
+    ax_d.set_xlabel("time [s]")
+    ax_d.set_ylim(bottom=0)
+    for ax in (ax_s, ax_d):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, frameon=False)
+    fig.suptitle(f"{title}: path lengths and distance (Fig. 7.5)")
+    return save_figure(fig, path)
+
+
 def plot_mission_states(result: ClosedLoopResult, path: Path, title: str, band: tuple[float, float]) -> Path:
     """Fig. 7.4: planar speed and band, altitudes, applied acceleration per axis."""
     fig = Figure(figsize=(9.0, 7.5), layout="constrained")
@@ -198,6 +232,7 @@ def save_mission_plots(result: ClosedLoopResult, folder: Path, title: str, missi
     paths = [
         plot_mission_trajectories(result, folder / "mission_trajectories.png", title),
         plot_mission_distances(result, folder / "mission_distances.png", title, mission),
+        plot_path_lengths(result, folder / "path_lengths.png", title),
         plot_mission_states(result, folder / "mission_states.png", title, band),
     ]
     if shots(result):

@@ -99,7 +99,8 @@ def test_mission_files_hold_the_scores_and_figures(countermeasure, tmp_path):
     scenario, r, _ = countermeasure
     paths = mission_outputs(scenario, r, tmp_path)
     names = {p.name for p in paths}
-    assert names == {"events.json", "mission_trajectories.png", "mission_distances.png", "mission_states.png"}
+    assert names == {"events.json", "mission_trajectories.png", "mission_distances.png", "mission_states.png",
+                     "path_lengths.png"}
     for p in paths:
         assert p.stat().st_size > (10_000 if p.suffix == ".png" else 100)
     doc = json.loads((tmp_path / "events.json").read_text())
