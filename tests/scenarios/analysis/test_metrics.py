@@ -121,6 +121,8 @@ def test_metrics_are_strict_json_and_have_units():
     assert all(isinstance(v, (int, float, str)) for v in m.values())
     assert unit("dist_area") == "m s" and unit("uav1.dist_mean") == "m" and unit("frac_in_range") == ""
     assert unit("solve_time_p90") == "s" and unit("solver_failures") == ""
+    assert unit("uav1.t_enter_band") == "s" and unit("turn_rate_max") == "rad/s" and unit("horiz_dist_mean") == "m"
+    assert unit("image_size_err_final") == "" and unit("image_size_final") == "m" and unit("target_lateral_near_300")
 
 
 @pytest.mark.parametrize("kwargs, message", [
