@@ -1,7 +1,8 @@
 """Chapter 3 in closed loop: the min-max pursuer and the smart evader in the engine (thesis 3.5).
 
-Fast tests run the ``--quick`` forms (or, where cheap, the whole scenario);
-the full 300 s runs are marked slow. Limits are checked on the logged,
+Fast tests run the ``--quick`` forms, the first seconds of a scenario
+(``duration=...``) or, where cheap, the whole scenario; the full 300 s runs
+are marked slow. Limits are checked on the logged,
 applied accelerations, from the definitions (3.9)-(3.11), not from the
 controllers' own bookkeeping.
 """
@@ -144,8 +145,8 @@ def test_constraints_bank_and_turn_rate_hold_only_with_the_limits(quick):
 
 
 # ---------------------------------------------------------------------- 3.5.2-3.5.3 staying close
-def test_straight_quick_closes_at_top_speed_within_the_envelope():
-    scenario, result, _ = _run("ch3-straight", quick=True)
+def test_straight_first_20_s_close_at_top_speed_within_the_envelope():
+    scenario, result, _ = _run("ch3-straight", "duration=20.0")  # the quick form (200 s) passes the target
     d = horizontal_distance(result, 0)
     closing = (d[0] - d[-1]) / (result.t[-1] - result.t[0])
     assert closing > 29.0  # UAV (20 m/s) and target (10.7 m/s) head for each other: at most 30.7 m/s
@@ -177,8 +178,8 @@ def test_zigzag_stays_within_400_m_after_closing_to_300_m():
 
 
 # ---------------------------------------------------------------------- 3.5.4 smart evader vs zig-zag
-def test_evasive_quick_smart_evader_flees_at_full_speed():
-    _, result, m = _run("ch3-evasive-3d", quick=True)
+def test_evasive_first_20_s_smart_evader_flees_at_full_speed():
+    _, result, m = _run("ch3-evasive-3d", "duration=20.0")  # the quick form (200 s) runs into the engagement
     v_g = result.target_vel[-1, 0, :2]
     away = result.target_pos[-1, 0, :2] - result.uav_pos[-1, 0, :2]
     assert np.hypot(*v_g) == pytest.approx(16.7, abs=0.05)
