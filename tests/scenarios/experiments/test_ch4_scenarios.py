@@ -2,8 +2,8 @@
 
 The flight-path angle is recomputed from the logged velocities,
 ``sigma = atan2(v_z, |v_xy|)``, and the image size from (4.18) on the logged
-heights; fast tests run the ``--quick`` forms or the cheap full scenario, the
-1200 s and 600 s runs are slow.
+heights; fast tests run the ``--quick`` forms, the first seconds of a scenario
+(``duration=...``) or the cheap full scenario, the 1200 s and 600 s runs are slow.
 """
 from __future__ import annotations
 
@@ -21,8 +21,8 @@ SIGMA_MAX = 0.06
 TOL = 1e-9
 
 
-def _run(name: str, quick: bool = False):
-    scenario = load_scenario(name, quick=quick)
+def _run(name: str, *overrides: str, quick: bool = False):
+    scenario = load_scenario(name, list(overrides), quick=quick)
     result = run_scenario(scenario)
     return scenario, result, extra_metrics(scenario, result)
 
@@ -64,9 +64,13 @@ def test_fpa_options_each_enter_the_band_and_stay_with_the_fpa_limited():
         assert m[f"uav{i}.t_enter_band"] < m[f"uav{i}.t_settle_2m"] < result.t[-1]
 
 
-def test_fpa_options_quick_climb_at_the_fpa_limit():
-    """Far below z_d every option saturates: the UAVs climb at sigma_max and never beyond it."""
-    scenario, result, m = _run("ch4-fpa-options", quick=True)
+def test_fpa_options_first_60_s_climb_at_the_fpa_limit():
+    """Far below z_d every option saturates: the UAVs climb at sigma_max and never beyond it.
+
+    The first 60 s, before the tracker's first hard acceleration (87 s) dips the FPA for a second;
+    the quick form (300 s) reaches the band, and the claims of the file judge it.
+    """
+    scenario, result, m = _run("ch4-fpa-options", "duration=60.0")
     climbing = result.t >= 5.0  # after the first seconds of acceleration toward the target
     for i in range(3):
         sigma = _fpa(result, i)
@@ -93,8 +97,8 @@ def test_image_size_settles_within_5_percent(quick, final):
 
 
 @pytest.mark.parametrize("name, sign", [("ch4-below", 1.0), ("ch4-above", -1.0)])
-def test_below_and_above_quick_head_for_the_band(name, sign):
-    _, result, _ = _run(name, quick=True)
+def test_below_and_above_first_60_s_head_for_the_band(name, sign):
+    _, result, _ = _run(name, "duration=60.0")  # the quick forms (250 s, 520 s) reach the band
     sigma = _fpa(result, 0)[result.t >= 5.0]
     assert np.all(sign * sigma >= 0.9 * SIGMA_MAX) and np.all(np.abs(sigma) <= SIGMA_MAX + TOL)
 
