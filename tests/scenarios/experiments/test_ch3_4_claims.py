@@ -1,0 +1,41 @@
+"""The claims of the chapter 3-4 experiments (thesis 3.5, 4.4): stated, and judged alike by the quick and full runs.
+
+The full runs take 6-40 s of CPU each (about 2 min together), so the comparison is marked slow; the
+report (`chase report --quick`) judges the quick forms.
+"""
+from __future__ import annotations
+
+import pytest
+
+from chase.scenarios.analysis.extensions import run_metrics
+from chase.scenarios.config.build import run_scenario
+from chase.scenarios.config.claims import judge
+from chase.scenarios.config.scenario import load_claims, load_scenario
+
+CH3_4 = ("ch3-constraints", "ch3-straight", "ch3-zigzag", "ch3-evasive-3d", "ch4-fpa-options", "ch4-image-size",
+         "ch4-below", "ch4-above")
+FIGURES = {"trajectories", "states", "distance", "manoeuvre", "engagements", "altitude", "image_size"}
+"""The figures a chapter 3-4 run writes (chase.scenarios.analysis.plots, .ch3_4.plots)."""
+
+
+@pytest.mark.parametrize("name", CH3_4)
+def test_every_chapter_3_4_experiment_states_its_claims(name):
+    claims = load_claims(name)
+    assert claims and all(c.comparable and not c.campaign for c in claims)
+    assert {c.figure for c in claims} <= FIGURES
+    assert all(c.thesis.startswith(("3.", "4.")) for c in claims)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", CH3_4)
+def test_the_quick_form_judges_every_claim_as_the_full_run(name):
+    claims = load_claims(name)
+    verdicts = {}
+    for quick in (True, False):
+        scenario = load_scenario(name, quick=quick)
+        metrics = run_metrics(scenario, run_scenario(scenario))
+        verdicts[quick] = [judge(c, metrics) for c in claims]
+    assert [j.verdict for j in verdicts[True]] == [j.verdict for j in verdicts[False]]
+    for j in verdicts[False]:
+        assert j.verdict != "not comparable", j.claim.metric
+        assert j.verdict == "reproduced" or j.claim.reason, f"{j.claim.metric}: a verdict but no measured reason"
