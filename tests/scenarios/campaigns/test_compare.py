@@ -21,7 +21,8 @@ def _steps(folder) -> list[dict[str, str]]:
 def test_opti_against_sampling_on_the_evasive_scenario(tmp_path, capsys, quick):
     out = tmp_path / "cmp"
     args = ["compare", "ch3-evasive-3d", "--controllers", "opti,sampling", "--out", str(out)]
-    assert main(args + (["--quick"] if quick else [])) == 0
+    # The quick form of ch3-evasive-3d flies 200 s; 20 s is enough to compare the two tracker backends step by step.
+    assert main(args + (["--quick", "--set", "duration=20.0"] if quick else [])) == 0
     printed = capsys.readouterr().out
     assert "opti" in printed and "sampling" in printed and "per step" in printed and "uav0.horiz_dist_mean" in printed
     doc = json.loads((out / "compare.json").read_text())

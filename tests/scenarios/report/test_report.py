@@ -137,7 +137,7 @@ def test_metric_rows_put_each_uav_in_its_column():
     head, rows = metric_rows({"dist_mean": 3.0, "uav0.dist_mean": 2.0, "uav1.dist_mean": 4.0, "uav1.bank_max": 0.1,
                               "solve_time_median": 0.01, "target0.path_length": 5.0}, ["left", "right"])
     assert head == ["metric", "unit", "all", "left", "right"]
-    assert rows == [["dist_mean", "m", 3.0, 2.0, 4.0], ["bank_max", "", "", "", 0.1],
+    assert rows == [["dist_mean", "m", 3.0, 2.0, 4.0], ["bank_max", "rad", "", "", 0.1],
                     ["target0.path_length", "m", 5.0, "", ""]]
     assert "2 failed" in solver_line({"solver_solves": 10, "solver_failures": 2, "fallbacks": 1,
                                       "fallback_safe_hold": 1, "solve_time_median": 0.002})
