@@ -64,41 +64,68 @@ class SamplingParams:
 
 @dataclass(frozen=True)
 class GradientOCParams(TrackingProblem):
-    """Gradient-descent options on top of the tracking problem.
+    """Options of the gradient method on top of the tracking problem (thesis 7.3.2, Algorithm 6).
+
+    The method (:mod:`chase.solvers.gradient_oc`) is an augmented Lagrangian
+    on the speed limit, each subproblem solved by projected (conjugate)
+    gradient steps with Armijo's line search on the input box; it stops on
+    first-order optimality of the constrained problem (7.10) with (7.8e) and
+    the speed limit, the NMPC's problem.
 
     Attributes
     ----------
-    speed_penalty : float
-        ``mu`` of the speed-limit penalty (cost units, >= 0; 0 drops the limit).
     max_iter : int
-        Iteration cap per plan (>= 1).
-    eps : float
-        Relative cost-change tolerance ``|dJ| / (1 + |J|)`` (>= 0).
+        Gradient steps per plan, summed over the outer iterations (>= 1).
     pg_tol : float
-        Projected-gradient step tolerance, ``|P(U - g) - U|_inf`` in m/s^2 (>= 0).
+        Stationarity tolerance: the projected-gradient step of the Lagrangian
+        ``|P(U - grad_U L) - U|_inf`` (m/s^2 per unit step, >= 0).
+    feas_tol : float
+        Feasibility and complementarity tolerance of the speed limit, in m/s
+        (> 0): the returned plan exceeds ``v_max`` by at most this.
+    penalty : float
+        Initial penalty ``rho`` of the augmented Lagrangian, cost units per
+        (m/s)^2 (> 0).
+    penalty_growth : float
+        Factor on ``rho`` when an outer iteration did not cut the violation
+        to a quarter (> 1).
+    penalty_max : float
+        Largest ``rho`` (>= ``penalty``).
+    max_outer : int
+        Multiplier updates per plan (>= 1).
     armijo_c : float
         Sufficient-decrease constant ``c`` in (0, 1).
     armijo_beta : float
         Backtracking factor in (0, 1).
     step_max : float
-        Largest trial step ``a`` (> 0).
+        Largest step ``t`` along a search direction (> 0).
     """
 
-    speed_penalty: float = 1e5
-    max_iter: int = 2000
-    eps: float = 1e-9
+    max_iter: int = 5000
     pg_tol: float = 1e-6  # m/s^2
+    feas_tol: float = 1e-7  # m/s
+    penalty: float = 10.0  # cost / (m/s)^2
+    penalty_growth: float = 10.0
+    penalty_max: float = 1e6  # cost / (m/s)^2
+    max_outer: int = 50
     armijo_c: float = 1e-4
     armijo_beta: float = 0.5
     step_max: float = 1e3
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "speed_penalty", nonnegative("speed_penalty", self.speed_penalty))
-        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, (int, np.integer)) or self.max_iter < 1:
-            raise ValueError(f"max_iter: must be an integer >= 1, got {self.max_iter!r}")
-        object.__setattr__(self, "eps", nonnegative("eps", self.eps))
+        object.__setattr__(self, "max_iter", count("max_iter", self.max_iter, 1))
         object.__setattr__(self, "pg_tol", nonnegative("pg_tol", self.pg_tol))
+        object.__setattr__(self, "feas_tol", positive("feas_tol", self.feas_tol))
+        object.__setattr__(self, "penalty", positive("penalty", self.penalty))
+        growth = positive("penalty_growth", self.penalty_growth)
+        if growth <= 1.0:
+            raise ValueError(f"penalty_growth: must be > 1, got {self.penalty_growth!r}")
+        object.__setattr__(self, "penalty_growth", growth)
+        top = positive("penalty_max", self.penalty_max)
+        if self.penalty > top:
+            raise ValueError(f"penalty: must be <= penalty_max ({top:g}), got {self.penalty!r}")
+        object.__setattr__(self, "penalty_max", top)
+        object.__setattr__(self, "max_outer", count("max_outer", self.max_outer, 1))
         for name in ("armijo_c", "armijo_beta"):
             value = in_range(name, getattr(self, name), 0.0, 1.0, open_lo=True)
             if value >= 1.0:

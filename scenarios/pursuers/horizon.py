@@ -165,8 +165,8 @@ class GradientPursuer(HorizonPursuer):
     def __init__(self, params: GradientPursuerParams, model: Any) -> None:
         super().__init__(params, model)
         self.mode = params.mode
-        self.gradient = GradientOC(GradientOCParams(**self.problem, max_iter=params.max_iter, eps=params.eps,
-                                                    pg_tol=params.pg_tol, speed_penalty=params.speed_penalty))
+        self.gradient = GradientOC(GradientOCParams(**self.problem, max_iter=params.max_iter, pg_tol=params.pg_tol,
+                                                    feas_tol=params.feas_tol, penalty=params.penalty))
         self._open: tuple[float, Solution] | None = None
 
     def plan(self, t: float, x0: np.ndarray, target: tuple[np.ndarray, np.ndarray], weights: TrackingWeights,

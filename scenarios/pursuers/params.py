@@ -197,7 +197,7 @@ class HorizonParams:
 class NMPCPursuerParams(HorizonParams):
     """The NMPC pursuer: backend, iteration and time caps, soft terminal constraint."""
 
-    backend: str = "ipopt"  # "ipopt", "fatrop", "sqpmethod", "sqpmethod:<qrqp|hpipm|osqp>" or "osqp"
+    backend: str = "ipopt"  # "ipopt", "fatrop", "sqpmethod", "sqpmethod:<qrqp|hpipm|osqp>", "osqp" or "gradient"
     max_iter: int = 200  # solver iterations per solve
     max_cpu_time: float = 1.0  # s per solve (IPOPT only)
     soft_terminal: bool = False  # add the L1 soft terminal constraint (7.8d relaxed)
@@ -208,8 +208,8 @@ class NMPCPursuerParams(HorizonParams):
         try:
             backend = as_backend(self.backend)
         except ValueError:
-            raise ValueError("backend: must be ipopt, fatrop, sqpmethod, sqpmethod:<qrqp|hpipm|osqp> or osqp, "
-                             f"got {self.backend!r}") from None
+            raise ValueError("backend: must be ipopt, fatrop, sqpmethod, sqpmethod:<qrqp|hpipm|osqp>, osqp or "
+                             f"gradient, got {self.backend!r}") from None
         dataclasses.replace(backend, max_iter=self.max_iter, max_cpu_time=self.max_cpu_time)
         if not isinstance(self.soft_terminal, bool):
             raise ValueError(f"soft_terminal: must be true or false, got {self.soft_terminal!r}")
@@ -218,17 +218,17 @@ class NMPCPursuerParams(HorizonParams):
 
 @dataclass(frozen=True)
 class GradientPursuerParams(HorizonParams):
-    """The gradient optimal-control pursuer (Algorithm 6)."""
+    """The gradient optimal-control pursuer (Algorithm 6 on the NMPC's constrained problem)."""
 
     mode: Literal["receding", "open_loop"] = "receding"
-    max_iter: int = 300  # descent iterations per plan
-    eps: float = 1e-9  # relative cost-change tolerance
-    pg_tol: float = 1e-6  # m/s^2, projected-gradient step tolerance
-    speed_penalty: float = 1e5  # weight of the speed-limit penalty
+    max_iter: int = 5000  # gradient steps per plan, over all multiplier updates
+    pg_tol: float = 1e-6  # m/s^2, projected-gradient norm of the Lagrangian at which a plan is optimal
+    feas_tol: float = 1e-7  # m/s, speed-limit violation (and complementarity) at which a plan is feasible
+    penalty: float = 10.0  # initial augmented-Lagrangian penalty on the speed limit, cost per (m/s)^2
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        GradientOCParams(max_iter=self.max_iter, eps=self.eps, pg_tol=self.pg_tol, speed_penalty=self.speed_penalty)
+        GradientOCParams(max_iter=self.max_iter, pg_tol=self.pg_tol, feas_tol=self.feas_tol, penalty=self.penalty)
 
 
 @dataclass(frozen=True)
