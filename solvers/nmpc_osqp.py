@@ -33,6 +33,7 @@ only when that check fails.
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 
@@ -45,9 +46,17 @@ from scipy.linalg import cho_factor, cho_solve
 from chase.models._validate import vector
 from chase.models.discretise import zoh_matrices
 from chase.ocp.horizon.nmpc import NMPC, NMPCParams
-from chase.ocp.horizon.tracking import TrackingWeights, solve_limits, target_trajectory, weights_array
+from chase.ocp.horizon.tracking import (
+    TrackingProblem,
+    TrackingWeights,
+    solve_limits,
+    target_trajectory,
+    weights_array,
+)
 from chase.ocp.nlp.backend import as_backend
 from chase.ocp.nlp.solution import Solution
+from chase.solvers.gradient_oc import GradientOC
+from chase.solvers.params import GradientOCParams
 
 log = logging.getLogger(__name__)
 
@@ -410,7 +419,13 @@ class OSQPNMPC:
         return None
 
 
-def make_nmpc(params: NMPCParams | None = None) -> NMPC | OSQPNMPC:
-    """The NMPC for ``params.backend``: :class:`OSQPNMPC` for ``"osqp"``, else :class:`chase.ocp.horizon.nmpc.NMPC`."""
+def make_nmpc(params: NMPCParams | None = None) -> NMPC | OSQPNMPC | GradientOC:
+    """The NMPC for ``params.backend``: :class:`OSQPNMPC` for ``"osqp"``, the gradient method
+    :class:`chase.solvers.gradient_oc.GradientOC` (thesis 7.3.2, at its default descent options) on the same
+    tracking problem for ``"gradient"``, else :class:`chase.ocp.horizon.nmpc.NMPC`."""
     params = params or NMPCParams()
-    return OSQPNMPC(params) if as_backend(params.backend).name == "osqp" else NMPC(params)
+    name = as_backend(params.backend).name
+    if name == "gradient":
+        problem = {f.name: getattr(params, f.name) for f in dataclasses.fields(TrackingProblem)}
+        return GradientOC(GradientOCParams(**problem))
+    return OSQPNMPC(params) if name == "osqp" else NMPC(params)

@@ -60,7 +60,8 @@ class NMPCParams(TrackingProblem):
     terminal_penalty : float
         Penalty on ``sum(s)`` of the soft terminal constraint (> 0).
     backend : Backend or str
-        NLP backend, see :mod:`chase.ocp.nlp.backend` (``"sqpmethod:hpipm"`` picks the QP solver).
+        NLP backend, see :mod:`chase.ocp.nlp.backend` (``"sqpmethod:hpipm"`` picks the QP solver;
+        ``"osqp"`` and ``"gradient"`` are built by :func:`chase.solvers.nmpc_osqp.make_nmpc`).
     scale_objective : bool or None
         Divide the objective by the cost of the initial guess (floored at 1).
         ``None`` (default) scales for fatrop only: its tolerances need an
@@ -91,6 +92,8 @@ class NMPCParams(TrackingProblem):
             raise ValueError(f"scale_objective: must be true, false or None, got {self.scale_objective!r}")
         if not isinstance(self.codegen, bool):
             raise ValueError(f"codegen: must be true or false, got {self.codegen!r}")
+        if self.soft_terminal and backend.name == "gradient":
+            raise ValueError("soft_terminal: not available with backend 'gradient' (its plan has no slack variables)")
         if self.codegen and backend.name not in PLUGINS_WITH_LIBRARIES:
             raise ValueError(f"codegen: needs backend {' or '.join(PLUGINS_WITH_LIBRARIES)}, "
                              f"got {backend.name!r}")

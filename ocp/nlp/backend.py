@@ -24,6 +24,10 @@ Backends:
 - ``"osqp"``: not an nlpsol plugin but the NMPC's own sequential QP on the
   ``osqp`` package (:mod:`chase.solvers.nmpc_osqp`, built by ``make_nmpc``); the other
   problems reject it.
+- ``"gradient"``: not an nlpsol plugin either but the gradient method of thesis 7.3.2
+  (:class:`chase.solvers.gradient_oc.GradientOC`, Algorithm 6 with the speed limit by an
+  augmented Lagrangian) on the NMPC's problem, built by ``make_nmpc`` with its own descent
+  options (``max_iter``, ``max_cpu_time`` and ``tol`` here do not apply); the other problems reject it.
 """
 from __future__ import annotations
 
@@ -34,7 +38,7 @@ from typing import Any
 
 from chase.models._validate import positive
 
-BACKENDS = ("ipopt", "fatrop", "sqpmethod", "osqp")
+BACKENDS = ("ipopt", "fatrop", "sqpmethod", "osqp", "gradient")
 QP_SOLVERS = ("qrqp", "hpipm", "osqp")
 
 
@@ -45,7 +49,7 @@ class Backend:
     Attributes
     ----------
     name : str
-        ``"ipopt"``, ``"fatrop"``, ``"sqpmethod"`` or ``"osqp"`` (NMPC only).
+        ``"ipopt"``, ``"fatrop"``, ``"sqpmethod"``, or (NMPC only) ``"osqp"`` or ``"gradient"``.
     qpsol : str
         QP solver of ``sqpmethod``: ``"qrqp"``, ``"hpipm"`` or ``"osqp"``.
     max_iter : int
@@ -135,6 +139,9 @@ def solver_options(backend: Backend | str, equality: Sequence[bool] | None = Non
     if b.name == "osqp":
         raise ValueError("backend.name: 'osqp' is the NMPC's own QP solver (chase.solvers.nmpc_osqp.make_nmpc), "
                          "not an nlpsol plugin; use ipopt, fatrop or sqpmethod:osqp here")
+    if b.name == "gradient":
+        raise ValueError("backend.name: 'gradient' is the NMPC's gradient method (chase.solvers.nmpc_osqp.make_nmpc), "
+                         "not an nlpsol plugin; use ipopt, fatrop or sqpmethod here")
     common: dict[str, Any] = {"print_time": False, "error_on_fail": False, "expand": True}
     if b.name == "ipopt":
         opts = {**common, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": b.max_iter,

@@ -7,12 +7,15 @@ of the benchmarks, ``benchmarks/README.md``, :class:`chase.ocp.horizon.nmpc.NMPC
      "target": {"pos": [..], "vel": [..]},
      "params": {"N": 20, "dt": 0.1, "u_min": [-5, -5, -5], "u_max": [5, 5, 5], "v_max": 20,
                 "w_pos": 1, "w_u": 0.1, "w_final": 10},
-     "backend": "ipopt" | "fatrop" | "sqpmethod" | "sqpmethod:hpipm" ... | "osqp"}
+     "backend": "ipopt" | "fatrop" | "sqpmethod" | "sqpmethod:hpipm" ... | "osqp" | "gradient"}
 
-The target is predicted at constant velocity. Output: ``problem`` (``"nmpc"``),
+The target is predicted at constant velocity. ``"gradient"`` solves the same problem by
+the gradient method of thesis 7.3.2 (:class:`chase.solvers.gradient_oc.GradientOC` at its
+default descent options) instead of an NLP solver. Output: ``problem`` (``"nmpc"``),
 ``u`` (first control, m/s^2), ``U`` (N x 3), ``X`` (N + 1 x 6), ``cost`` (eq.
-7.10), ``success``, ``status``, ``iterations``, ``solve_time`` (s) and ``backend``. Every input
-error is a ``ValueError`` whose one line names the key path.
+7.10), ``success``, ``status``, ``iterations``, ``solve_time`` (s) and ``backend``, and the
+backend's own diagnostics (``"gradient"``: ``projected_gradient``, ``violation`` in m/s,
+``multipliers``, ...). Every input error is a ``ValueError`` whose one line names the key path.
 """
 from __future__ import annotations
 

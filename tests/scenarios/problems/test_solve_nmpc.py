@@ -76,6 +76,19 @@ def test_backends_agree_on_the_first_control(backend):
     np.testing.assert_allclose(other["u"], ipopt["u"], atol=1e-5)
 
 
+def test_gradient_backend_solves_the_same_problem_as_ipopt():
+    """``"backend": "gradient"`` (thesis 7.3.2) on the JSON path: the same fields, IPOPT's first control."""
+    ipopt = solve_nmpc_json(DOC)
+    gradient = solve_nmpc_json({**DOC, "backend": "gradient"})
+    assert set(ipopt) <= set(gradient)
+    assert gradient["success"] and gradient["status"] == "converged" and gradient["backend"] == "gradient"
+    np.testing.assert_allclose(gradient["u"], ipopt["u"], atol=1e-3)
+    X = np.array(gradient["X"])
+    assert np.all(np.linalg.norm(X[1:, 3:], axis=1) <= DOC["params"]["v_max"] + 1e-6)
+    assert np.abs(np.array(gradient["U"])).max() == pytest.approx(3.0, abs=1e-9)  # the box is active here too
+    assert gradient["projected_gradient"] <= 1e-6 and gradient["violation"] <= 1e-7
+
+
 @pytest.mark.parametrize("change, message", [
     ({"params": {"N": 0}}, r"^params.N: must be an integer >= 1, got 0$"),
     ({"params": {"N": 2.5}}, r"^params.N: must be an integer >= 1, got 2.5$"),

@@ -167,7 +167,8 @@ def test_no_target_left_coasts():
     ("uav.controller.w_u=-0.1", r"^uav.controller.w_u: must be >= 0, got -0.1$"),
     ("uav.controller.w_final=-10.0", r"^uav.controller.w_final: must be >= 0, got -10.0$"),
     ("uav.controller.u_min=[1.0, -2.0, -2.0]", r"^uav.controller.u_min: give both u_min and u_max"),
-    ("uav.controller.backend=knitro", r"^uav.controller.backend: must be ipopt, fatrop, sqpmethod, .* or osqp, got"),
+    ("uav.controller.backend=knitro",
+     r"^uav.controller.backend: must be ipopt, fatrop, sqpmethod, .* osqp or gradient, got"),
     ("uav.controller.max_iter=0", r"^uav.controller.max_iter: must be an integer >= 1, got 0$"),
     ("uav.controller.e_ref=0.0", r"^uav.controller.e_ref: must be > 0, got 0.0$"),
 ])
