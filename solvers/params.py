@@ -36,6 +36,7 @@ class SamplingParams:
     step_tol: float = 1e-9  # m/s^2 (control units): stop when an accepted step is shorter
     feas_tol: float = 1e-9  # a control is feasible when every g <= feas_tol
     closed_form_inner: bool = False  # inner optimum by the problem's closed form (where it has one), not the grid
+    boundary_polish: bool = False  # go on along the active constraints where the projected descent stalls
     bisect_rounds: int = 3  # rounds of the bisection to a constraint crossing (resolution 1/24^rounds)
 
     def __post_init__(self) -> None:
@@ -55,11 +56,25 @@ class SamplingParams:
         positive("feas_tol", self.feas_tol)
         if not isinstance(self.closed_form_inner, bool):
             raise ValueError(f"closed_form_inner: must be True or False, got {self.closed_form_inner!r}")
+        if not isinstance(self.boundary_polish, bool):
+            raise ValueError(f"boundary_polish: must be True or False, got {self.boundary_polish!r}")
 
     @property
     def edge(self) -> int:
         """Boundary samples per edge or arc."""
         return self.n_edge if self.n_edge is not None else max(2, self.n_sam // 10)
+
+
+EVADER_SAMPLING = SamplingParams(closed_form_inner=True, boundary_polish=True)
+"""The sampling evader's defaults (:class:`chase.solvers.sampling.SamplingEvader`): Algorithm 1's samples,
+the inner minimum in closed form where the problem has one (``kim``, (3.20)-(3.23); ``flee`` keeps the
+adversary grid) and the boundary polish.
+
+On the tests' 200 ``kim`` and 45 ``flee`` brute-force cases the evader is then at most 6.2e-5 below the
+brute-force optimum (relative; ``kim`` never below it, the brute force's own resolution is about 6e-5),
+against 9.0e-3 with the 72-direction grid alone, 1.5e-3 with the closed form alone (the descent stalled
+on the speed arc next to a box corner) and 1.1e-2 with the grid and the polish.
+"""
 
 
 @dataclass(frozen=True)

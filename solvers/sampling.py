@@ -13,9 +13,9 @@ descent with Armijo's rule (step 15). Here:
   the bounding box, kept where feasible;
 - every evaluation is vectorised (the problem's numpy ``cost_batch`` or its
   CasADi Function over many columns); no Python loop over samples;
-- with ``closed_form_inner`` (the tracker's default) the inner optimum is the
-  problem's closed form instead of the grid: exact, and one numpy kernel per
-  batch instead of one per grid direction;
+- with ``closed_form_inner`` (the tracker's and the evader's default) the inner
+  optimum is the problem's closed form instead of the grid: exact, and one numpy
+  kernel per batch instead of one per grid direction;
 - the polish is projected gradient descent with the textbook Armijo test along
   the projection arc, ``phi(x(a)) <= phi(u) + c grad . (x(a) - u)`` with
   ``x(a) = P(u - a grad)``. The reference implementation's test has the wrong
@@ -23,7 +23,10 @@ descent with Armijo's rule (step 15). Here:
   last feasible point on the segment from the (feasible) iterate to the trial
   point, found by vectorised bisection. It is not the Euclidean projection, so
   an iterate on the boundary whose gradient points outward stops there; the
-  boundary samples cover that case. The backtracking trials are projected
+  boundary samples cover that case, to their spacing; with ``boundary_polish``
+  (the evader's default) the descent goes on from there along the active
+  constraints (Rosen's gradient projection, restored toward an interior
+  point), to a KKT point of the boundary. The backtracking trials are projected
   and evaluated a batch at a time; the first to pass is taken, as one by one.
 
 Algorithm 1 stops at the best boundary sample when it beats the interior; the
@@ -47,12 +50,15 @@ from chase.ocp.nlp.adversary import AdversarySearch, directions
 from chase.ocp.nlp.batch_eval import BatchFunction, correctly_rounded
 from chase.ocp.nlp.solution import Solution
 from chase.ocp.nlp.stage_problem import StageProblem
-from chase.solvers.params import SamplingParams
+from chase.solvers.params import EVADER_SAMPLING, SamplingParams
 
 SOLVERS = ("opti", "sampling")
 _BISECT = 24  # points per bisection round (resolution 1/24^rounds of the segment)
 _TRIALS = 8  # at most this many Armijo backtracking steps projected and evaluated in one batch
 _FRAC = np.linspace(0.0, 1.0, _BISECT + 1)[1:]  # the bisection round's points as fractions of the bracket
+_POLISH_ROUNDS = 6  # bisection rounds of the boundary polish's restoration: 1/24^6 (5e-9) of the segment
+_ACTIVE = 1e-6  # a constraint row (m/s or m/s^2) within this of zero is active for the boundary polish
+_POLISH_TRIALS = 40  # backtracking steps of one boundary-polish line search
 
 
 def kronecker(n: int, d: int) -> np.ndarray:
@@ -97,6 +103,11 @@ class SamplingSolver:
             self._grad = ca.Function("sampling_grad", [u, w, p], [ca.gradient(phi, u)])
         needs_search = problem.nw and problem.closed_form is None
         self._report = AdversarySearch(problem, params.n_report) if needs_search else None
+        self._active_rows: ca.Function | None = None
+        if params.boundary_polish:
+            g_fn = problem.constraints if problem.constraints.is_a("SXFunction") else problem.constraints.expand()
+            g = g_fn(u, p)
+            self._active_rows = ca.Function("sampling_rows", [u, p], [g, ca.jacobian(g, u)])
 
     # ------------------------------------------------------------------ evaluation
     def worst_on_grid(self, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -121,16 +132,17 @@ class SamplingSolver:
     def _feasible(self, u: np.ndarray, p: np.ndarray) -> np.ndarray:
         return self.problem.violation(u, p) <= self.params.feas_tol
 
-    def _last_feasible(self, start: np.ndarray, end: np.ndarray, p: np.ndarray) -> np.ndarray:
+    def _last_feasible(self, start: np.ndarray, end: np.ndarray, p: np.ndarray,
+                       rounds: int | None = None) -> np.ndarray:
         """Per row, the last feasible point of ``start + l (end - start)`` before the first infeasible one.
 
-        ``start`` rows are feasible. Vectorised bisection: ``bisect_rounds``
-        rounds of ``_BISECT`` points each.
+        ``start`` rows are feasible. Vectorised bisection: ``rounds`` (default
+        ``bisect_rounds``) rounds of ``_BISECT`` points each.
         """
         lo, hi = np.zeros(start.shape[0]), np.ones(start.shape[0])
         delta = end - start
         active = np.arange(start.shape[0])
-        for _ in range(self.params.bisect_rounds):
+        for _ in range(self.params.bisect_rounds if rounds is None else rounds):
             lam = lo[active, None] + (hi - lo)[active, None] * _FRAC[None, :]
             pts = start[active, None, :] + lam[:, :, None] * delta[active, None, :]
             ok = self._feasible(pts.reshape(-1, start.shape[1]), p).reshape(lam.shape)
@@ -199,13 +211,24 @@ class SamplingSolver:
         values = self.objective(candidates, p)
         k = int(np.argmin(values))
         source = "boundary" if k < int(ok_bd.sum()) else "interior"
-        u, f, iterations = self._descend(candidates[k], float(values[k]), p, float(np.linalg.norm(ub - lb)))
+        centre = None
+        if self._active_rows is not None and ok_in.any():  # the boundary polish restores toward it
+            feasible_in = interior[ok_in]
+            centre = feasible_in[np.argmin(np.linalg.norm(feasible_in - feasible_in.mean(axis=0), axis=1))]
+        u, f, iterations = self._descend(candidates[k], float(values[k]), p, float(np.linalg.norm(ub - lb)), centre)
         return self._result(u, f, p, clock, True, "Sampling_Succeeded", iterations, source, n_feasible)
 
-    def _descend(self, u: np.ndarray, f: float, p: np.ndarray, scale: float) -> tuple[np.ndarray, float, int]:
-        """Projected gradient descent on :meth:`objective` with the textbook Armijo test: ``(u, phi(u), steps)``."""
+    def _descend(self, u: np.ndarray, f: float, p: np.ndarray, scale: float,
+                 centre: np.ndarray | None = None) -> tuple[np.ndarray, float, int]:
+        """Projected gradient descent on :meth:`objective` with the textbook Armijo test: ``(u, phi(u), steps)``.
+
+        With ``boundary_polish`` and a feasible interior ``centre``, a step that stalls on the
+        boundary (the gradient points out of the set, so the last feasible point on the segment is
+        ``u`` itself) is replaced by :meth:`_boundary_step` along the active constraints.
+        """
         prm = self.params
         alpha = None
+        polish_alpha = 0.1 * scale
         for it in range(prm.max_iter):
             g = self._gradient(u, p)
             gnorm = float(np.linalg.norm(g))
@@ -214,6 +237,13 @@ class SamplingSolver:
             if alpha is None:
                 alpha = 0.1 * scale / gnorm  # first trial moves a tenth of the box diagonal
             step = self._armijo(u, f, g, alpha, p)
+            if centre is not None and (step is None or np.linalg.norm(step[0] - u) < prm.step_tol):
+                polished = self._boundary_step(u, f, g, p, centre, polish_alpha)
+                if polished is None:
+                    return u, f, it + (step is not None)
+                u, f, polish_alpha = polished
+                polish_alpha /= prm.armijo_beta
+                continue
             if step is None:
                 return u, f, it
             x, fx, alpha = step
@@ -222,6 +252,48 @@ class SamplingSolver:
             u, f = x, fx
             alpha /= prm.armijo_beta
         return u, f, prm.max_iter
+
+    def _boundary_step(self, u: np.ndarray, f: float, g: np.ndarray, p: np.ndarray, centre: np.ndarray,
+                       alpha: float) -> tuple[np.ndarray, float, float] | None:
+        """One gradient-projection step along the active constraints (Rosen's method): ``(x, phi(x), step)``.
+
+        The direction is the negative gradient projected onto the tangent space of the active rows
+        of ``g(u, p) <= 0`` (within ``_ACTIVE``), ``d = -(grad + N mu)`` with ``mu`` the least-squares
+        multipliers; where ``d`` vanishes, a row with a negative multiplier is released, and with
+        none ``u`` is a KKT point (``None``). The trial ``u + a d`` leaves a curved boundary to
+        second order, so it is restored to the last feasible point on the segment from the
+        interior ``centre`` to it (``_POLISH_ROUNDS`` bisection rounds), and Armijo's test
+        ``phi(x) <= phi(u) + c grad . (x - u)`` is backtracked from ``a = alpha / |d|``. ``None``
+        when no step passes before ``a |d|`` falls below ``step_tol``.
+        """
+        prm = self.params
+        assert self._active_rows is not None
+        rows, jac = (np.asarray(m, dtype=float) for m in self._active_rows(u, p))
+        normals = np.atleast_2d(jac)[rows.ravel() >= -_ACTIVE].T  # (nu, k): gradients of the active rows
+        gnorm = float(np.linalg.norm(g))
+        while True:
+            if not normals.shape[1]:
+                d = -g
+                break
+            mu = np.linalg.lstsq(normals, -g, rcond=None)[0]
+            d = -(g + normals @ mu)
+            if float(np.linalg.norm(d)) > 1e-9 * gnorm:
+                break
+            if mu.min() >= 0.0:
+                return None  # grad + N mu = 0 with mu >= 0: first-order optimal on the boundary
+            normals = np.delete(normals, int(np.argmin(mu)), axis=1)
+        dnorm = float(np.linalg.norm(d))
+        a = alpha / dnorm
+        for _ in range(_POLISH_TRIALS):
+            if a * dnorm < prm.step_tol:
+                return None
+            trial = u + a * d
+            x = self._last_feasible(centre[None, :], trial[None, :], p, _POLISH_ROUNDS)[0]
+            fx = float(self.objective(x[None, :], p)[0])
+            if np.linalg.norm(x - u) >= prm.step_tol and fx <= f + prm.armijo_c * float(g @ (x - u)):
+                return x, fx, a * dnorm
+            a *= prm.armijo_beta
+        return None
 
     def _armijo(self, u: np.ndarray, f: float, g: np.ndarray, alpha: float,
                 p: np.ndarray) -> tuple[np.ndarray, float, float] | None:
@@ -318,12 +390,16 @@ class SamplingTracker:
 
 class SamplingEvader:
     """The evader solved by the sampling reference; same ``solve`` as
-    :class:`chase.ocp.minmax.evader.EvaderMaximiser`."""
+    :class:`chase.ocp.minmax.evader.EvaderMaximiser`.
+
+    ``sampling`` defaults to :data:`chase.solvers.params.EVADER_SAMPLING` (closed-form inner minimum
+    where the problem has one, boundary polish); ``SamplingParams()`` is Algorithm 1's adversary grid.
+    """
 
     def __init__(self, params: EvaderParams | None = None, sampling: SamplingParams | None = None) -> None:
         self.stage = EvaderStage(params)
         self.params, self.problem = self.stage.params, self.stage.problem
-        self.solver = SamplingSolver(self.problem, sampling)
+        self.solver = SamplingSolver(self.problem, sampling or EVADER_SAMPLING)
 
     def solve(self, uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,
               bounds: Mapping[str, Any] | None = None) -> Solution:

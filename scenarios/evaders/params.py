@@ -5,11 +5,11 @@ checked without CasADi. (The other behaviours are plain numpy and keep their tab
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 from chase.models import _validate as val
-from chase.solvers.params import SamplingParams
+from chase.solvers.params import EVADER_SAMPLING, SamplingParams
 
 
 @dataclass(frozen=True)
@@ -29,5 +29,6 @@ class SmartEvaderParams:
         self.sampling()
 
     def sampling(self) -> SamplingParams:
-        """The sampling backend's settings (validated by :class:`chase.solvers.sampling.SamplingParams`)."""
-        return SamplingParams(n_sam=self.n_sam, n_edge=self.n_edge)
+        """The sampling backend's settings: the evader's defaults (:data:`chase.solvers.params.EVADER_SAMPLING`,
+        closed-form inner minimum and boundary polish) with this table's sample counts (validated)."""
+        return replace(EVADER_SAMPLING, n_sam=self.n_sam, n_edge=self.n_edge)

@@ -1,4 +1,5 @@
-"""Evader maximiser (thesis 3.16-3.23): optimal against an independent brute-force max-min, rest, inputs, failures."""
+"""Evader maximiser (thesis 3.16-3.23): optimal against an independent brute-force max-min (the Opti form and the
+sampling reference at its defaults), rest, inputs, failures."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,9 +8,11 @@ import pytest
 import tests.support.brute_force as bf
 from chase.models.params import GroundTargetParams
 from chase.ocp.minmax.evader import EvaderMaximiser, EvaderParams, solve_evader
+from chase.solvers.sampling import SamplingEvader
 
 N_KIM, N_FLEE = 200, 45  # flee: 45 states in the default suite (three starts each), all 200 in the slow run
-REL_TOL = 1e-3
+REL_TOL = 1e-3  # relative gap |j - j_ref| / j_ref of the Opti evader
+SAMPLING_TOL = 1e-4  # the same relative gap of the sampling evader at its defaults (EVADER_SAMPLING)
 FEAS_TOL = 1e-6
 
 
@@ -25,18 +28,27 @@ def evaders() -> dict[tuple[str, str], EvaderMaximiser]:
             for name, lim in bf.EVADER_SETS.items() for model in ("kim", "flee")}
 
 
+@pytest.fixture(scope="module")
+def sampling_evaders() -> dict[tuple[str, str], SamplingEvader]:
+    return {(name, model): SamplingEvader(EvaderParams(dt=bf.DT, v_amax=bf.V_AMAX, target_model=model,
+                                                       target=target_params(lim)))
+            for name, lim in bf.EVADER_SETS.items() for model in ("kim", "flee")}
+
+
+@pytest.mark.parametrize("solver", ["opti", "sampling"])
 @pytest.mark.parametrize("model, n", [("kim", N_KIM), ("flee", N_FLEE),
                                       pytest.param("flee", N_KIM, marks=pytest.mark.slow)])
-def test_optimal_against_brute_force(evaders, model, n):
+def test_optimal_against_brute_force(evaders, sampling_evaders, solver, model, n):
     failures, active = [], {name: [] for name in bf.EVADER_SETS}
+    solvers, tol = (evaders, REL_TOL) if solver == "opti" else (sampling_evaders, SAMPLING_TOL)
     for i, case in enumerate(bf.evader_cases(n)):
         lim = bf.EVADER_SETS[case.limits]
-        sol = evaders[(case.limits, model)].solve(case.p_a, case.v_a, case.p_g, case.v_g)
+        sol = solvers[(case.limits, model)].solve(case.p_a, case.v_a, case.p_g, case.v_g)
         _, j_ref = bf.evader_reference(case, model)
         cost = bf.evader_cost(case.p_a, case.p_g, case.v_g, bf.V_AMAX, bf.DT, model)
         j = bf.worst_case(cost, sol.u, -1.0)
         violation = lim.violation(case.v_g, sol.u[None], bf.DT)[0]
-        if not sol.success or violation > FEAS_TOL or abs(j - j_ref) > REL_TOL * j_ref:
+        if not sol.success or violation > FEAS_TOL or abs(j - j_ref) > tol * j_ref:
             failures.append((i, case.limits, sol.status, violation, (j - j_ref) / j_ref))
         assert sol.cost == pytest.approx(j, rel=1e-7)
         slack = lim.slack(case.v_g, sol.u[None], bf.DT)

@@ -22,6 +22,7 @@ from chase.solvers.sampling import (
 )
 
 REL_TOL = 1e-2  # the reference is a sampler: 1 % of the brute-force optimum
+EVADER_TOL = 1e-4  # the sampling evader at its defaults (closed-form inner minimum, boundary polish)
 GRID_TOL = 1e-4  # the brute force's own resolution: a sampler may beat it by this much, no more
 FEAS_TOL = 1e-6
 
@@ -52,7 +53,9 @@ def test_tracker_within_one_percent(model, n):
 
 
 @pytest.mark.parametrize("model, n", [("kim", 200), ("flee", 45)])
-def test_evader_within_one_percent(model, n):
+def test_evader_at_its_defaults_within_1e4_of_the_brute_force(model, n):
+    """Relative gaps ``(j - j_ref) / j_ref`` of the worst case at the answer, as the tracker's; ``kim`` has the
+    closed-form inner minimum (3.20)-(3.23), ``flee`` the adversary grid."""
     solvers = {name: SamplingEvader(EvaderParams(dt=bf.DT, v_amax=bf.V_AMAX, target_model=model,
                                                  target=_target(lim)))
                for name, lim in bf.EVADER_SETS.items()}
@@ -62,9 +65,28 @@ def test_evader_within_one_percent(model, n):
         _, j_ref = bf.evader_reference(case, model)
         j = bf.worst_case(bf.evader_cost(case.p_a, case.p_g, case.v_g, bf.V_AMAX, bf.DT, model), sol.u, -1.0)
         violation = bf.EVADER_SETS[case.limits].violation(case.v_g, sol.u[None], bf.DT)[0]
-        if not sol.success or violation > FEAS_TOL or not j_ref * (1 - REL_TOL) <= j <= j_ref * (1 + GRID_TOL):
+        if not sol.success or violation > FEAS_TOL or not j_ref * (1 - EVADER_TOL) <= j <= j_ref * (1 + GRID_TOL):
             failures.append((i, case.limits, violation, (j - j_ref) / j_ref))
+        assert sol.cost == pytest.approx(j, rel=1e-7)
     assert not failures, failures
+
+
+def test_evader_adversary_grid_stays_available():
+    """``SamplingParams()`` is Algorithm 1 as printed, the 72-direction grid for the inner minimum: a sampler
+    within 1 % (its old default), further from the optimum than the closed form."""
+    target = _target(bf.EVADER_SETS["box"])
+    params = EvaderParams(dt=bf.DT, v_amax=bf.V_AMAX, target=target)
+    grid, default = SamplingEvader(params, SamplingParams()), SamplingEvader(params)
+    assert not grid.solver.params.closed_form_inner and default.solver.params.closed_form_inner
+    worse = 0
+    for case in [c for c in bf.evader_cases(60) if c.limits == "box"]:
+        _, j_ref = bf.evader_reference(case, "kim")
+        cost = bf.evader_cost(case.p_a, case.p_g, case.v_g, bf.V_AMAX, bf.DT, "kim")
+        j_grid = bf.worst_case(cost, grid.solve(case.p_a, case.v_a, case.p_g, case.v_g).u, -1.0)
+        j_default = bf.worst_case(cost, default.solve(case.p_a, case.v_a, case.p_g, case.v_g).u, -1.0)
+        assert j_ref * (1 - REL_TOL) <= j_grid <= j_ref * (1 + GRID_TOL)
+        worse += j_grid < j_default - 1e-9 * j_ref
+    assert worse > 0  # the grid's answers are measurably off where the closed form's are not
 
 
 def test_native3d_sampling_is_feasible_and_close_to_opti(rng):
@@ -139,6 +161,7 @@ def test_kronecker_points_fill_the_unit_cube():
     ({"step_tol": 0.0}, "step_tol"),
     ({"feas_tol": -1.0}, "feas_tol"),
     ({"closed_form_inner": 1}, "closed_form_inner"),
+    ({"boundary_polish": "yes"}, "boundary_polish"),
 ])
 def test_bad_parameters_rejected(kwargs, field):
     with pytest.raises(ValueError, match=rf"^{field}") as err:
