@@ -65,15 +65,16 @@ class SamplingParams:
         return self.n_edge if self.n_edge is not None else max(2, self.n_sam // 10)
 
 
-EVADER_SAMPLING = SamplingParams(closed_form_inner=True, boundary_polish=True)
+EVADER_SAMPLING = SamplingParams(n_adversary=360, closed_form_inner=True, boundary_polish=True)
 """The sampling evader's defaults (:class:`chase.solvers.sampling.SamplingEvader`): Algorithm 1's samples,
-the inner minimum in closed form where the problem has one (``kim``, (3.20)-(3.23); ``flee`` keeps the
-adversary grid) and the boundary polish.
+the inner minimum in closed form where the problem has one (``kim``, (3.20)-(3.23)), a 360-direction
+adversary grid where it has none (``flee``), and the boundary polish.
 
-On the tests' 200 ``kim`` and 45 ``flee`` brute-force cases the evader is then at most 6.2e-5 below the
-brute-force optimum (relative; ``kim`` never below it, the brute force's own resolution is about 6e-5),
-against 9.0e-3 with the 72-direction grid alone, 1.5e-3 with the closed form alone (the descent stalled
-on the speed arc next to a box corner) and 1.1e-2 with the grid and the polish.
+On the tests' 200 ``kim`` and 200 ``flee`` brute-force cases the evader is then at most 1.7e-5 below the
+brute-force optimum (relative; ``kim`` never below it; the brute force's own resolution is about 6e-5),
+against 9.0e-3 (``kim``) with Algorithm 1's 72-direction grid alone, 1.5e-3 with the closed form alone
+(the descent stalled on the speed arc next to a box corner), and 4.0e-4 (``flee``) with the polish on
+the 72-direction grid (8.8e-5 on 144 directions).
 """
 
 
