@@ -206,7 +206,7 @@ class GradientOC:
             if violation > _QUARTER * violation_prev:
                 rho = min(rho * p.penalty_growth, p.penalty_max)
             violation_prev = violation
-        X_dm, J_dm, c_dm = self._plan_outputs(U, ca.DM(np.concatenate([base, lam, [rho]])))
+        X_dm, J_dm, _ = self._plan_outputs(U, ca.DM(np.concatenate([base, lam, [rho]])))
         X, J = X_dm.full(), float(J_dm)
         pg = float(np.abs(np.clip(U - g, lo, hi) - U).max())
         success = status == "converged" and bool(np.all(np.isfinite(U)))
