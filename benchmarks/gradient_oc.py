@@ -8,7 +8,8 @@ start, same states) solve the same problem; the plant flies the gradient method'
 
 Printed per solve: iterations (gradient evaluations of the descent), the solving thread's CPU time
 (ms; it moves much less with the machine's load than the wall time), failed solves, the largest
-first-control difference from IPOPT (m/s^2) and the largest planned speed above ``v_max`` (m/s).
+first-control difference from IPOPT (m/s^2), the largest planned speed above ``v_max`` (m/s) and,
+for scale, IPOPT's median CPU time per solve.
 A cold solve from the canonical start is reported as well.
 
 Run ``python benchmarks/gradient_oc.py [--steps 300]`` from the repository root.
@@ -54,11 +55,12 @@ def main() -> None:
     print(f"cold solve: {cold.iterations} iterations, {1e3 * cold_cpu:.1f} ms CPU, status {cold.status}, "
           f"|du| {np.abs(cold.u - ref0.u).max():.1e}, speed excess {excess(cold):.1e} m/s")
     oc, mpc = GradientOC(), NMPC(NMPCParams())
-    x, iters, cpu, du, over, failures = X0.copy(), [], [], [], [], 0
+    x, iters, cpu, ipopt_cpu, du, over, failures = X0.copy(), [], [], [], [], [], 0
     for k in range(steps):
         target = circle_target(0.1 * k)
         sol, t = timed(oc.solve, x, target)
-        ref = mpc.solve(x, target)
+        ref, t_ref = timed(mpc.solve, x, target)
+        ipopt_cpu.append(1e3 * t_ref)
         iters.append(sol.iterations)
         cpu.append(1e3 * t)
         du.append(float(np.abs(sol.u - ref.u).max()))
@@ -70,7 +72,7 @@ def main() -> None:
           f"p90 {np.percentile(it, 90):.0f}, max {it.max()}; CPU ms median {np.median(ms):.2f}, "
           f"mean {ms.mean():.2f}, p90 {np.percentile(ms, 90):.2f}, max {ms.max():.1f}; failures {failures}; "
           f"max |du| vs IPOPT {max(du):.1e} (steps above 1e-3: {int(np.sum(np.array(du) > 1e-3))}); "
-          f"max speed excess {max(over):.1e} m/s")
+          f"max speed excess {max(over):.1e} m/s; IPOPT CPU ms median {np.median(ipopt_cpu):.2f}")
 
 
 if __name__ == "__main__":
