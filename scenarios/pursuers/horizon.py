@@ -6,7 +6,8 @@ compares solvers and nothing else (the comparison of thesis 7.6.2):
 
 - ``nmpc``: :class:`chase.ocp.horizon.nmpc.NMPC` (Opti; backend ``ipopt``, ``fatrop`` or
   ``sqpmethod[:qrqp|hpipm|osqp]``) or, for backend ``osqp``, the condensed
-  sequential QPs of :mod:`chase.solvers.nmpc_osqp`; warm started from the shifted previous solution;
+  sequential QPs of :mod:`chase.solvers.nmpc_osqp` (for ``gradient``, the gradient method below at its
+  default options); warm started from the shifted previous solution;
 - ``gradient``: :class:`chase.solvers.gradient_oc.GradientOC` (Algorithm 6). In
   ``mode = "receding"`` it re-plans at every control update, warm started,
   exactly like the NMPC; in ``mode = "open_loop"`` it plans once per engagement

@@ -8,7 +8,9 @@ import pytest
 
 from chase.models.discretise import zoh_matrices
 from chase.ocp.horizon.nmpc import NMPC, NMPCParams
+from chase.ocp.nlp.backend import solver_options
 from chase.solvers.gradient_oc import GradientOC
+from chase.solvers.nmpc_osqp import make_nmpc
 from chase.solvers.params import GradientOCParams
 from tests.support.canonical_problem import X0, circle_target
 
@@ -158,6 +160,17 @@ def test_infeasible_speed_limit_is_reported_not_hidden():
     sol = GradientOC(GradientOCParams(max_iter=300)).solve(x0, circle_target(0.0))
     assert not sol.success and sol.extra["violation"] > 1.0
     assert np.all(sol.U >= -5.0) and np.all(sol.U <= 5.0)
+
+
+def test_nmpc_backend_gradient_is_this_method_on_the_same_problem():
+    problem = dict(N=12, dt=0.2, u_min=(-3.0, -2.0, -1.0), u_max=(3.0, 4.0, 1.0), v_max=16.0, w_pos=2.0, w_u=0.3,
+                   w_final=5.0)
+    built = make_nmpc(NMPCParams(**problem, backend="gradient"))
+    assert isinstance(built, GradientOC) and built.params == GradientOCParams(**problem)
+    with pytest.raises(ValueError, match="^soft_terminal: not available with backend 'gradient'"):
+        NMPCParams(backend="gradient", soft_terminal=True)
+    with pytest.raises(ValueError, match="^backend.name: 'gradient' is the NMPC's gradient method"):
+        solver_options("gradient")
 
 
 @pytest.mark.parametrize("kwargs, match", [
