@@ -6,7 +6,8 @@ compares solvers and nothing else (the comparison of thesis 7.6.2):
 
 - ``nmpc``: :class:`chase.ocp.horizon.nmpc.NMPC` (Opti; backend ``ipopt``, ``fatrop`` or
   ``sqpmethod[:qrqp|hpipm|osqp]``) or, for backend ``osqp``, the condensed
-  sequential QPs of :mod:`chase.solvers.nmpc_osqp`; warm started from the shifted previous solution;
+  sequential QPs of :mod:`chase.solvers.nmpc_osqp` (for ``gradient``, the gradient method below at its
+  default options); warm started from the shifted previous solution;
 - ``gradient``: :class:`chase.solvers.gradient_oc.GradientOC` (Algorithm 6). In
   ``mode = "receding"`` it re-plans at every control update, warm started,
   exactly like the NMPC; in ``mode = "open_loop"`` it plans once per engagement
@@ -165,8 +166,8 @@ class GradientPursuer(HorizonPursuer):
     def __init__(self, params: GradientPursuerParams, model: Any) -> None:
         super().__init__(params, model)
         self.mode = params.mode
-        self.gradient = GradientOC(GradientOCParams(**self.problem, max_iter=params.max_iter, eps=params.eps,
-                                                    pg_tol=params.pg_tol, speed_penalty=params.speed_penalty))
+        self.gradient = GradientOC(GradientOCParams(**self.problem, max_iter=params.max_iter, pg_tol=params.pg_tol,
+                                                    feas_tol=params.feas_tol, penalty=params.penalty))
         self._open: tuple[float, Solution] | None = None
 
     def plan(self, t: float, x0: np.ndarray, target: tuple[np.ndarray, np.ndarray], weights: TrackingWeights,
