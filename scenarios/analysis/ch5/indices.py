@@ -5,6 +5,34 @@ or ``(T, 2)`` arrays, m and m/s, sample ``k`` at time ``t_k``). The printed
 equations are garbled in places; each function's docstring gives the
 equations as we read them and why. ``d_k = |x_q,k - x_a,k|`` is the
 UAV-target distance (m) throughout.
+
+How (5.30)-(5.35) are read (``docs/deviations.md``, "Energy" and "Score"):
+
+- energy: an energy-to-go estimated at every sample from the current range
+  ``d_rem = d_k`` and summed over the run (5.34b); each phase's *distance* is
+  priced at ``u_max`` (work per unit mass, J/kg) so that the four terms share
+  a unit, where (5.30) prints a distance (m), (5.31b) a distance times a time
+  (m s) and (5.33c) ``r_tgt^2 u_max / 2`` (m^3/s^2); the cruise distance
+  ``d_drd`` is clamped at zero as (5.33b) clamps ``t_vmx``. The per-sample
+  mean is reported beside the sum, which grows with the sample rate;
+- score: per step, the range's relative change times the speed utilisation
+  ``|v_a| / v_max``, averaged over the steps (the printed sum of (5.35) grows
+  with the run's length, and Table 5.1's 0.78-0.92 are fractions), with the
+  sign of the range term turned so that closing scores (the printed
+  ``d_cur / d_prv`` rewards opening the range);
+- wind score: the mean of (5.36) over a window.
+
+What they measure (``docs/deviations.md``, "Table 5.1, measured"). With
+chapter 5's airframe (``v_max = 10 m/s``, ``u_max = 5 m/s^2``) and
+``r_tgt = 10 m``, every sample costs ``e_k = 100 + 50 + 5 max(d_k - 20, 0)``
+J/kg: the energy index is an affine function of the range beyond
+``d_dec + r_tgt = 20 m`` and does not depend on the UAV's speed, path or
+control; a UAV within 20 m of the target scores the floor of 150 J/kg. The
+score's range term moves by ``|d_dot| dt / d``, about 0.4 % per 0.1 s step at
+10 m/s and 25 m, and only an opening step loses it: over the ``ch5-adaptive``
+runs it averaged 0.990-0.996, so the score is the UAV's mean speed ratio
+``mean |v_a| / v_max`` to within 1 %, whatever the controller does to the
+range.
 """
 from __future__ import annotations
 

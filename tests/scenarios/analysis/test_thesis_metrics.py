@@ -22,6 +22,50 @@ def _straight_leg(speed: float = 8.0, d0: float = 100.0, dt: float = 0.5, steps:
     return t, uav_pos, uav_vel, target_pos
 
 
+# A four-sample run against a target hovering at the origin, worked by hand below: ranges 50, 25, 15, 18 m
+# (the UAV closes twice, then opens the range by 3 m); speeds 10, 7, 9, 5 m/s; v_max 10 m/s, u_max 5 m/s^2.
+HAND_UAV_POS = np.array([[0.0, 30.0, 40.0], [15.0, 0.0, 20.0], [9.0, 0.0, 12.0], [0.0, 18.0, 0.0]])
+HAND_UAV_VEL = np.array([[0.0, 6.0, 8.0], [2.0, 3.0, 6.0], [1.0, 4.0, 8.0], [0.0, 3.0, 4.0]])
+HAND_TARGET = np.zeros((4, 3))
+
+
+def test_energy_by_hand():
+    """(5.30)-(5.34) on the hand case, every number worked out.
+
+    t_stp = v_max / u_max = 10/5 = 2 s (5.31a); E_vmax = u_max * v_max^2 / (2 u_max) = 50 J/kg (5.30);
+    d_dec = 0.5 * 5 * 2^2 = 10 m (5.32a), E_dec = u_max d_dec = 50 J/kg (5.31b); r_tgt = 10 m:
+    E_tgt = u_max r_tgt = 50 J/kg (5.33c); d_drd = max(d - 10 - 10, 0) = 30, 5, 0, 0 m (5.32b), so
+    E_trv = 5 d_drd = 150, 25, 0, 0 J/kg (5.32c). Per sample 50 + 50 + E_trv + 50 = 300, 175, 150, 150:
+    E_tot = 775 J/kg (5.34b), 193.75 J/kg per sample. t_tot = t_stp + d/|v_a| + d_drd/v_max (5.34a):
+    2 + 50/10 + 3 = 10 s, 2 + 25/7 + 0.5 = 6.0714 s, 2 + 15/9 = 3.6667 s, 2 + 18/5 = 5.6 s.
+    """
+    e = thesis_energy(HAND_UAV_POS, HAND_UAV_VEL, HAND_TARGET, v_max=10.0, u_max=5.0, r_tgt=10.0)
+    np.testing.assert_allclose(e.e_vmax, [50.0, 50.0, 50.0, 50.0])
+    np.testing.assert_allclose(e.e_dec, [50.0, 50.0, 50.0, 50.0])
+    np.testing.assert_allclose(e.e_trv, [150.0, 25.0, 0.0, 0.0])
+    np.testing.assert_allclose(e.e_tgt, [50.0, 50.0, 50.0, 50.0])
+    np.testing.assert_allclose(e.e_step, [300.0, 175.0, 150.0, 150.0])
+    assert e.total == pytest.approx(775.0) and e.mean == pytest.approx(193.75)
+    np.testing.assert_allclose(e.t_tot, [10.0, 6.0714286, 3.6666667, 5.6], rtol=1e-7)
+
+
+def test_score_by_hand():
+    """(5.35) on the hand case, every number worked out.
+
+    Range factor 1 - (d_cur - d_prv)/d_prv, clipped to [0, 1]: 50 -> 25 gives 1.5 -> 1, 25 -> 15 gives
+    1.4 -> 1, 15 -> 18 gives 1 - 3/15 = 0.8; speed factor |v_a|/v_max at the step's end: 0.7, 0.9, 0.5.
+    Steps 0.7, 0.9, 0.4: score (0.7 + 0.9 + 0.4)/3 = 0.66667. Printed factor d_cur/d_prv clipped to
+    [0, 1]: 0.5, 0.6, 1.2 -> 1: steps 0.35, 0.54, 0.5, score 1.39/3 = 0.46333 (it pays for opening).
+    """
+    steps = thesis_score_steps(HAND_UAV_POS, HAND_UAV_VEL, HAND_TARGET, v_max=10.0)
+    np.testing.assert_allclose(steps, [0.7, 0.9, 0.4])
+    assert thesis_score(HAND_UAV_POS, HAND_UAV_VEL, HAND_TARGET, v_max=10.0) == pytest.approx(0.6666667)
+    printed = thesis_score_steps(HAND_UAV_POS, HAND_UAV_VEL, HAND_TARGET, v_max=10.0, variant="printed")
+    np.testing.assert_allclose(printed, [0.35, 0.54, 0.5])
+    assert thesis_score(HAND_UAV_POS, HAND_UAV_VEL, HAND_TARGET, v_max=10.0,
+                        variant="printed") == pytest.approx(0.4633333)
+
+
 def test_energy_of_a_constant_speed_straight_leg():
     """v_max 10, u_max 5: t_stp = 2 s, d_dec = 10 m; r_tgt 10 m; d_k = 100 - 8 t_k."""
     t, uav_pos, uav_vel, target_pos = _straight_leg()
