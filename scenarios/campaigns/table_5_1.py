@@ -10,13 +10,15 @@ folder:
   standard deviation of the thesis' energy (``thesis_energy_mean``, J/kg per
   sample), score (``thesis_score``) and area (``dist_area``, m s) beside
   Table 5.1's numbers, and per adaptive layer its paired difference from the
-  original flown in the same conditions (same runs, same seeds), with a
-  verdict: *better* or *worse* when the mean paired difference is more than
-  two standard errors from zero, else *no clear difference*. Lower energy,
-  higher score and lower area (a closer track) count as better; the thesis'
-  adaptive algorithm has the lower energy, the higher score and the *larger*
-  area (175 vs 150 m s), so the table also says whether our direction agrees
-  with the thesis' on each;
+  original flown in the same conditions (same runs, same seeds) with one of
+  three verdicts against the thesis' direction (the adaptive algorithm has the
+  lower energy, the higher score and the *larger* area, 175 vs 150 m s):
+  *agrees* (significant and in the thesis' direction), *disagrees*
+  (significant and against it) or *not significant* (whatever the sign).
+  Significance is a two-sided paired t-test at the 5 % level
+  (:data:`ALPHA`) on the per-run differences: the runs of two variants share
+  their seeds and starts, so the pairs remove the start-to-start spread
+  (:func:`paired`);
 - ``fig_5_3_energy.png``, ``fig_5_4_score.png``: histograms of the energy and
   the score, one panel per controller (no wind), as the thesis' original vs
   adaptive panels;
@@ -41,13 +43,14 @@ from chase.scenarios.campaigns.summary import _values, write_json
 BASE = "original"
 LAYERS = ("heuristic", "pd")
 GUST = "_gust"
-METRICS = (("thesis_energy_mean", "energy", "J/kg", -1), ("thesis_score", "score", "", 1),
-           ("dist_area", "area", "m s", -1))
-"""(metric, Table 5.1 column, unit, +1 if higher is better else -1)."""
+METRICS = (("thesis_energy_mean", "energy", "J/kg"), ("thesis_score", "score", ""), ("dist_area", "area", "m s"))
+"""(metric, Table 5.1 column, unit)."""
 THESIS = {"original": {"energy": 10.5, "score": 0.78, "area": 150.0},
           "adaptive": {"energy": 8.9, "score": 0.92, "area": 175.0}}
 """Table 5.1 (units not stated in the thesis)."""
-_SIGNIFICANCE = 2.0  # standard errors a paired mean difference must exceed to count
+ALPHA = 0.05
+"""Two-sided level of the paired t-test that decides whether a difference is significant."""
+VERDICTS = ("agrees", "disagrees", "not significant")
 
 
 def _mean_std(x: Sequence[float]) -> dict[str, float | int | None]:
@@ -56,17 +59,54 @@ def _mean_std(x: Sequence[float]) -> dict[str, float | int | None]:
             "std": float(a.std(ddof=1)) if a.size > 1 else None}
 
 
-def paired(records: Sequence[RunRecord], variant: str, reference: str, metric: str, sign: int) -> dict[str, Any]:
-    """``variant - reference`` over the runs both finished: mean, standard error, verdict."""
+def paired_t(d: np.ndarray) -> tuple[float, float]:
+    """The paired t statistic and its two-sided p-value for the per-run differences ``d`` (n >= 2).
+
+    ``t = mean(d) / (std(d, ddof=1) / sqrt(n))`` on ``n - 1`` degrees of
+    freedom (``scipy.stats.ttest_rel``'s test). Differences that are all
+    equal give ``t = +-inf, p = 0`` when non-zero and ``t = 0, p = 1`` when
+    zero, where ``ttest_rel`` returns NaN.
+    """
+    from scipy import stats  # the report's only SciPy use; reading a campaign needs none
+
+    n, mean, sd = d.size, float(d.mean()), float(d.std(ddof=1))
+    if sd == 0.0:
+        return (math.copysign(math.inf, mean), 0.0) if mean != 0.0 else (0.0, 1.0)
+    t = mean / (sd / math.sqrt(n))
+    return t, float(2.0 * stats.t.sf(abs(t), n - 1))
+
+
+def verdict(mean_diff: float | None, p: float | None, thesis_sign: float, alpha: float = ALPHA) -> str:
+    """One of :data:`VERDICTS` for a paired mean difference ``adaptive - original`` and its p-value.
+
+    *agrees* when ``p < alpha`` and the difference has the thesis' sign,
+    *disagrees* when ``p < alpha`` and it has the other sign, *not
+    significant* otherwise (also without a test: fewer than two pairs).
+    """
+    if mean_diff is None or p is None or not p < alpha or mean_diff == 0.0:
+        return "not significant"
+    return "agrees" if np.sign(mean_diff) == np.sign(thesis_sign) else "disagrees"
+
+
+def paired(records: Sequence[RunRecord], variant: str, reference: str, metric: str,
+           thesis_sign: float) -> dict[str, Any]:
+    """``variant - reference`` over the runs both finished: mean, standard error, paired t-test, verdict.
+
+    ``thesis_sign`` is the sign of Table 5.1's ``adaptive - original`` for
+    the metric (-1 for the energy, +1 for the score and the area). With fewer
+    than two pairs there is no test (``t``, ``p`` and, with none, ``mean_diff``
+    are ``None``) and the verdict is *not significant*.
+    """
     a, b = _values(records, reference, metric), _values(records, variant, metric)
     common = sorted(a.keys() & b.keys())
     d = np.array([b[i] - a[i] for i in common])
-    out: dict[str, Any] = {"n": len(common), "mean_diff": None, "se": None, "verdict": "no clear difference"}
+    out: dict[str, Any] = {"n": len(common), "mean_diff": None, "se": None, "t": None, "p": None}
     if d.size:
-        se = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else math.inf
-        out.update(mean_diff=float(d.mean()), se=se)
-        if abs(d.mean()) > _SIGNIFICANCE * se:
-            out["verdict"] = "better" if sign * d.mean() > 0 else "worse"
+        out["mean_diff"] = float(d.mean())
+        out["se"] = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else math.inf
+    if d.size > 1:
+        out["t"], out["p"] = paired_t(d)
+    out["verdict"] = verdict(out["mean_diff"], out["p"], thesis_sign)
     return out
 
 
@@ -78,7 +118,7 @@ def applies(variants: Sequence[str]) -> bool:
 def table_5_1(records: Sequence[RunRecord], variants: Sequence[str]) -> dict[str, Any]:
     """Table 5.1's analogue and the paired verdicts as data (see the module docstring)."""
     rows = {v: {column: {**_mean_std(list(_values(records, v, metric).values())), "metric": metric, "unit": unit}
-                for metric, column, unit, _ in METRICS} for v in variants}
+                for metric, column, unit in METRICS} for v in variants}
     comparisons: dict[str, Any] = {}
     for v in variants:
         layer = v.removesuffix(GUST)
@@ -86,12 +126,9 @@ def table_5_1(records: Sequence[RunRecord], variants: Sequence[str]) -> dict[str
         if layer not in LAYERS or reference not in variants:
             continue
         comparisons[v] = {"reference": reference}
-        for metric, column, _, sign in METRICS:
-            entry = paired(records, v, reference, metric, sign)
-            thesis_sign = np.sign(THESIS["adaptive"][column] - THESIS["original"][column])
-            ours = 0.0 if entry["verdict"] == "no clear difference" else np.sign(entry["mean_diff"])
-            entry["agrees_with_thesis"] = bool(ours == thesis_sign)
-            comparisons[v][column] = entry
+        for metric, column, _ in METRICS:
+            thesis_sign = float(np.sign(THESIS["adaptive"][column] - THESIS["original"][column]))
+            comparisons[v][column] = paired(records, v, reference, metric, thesis_sign)
     return {"thesis": THESIS, "rows": rows, "comparisons": comparisons}
 
 
@@ -104,8 +141,8 @@ def _cell(stats: dict[str, Any]) -> str:
 
 def table_markdown(table: dict[str, Any], runs: int) -> str:
     """``table_5_1.md``: the thesis' rows, ours, then one verdict line per adaptive layer and metric."""
-    columns = [column for _, column, _, _ in METRICS]
-    units = {column: unit for _, column, unit, _ in METRICS}
+    columns = [column for _, column, _ in METRICS]
+    units = {column: unit for _, column, unit in METRICS}
     head = " | ".join(f"{c} [{units[c]}]" if units[c] else c for c in columns)
     lines = [f"# Table 5.1 analogue: {runs} paired Monte Carlo runs per variant", "",
              f"| algorithm | {head} | n |", "|---|" + "---|" * (len(columns) + 1)]
@@ -118,15 +155,17 @@ def table_markdown(table: dict[str, Any], runs: int) -> str:
               "`chase.scenarios.analysis.ch5.indices`, per sample; score: (5.35) averaged per step; area: the "
               "integral of the "
               "UAV-target distance (5.9). The thesis states no units.", "",
-              "Paired differences (adaptive - original in the same conditions, same runs; a verdict needs more "
-              f"than {_SIGNIFICANCE:g} standard errors):", ""]
+              "Paired differences (adaptive - original in the same conditions, same runs and seeds), mean ± "
+              f"standard error, with a two-sided paired t-test at the {ALPHA:g} level: *agrees* (significant, in "
+              "the thesis' direction: lower energy, higher score, larger area), *disagrees* (significant, against "
+              "it) or *not significant* (whatever the sign).", ""]
     for variant, comparison in table["comparisons"].items():
         for column in columns:
             e = comparison[column]
             diff = "-" if e["mean_diff"] is None else f"{e['mean_diff']:+.4g} ± {e['se']:.2g}"
-            agree = "agrees" if e["agrees_with_thesis"] else "does not agree"
-            lines.append(f"- {variant} vs {comparison['reference']}, {column}: {diff} (n = {e['n']}): "
-                         f"{e['verdict']}; the direction {agree} with the thesis'")
+            test = "" if e["p"] is None else f", p = {e['p']:.2g}"
+            lines.append(f"- {variant} vs {comparison['reference']}, {column}: {diff} (n = {e['n']}{test}): "
+                         f"{e['verdict']}")
     return "\n".join(lines) + "\n"
 
 

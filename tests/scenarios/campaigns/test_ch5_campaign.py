@@ -16,7 +16,16 @@ import tomllib
 
 from chase.scenarios.campaigns.runner import run_campaign
 from chase.scenarios.campaigns.store import RunRecord
-from chase.scenarios.campaigns.table_5_1 import THESIS, applies, paired, table_5_1, table_markdown
+from chase.scenarios.campaigns.table_5_1 import (
+    THESIS,
+    VERDICTS,
+    applies,
+    paired,
+    paired_t,
+    table_5_1,
+    table_markdown,
+    verdict,
+)
 from chase.scenarios.campaigns.task import run_engine
 from chase.scenarios.cli.main import main
 from chase.scenarios.config.campaign import CampaignSpec
@@ -74,28 +83,64 @@ def _records(n: int = 6) -> list[RunRecord]:
         base = {"thesis_energy_mean": 100.0 + rng.normal(0, 5), "thesis_score": 0.5 + rng.normal(0, 0.02),
                 "dist_area": 1500.0 + rng.normal(0, 100)}
         out.append(_record("original", i, **base))
-        # pd: clearly lower energy, the same mean score, clearly larger area
+        # pd: clearly lower energy, the same mean score (+-0.01 alternately), clearly larger area
         out.append(_record("pd", i, thesis_energy_mean=base["thesis_energy_mean"] - 20.0 + rng.normal(0, 1),
                            thesis_score=base["thesis_score"] + (0.01 if i % 2 else -0.01),
                            dist_area=base["dist_area"] + 300.0 + rng.normal(0, 10)))
     return out
 
 
+def _pairs(diffs: list[float], metric: str = "thesis_score") -> list[RunRecord]:
+    """Original at 0.5 and the pd variant at 0.5 + diffs[i] in run i."""
+    return [r for i, d in enumerate(diffs) for r in (_record("original", i, **{metric: 0.5}),
+                                                     _record("pd", i, **{metric: 0.5 + d}))]
+
+
 def test_table_5_1_pairs_runs_and_gives_verdicts_against_the_thesis_direction():
     records = _records()
     table = table_5_1(records, ["original", "pd"])
     energy = table["comparisons"]["pd"]["energy"]
-    assert energy["n"] == 6 and energy["verdict"] == "better" and energy["agrees_with_thesis"]
+    assert energy["n"] == 6 and energy["verdict"] == "agrees" and energy["p"] < 1e-6  # lower, as the thesis'
     assert energy["mean_diff"] == pytest.approx(np.mean([r.metrics["thesis_energy_mean"] for r in records[1::2]])
                                                 - np.mean([r.metrics["thesis_energy_mean"] for r in records[::2]]))
     area = table["comparisons"]["pd"]["area"]
-    assert area["verdict"] == "worse" and area["agrees_with_thesis"]  # the thesis' adaptive area is larger too
-    assert table["comparisons"]["pd"]["score"]["verdict"] == "no clear difference"
-    assert not table["comparisons"]["pd"]["score"]["agrees_with_thesis"]
+    assert area["verdict"] == "agrees"  # larger, as the thesis' 175 vs 150 (a farther track, not a better one)
+    score = table["comparisons"]["pd"]["score"]
+    assert score["verdict"] == "not significant" and score["mean_diff"] == pytest.approx(0.0, abs=1e-12)
     assert table["rows"]["original"]["energy"]["n"] == 6 and table["thesis"] == THESIS
     text = table_markdown(table, 6)
     assert "| thesis: original | 10.5 | 0.78 | 150 | 100 |" in text
-    assert "- pd vs original, energy:" in text and "better; the direction agrees" in text
+    assert "- pd vs original, energy:" in text and "(n = 6, p = " in text and text.count("): agrees") == 2
+    assert "- pd vs original, score: " in text and text.count("): not significant") == 1
+    assert "direction" not in text.split("Paired differences")[1].split("\n\n", 1)[1]
+
+
+@pytest.mark.parametrize(("diffs", "metric", "expected"), [
+    # paired t on n - 1 = 3 degrees of freedom: t = mean / (sd / 2)
+    ([0.02, 0.03, 0.025, 0.035], "thesis_score", "agrees"),  # t = 8.52, p = 0.003: higher, as the thesis'
+    ([-0.02, -0.03, -0.025, -0.035], "thesis_score", "disagrees"),  # lower, significantly
+    ([0.05, -0.01, 0.04, -0.02], "thesis_score", "not significant"),  # t = 0.85, p = 0.46: the sign agrees ...
+    ([-0.05, 0.01, -0.04, 0.02], "thesis_score", "not significant"),  # ... or not: neither is a verdict
+    ([-5.0, -6.0, -5.5, -6.5], "thesis_energy_mean", "agrees"),  # lower energy is the thesis' direction
+    ([5.0, 6.0, 5.5, 6.5], "thesis_energy_mean", "disagrees"),
+    ([30.0, 40.0, 35.0, 45.0], "dist_area", "agrees"),  # the thesis' adaptive area is the larger
+    ([0.03], "thesis_score", "not significant"),  # one pair: no test
+    ([0.03, 0.03, 0.03], "thesis_score", "agrees"),  # identical non-zero differences: t infinite
+    ([0.0, 0.0, 0.0], "thesis_score", "not significant"),
+])
+def test_verdict_rule_on_constructed_records(diffs, metric, expected):
+    sign = {"thesis_score": 1.0, "thesis_energy_mean": -1.0, "dist_area": 1.0}[metric]
+    e = paired(_pairs(diffs, metric), "pd", "original", metric, sign)
+    assert e["verdict"] == expected and e["verdict"] in VERDICTS
+    assert e["n"] == len(diffs) and e["mean_diff"] == pytest.approx(np.mean(diffs))
+
+
+def test_paired_t_matches_the_textbook_statistic():
+    """d = 0.02, 0.03, 0.025, 0.035: mean 0.0275, sd 0.006455, t = 0.0275 / (0.006455 / 2) = 8.5206, p = 0.0034."""
+    t, p = paired_t(np.array([0.02, 0.03, 0.025, 0.035]))
+    assert t == pytest.approx(8.5206, rel=1e-4) and p == pytest.approx(0.0034, abs=1e-4)
+    assert verdict(0.0275, 0.049, 1.0) == "agrees" and verdict(0.0275, 0.05, 1.0) == "not significant"
+    assert verdict(None, None, 1.0) == "not significant"
 
 
 def test_table_5_1_pairs_only_shared_runs_and_skips_failures():
@@ -104,9 +149,9 @@ def test_table_5_1_pairs_only_shared_runs_and_skips_failures():
     e = paired(records, "pd", "original", "thesis_energy_mean", -1)
     assert e["n"] == 3
     assert paired(records[:2], "pd", "original", "thesis_energy_mean", -1) == {
-        "n": 0, "mean_diff": None, "se": None, "verdict": "no clear difference"}
+        "n": 0, "mean_diff": None, "se": None, "t": None, "p": None, "verdict": "not significant"}
     one = paired(records[:4], "pd", "original", "thesis_energy_mean", -1)
-    assert one["n"] == 1 and math.isinf(one["se"]) and one["verdict"] == "no clear difference"
+    assert one["n"] == 1 and math.isinf(one["se"]) and one["p"] is None and one["verdict"] == "not significant"
     assert applies(["original", "heuristic_gust", "heuristic"]) and not applies(["safety", "no_safety"])
 
 
