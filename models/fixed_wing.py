@@ -127,19 +127,25 @@ class FixedWing:
         return cons
 
     # ------------------------------------------------------------------ numeric
-    def normal_accel_limit(self, v: np.ndarray) -> float:
-        """Largest ``|a_n|`` the curvature, bank and turn-rate limits allow at ``v``."""
+    def normal_accel_limit(self, v: np.ndarray, r_min: float | None = None) -> float:
+        """Largest ``|a_n|`` the curvature, bank and turn-rate limits allow at ``v``.
+
+        ``r_min`` (m) overrides the airframe's turn radius where its curvature
+        limit is on (an adapted radius, thesis 5.6).
+        """
         p = self.params
         s = float(np.hypot(v[0], v[1]))
         lim = math.inf
         if p.r_min is not None:
-            r = p.r_min if p.bank_max is None else max(p.r_min, float(np.dot(v, v)) / (p.g * math.tan(p.bank_max)))
+            r0 = p.r_min if r_min is None else r_min
+            r = r0 if p.bank_max is None else max(r0, float(np.dot(v, v)) / (p.g * math.tan(p.bank_max)))
             lim = min(lim, s * s / r)
         if p.turn_rate_max is not None:
             lim = min(lim, p.turn_rate_max * s)
         return lim
 
-    def saturate(self, v: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    def saturate(self, v: np.ndarray, u: np.ndarray, dt: float, *, v_min: float | None = None,
+                 v_max: float | None = None, r_min: float | None = None) -> np.ndarray:
         """Project a desired world-frame acceleration onto the envelope, numerically.
 
         Used by guidance laws, fallbacks and the plant. Order of precedence:
@@ -147,20 +153,25 @@ class FixedWing:
         the airframe) first, then the tangential component is moved toward the
         next-step speed band as far as the box allows, then ``u_z`` is limited so
         the next-step flight-path angle stays within ``sigma_max``.
+        ``v_min``, ``v_max`` (m/s) and ``r_min`` (m) override the airframe's
+        speed band and turn radius for this call: the adapted bounds a pursuer
+        flies (thesis 5.6); the box stays the airframe's.
         """
         p = self.params
+        v_lo = p.v_min if v_min is None else v_min
+        v_hi = p.v_max if v_max is None else v_max
         v = np.asarray(v, dtype=float)
         u = np.asarray(u, dtype=float)
         s = max(float(np.hypot(v[0], v[1])), kin.SPEED_EPS)
         c, sn = v[0] / s, v[1] / s
         a_t = u[0] * c + u[1] * sn
         a_n = -u[0] * sn + u[1] * c
-        n_lim = self.normal_accel_limit(v)
+        n_lim = self.normal_accel_limit(v, r_min)
         a_n = float(np.clip(a_n, max(p.uy[0], -n_lim), min(p.uy[1], n_lim)))
         # Next planar speed^2 = (s + a_t dt)^2 + (a_n dt)^2: solve for the a_t range.
         n2 = (a_n * dt) ** 2
-        hi = (math.sqrt(max(p.v_max**2 - n2, 0.0)) - s) / dt
-        lo = (math.sqrt(max(p.v_min**2 - n2, 0.0)) - s) / dt
+        hi = (math.sqrt(max(v_hi**2 - n2, 0.0)) - s) / dt
+        lo = (math.sqrt(max(v_lo**2 - n2, 0.0)) - s) / dt
         a_t = float(np.clip(a_t, lo, max(lo, hi)))
         a_t = float(np.clip(a_t, p.ux[0], p.ux[1]))
         out = np.array([a_t * c - a_n * sn, a_t * sn + a_n * c] + ([0.0] if self.dim == 3 else []))

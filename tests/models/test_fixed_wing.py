@@ -96,6 +96,25 @@ def test_opti_projection_matches_numeric_saturation(rng):
         assert np.linalg.norm(saturated - desired) >= np.linalg.norm(projected - desired) - 1e-6
 
 
+def test_saturate_flies_an_adapted_band_and_radius():
+    """Chapter 5's airframe (5-10 m/s, r_min 10 m, u_x +-5, u_y [-2, 5] m/s^2) at 5 m/s East, dt 0.1 s.
+
+    Coasting with the adapted band [6, 10] m/s must speed up as fast as the box
+    allows (+5 m/s^2: 6 m/s is 10 m/s^2 away); capped at [5, 5.2] m/s a +5 m/s^2
+    command is cut to (5.2 - 5)/0.1 = 2 m/s^2; an adapted r_min of 12.5 m limits
+    a hard left turn to 5^2/12.5 = 2 m/s^2 instead of the airframe's 2.5 m/s^2.
+    """
+    model = FixedWing(FixedWingParams(dim=2, v_min=5.0, v_max=10.0, ux=(-5.0, 5.0), uy=(-2.0, 5.0), r_min=10.0))
+    v = np.array([5.0, 0.0])
+    np.testing.assert_allclose(model.saturate(v, np.zeros(2), 0.1), [0.0, 0.0])  # inside the airframe's band
+    np.testing.assert_allclose(model.saturate(v, np.zeros(2), 0.1, v_min=6.0), [5.0, 0.0])
+    np.testing.assert_allclose(model.saturate(v, np.array([5.0, 0.0]), 0.1, v_max=5.2), [2.0, 0.0])
+    np.testing.assert_allclose(model.saturate(v, np.array([0.0, 5.0]), 0.1), [0.0, 2.5])
+    np.testing.assert_allclose(model.saturate(v, np.array([0.0, 5.0]), 0.1, r_min=12.5)[1], 2.0)
+    assert model.normal_accel_limit(v, r_min=12.5) == pytest.approx(2.0)
+    assert model.normal_accel_limit(v) == pytest.approx(2.5)
+
+
 def test_bank_limit_through_curvature_keeps_bank_within_pi_over_4():
     model = FixedWing(FixedWingParams(v_min=15, v_max=40, uy=(-50, 50), r_min=10.0, bank_max=math.pi / 4))
     for speed in (15.0, 25.0, 40.0):
