@@ -121,7 +121,15 @@ class MinMaxPursuer:
 
         ``bounds`` (from an adaptive layer, thesis 5.6) may set the tracker's
         ``v_min``, ``v_max``, ``r_min`` (ignored without a curvature limit)
-        and, for the sampling backend, ``n_sam``; other keys are ignored.
+        and, for the sampling backend, ``n_sam``; other keys are ignored. The
+        adapted band and radius are both planned with and flown: the command
+        is saturated into them over ``dt_ctrl`` (:meth:`FixedWing.saturate`
+        with the adapted limits, the airframe's box kept), and the tracker's
+        own answer is ``extra["u_tracker"]``. Planning alone does not carry
+        them to the aircraft: the tracker bounds the speed predicted ``dt``
+        (2 s) ahead, ``|v + u dt|``, which a turning plan's normal
+        acceleration lifts above a raised ``v_min`` while the aircraft holds
+        its stall speed (``docs/deviations.md``, "Adaptive bounds are flown").
         ``time_limit`` is not passed on: the backends bound their own time
         (IPOPT's ``max_cpu_time``, the fixed sample count), and the driver
         discards a solve that overruns its cap. With no active target the UAV
@@ -138,7 +146,8 @@ class MinMaxPursuer:
         j, state = inputs
         bounds = bounds or {}
         keys = TRACKER_BOUNDS if self.model.params.r_min is not None else TRACKER_BOUNDS[:2]
-        sol = self._solver(bounds).solve(*state, bounds={k: bounds[k] for k in keys if k in bounds} or None)
+        adapted = {k: float(bounds[k]) for k in keys if k in bounds}
+        sol = self._solver(bounds).solve(*state, bounds=adapted or None)
         d = state[0].size
         u = np.zeros(3)
         u[:d] = sol.u
@@ -148,4 +157,7 @@ class MinMaxPursuer:
             u[2] = self.altitude(p_a, v_a, np.array(obs.opponent_pos[j]), np.array(obs.opponent_vel[j]), u[:2])
             extra["u_z_tracker"] = float(sol.u[2]) if d == 3 else math.nan
             sol = sol.replace(solve_time=sol.solve_time + time.perf_counter() - start)
+        if adapted:
+            extra["u_tracker"] = u.copy()
+            u[:self.dim] = self.model.saturate(v_a[:self.dim], u[:self.dim], self.dt_ctrl, **adapted)
         return sol.replace(u=u, extra=extra)

@@ -79,13 +79,18 @@ def test_planar_pursuer_flies_the_trackers_answer_and_levels_with_no_law():
 
 
 def test_pursuer_takes_adaptive_bounds():
+    """The adapted band is planned with (the 2 s prediction's speed) and flown (the command over dt_ctrl)."""
     air = FixedWingParams(v_min=10.0, v_max=20.0, ux=(-5.0, 6.0), uy=(-5.0, 5.0), r_min=100.0)
     pursuer = MinMaxPursuer(MinMaxPursuerParams(v_gmax=10.0), FixedWing(air), dt_ctrl=0.5)
     obs = _observation([0.0, 0.0, 100.0], [19.0, 0.0, 0.0], [2000.0, 0.0, 0.0], [10.0, 0.0, 0.0])
     free = pursuer.solve(obs)
-    capped = pursuer.solve(obs, bounds={"v_max": 15.0, "u_warm": np.zeros(3)})
+    capped = pursuer.solve(obs, bounds={"v_max": 15.0, "u_ap": np.zeros(3)})
+    assert "u_tracker" not in free.extra
     assert np.hypot(*(np.array([19.0, 0.0]) + free.u[:2] * 2.0)) == pytest.approx(20.0, abs=1e-5)
-    assert np.hypot(*(np.array([19.0, 0.0]) + capped.u[:2] * 2.0)) == pytest.approx(15.0, abs=1e-5)
+    planned = capped.extra["u_tracker"]
+    assert np.hypot(*(np.array([19.0, 0.0]) + planned[:2] * 2.0)) == pytest.approx(15.0, abs=1e-5)
+    # flown: 15 m/s is 8 m/s^2 of braking away over 0.5 s, the box gives 5
+    np.testing.assert_allclose(capped.u[:2], [-5.0, 0.0], atol=1e-9)
 
 
 def test_smart_evader_flies_the_maximisers_answer():
