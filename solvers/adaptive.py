@@ -107,6 +107,13 @@ class HeuristicAdaptive:
     clamps of (5.25) bite; without it, as (5.24) prints, the result is the
     initial values offset by one step.
 
+    ``d`` is the distance between the positions the update is given; behind
+    an :class:`AdaptiveLayer` over the planar min-max tracker that is the
+    horizontal range the tracker closes. The thresholds (10 m, 20 m) are then
+    reachable on both sides: the 3D range of chapter 5's engagement, the UAV
+    held above the target and kept beyond ``d_safe = 10 m`` by the safety
+    layer, never fell below 10 m.
+
     Parameters
     ----------
     params : HeuristicAdaptiveParams
@@ -246,17 +253,22 @@ class PDAdaptive:
 class AdaptiveLayer:
     """A controller whose bounds an adapter sets before every solve.
 
-    The adapter sees the nearest active target; the wrapped controller must
-    accept ``solve(obs, time_limit, bounds=mapping)`` with the adapter's keys
-    (it takes the ones it uses: :data:`TRACKER_KEYS` for the min-max tracker,
-    ``n_sam`` for the sampling reference, ``u_warm`` as a start). The bounds
-    used are returned in ``extra["adaptive_bounds"]``. With no target left the
-    controller is called without bounds.
+    The adapter sees the nearest active target as the wrapped controller's
+    tracker does: through the controller's ``tracker_inputs(obs)`` when it
+    has one (the min-max pursuer: planar components in ``"2d"`` mode, where
+    the band is a planar speed band and the altitude is another law's), else
+    the 3D observation. The controller must accept ``solve(obs, time_limit,
+    bounds=mapping)`` with the adapter's keys (it takes the ones it uses:
+    :data:`TRACKER_KEYS` for the min-max tracker, ``n_sam`` for the sampling
+    reference). The bounds used are returned in ``extra["adaptive_bounds"]``.
+    With no target left the controller is called without bounds.
 
     Parameters
     ----------
     controller : object
-        ``solve(obs, time_limit=None, bounds=None) -> Solution`` and ``plan_dt``.
+        ``solve(obs, time_limit=None, bounds=None) -> Solution`` and
+        ``plan_dt``; optionally ``tracker_inputs(obs) -> (j, (x_a, v_a, x_q,
+        v_q)) | None``.
     adapter : HeuristicAdaptive or PDAdaptive
     """
 
@@ -274,13 +286,21 @@ class AdaptiveLayer:
         """``{"adaptive_updates": n}``: the solves the adapter set bounds for so far."""
         return {"adaptive_updates": self.updates}
 
+    def _engagement(self, obs: Observation) -> tuple[Any, ...] | None:
+        """``(x_a, v_a, x_q, v_q)`` of the nearest active target as the tracker sees it; ``None`` without one."""
+        view = getattr(self.controller, "tracker_inputs", None)
+        if view is not None:
+            inputs = view(obs)
+            return None if inputs is None else tuple(inputs[1])
+        j = obs.nearest_opponent()
+        return None if j is None else (obs.position, obs.velocity, obs.opponent_pos[j], obs.opponent_vel[j])
+
     def solve(self, obs: Observation, time_limit: float | None = None) -> Solution:
         """Adapt, then solve."""
-        j = obs.nearest_opponent()
-        if j is None:
+        state = self._engagement(obs)
+        if state is None:
             return self.controller.solve(obs, time_limit)
-        bounds: Mapping[str, Any] = self.adapter.update(obs.position, obs.velocity,
-                                                        obs.opponent_pos[j], obs.opponent_vel[j])
+        bounds: Mapping[str, Any] = self.adapter.update(*state)
         self.updates += 1
         sol = self.controller.solve(obs, time_limit, bounds=bounds)
         return sol.replace(extra={**sol.extra, "adaptive_bounds": dict(bounds)})

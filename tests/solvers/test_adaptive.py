@@ -158,6 +158,30 @@ def test_layer_passes_the_nearest_targets_bounds():
     assert inner.bounds[-1] is None
 
 
+class _PlanarRecorder(_Recorder):
+    """A controller that, like the min-max pursuer in "2d" mode, plans on the horizontal components."""
+
+    def tracker_inputs(self, obs):
+        j = obs.nearest_opponent()
+        return None if j is None else (j, tuple(np.array(x[:2]) for x in (
+            obs.position, obs.velocity, obs.opponent_pos[j], obs.opponent_vel[j])))
+
+
+def test_layer_shows_the_adapter_the_trackers_view():
+    """UAV 15 m above a target 5 m East: 15.8 m in 3D (unchanged band), 5 m to the planar tracker (d < 10)."""
+    obs = Observation(0.0, 0, [[0, 0, 15]], [[8, 0, 0]], [[5, 0, 0]], np.zeros((1, 3)), [True])
+    for inner, v_max in ((_Recorder(), 10.0), (_PlanarRecorder(), 9.0)):
+        AdaptiveLayer(inner, HeuristicAdaptive(HeuristicAdaptiveParams(), 5.0, 10.0, 10.0)).solve(obs)
+        assert inner.bounds[-1]["v_max"] == v_max
+    pd = PDAdaptive(PDAdaptiveParams(v_max_limit=10.0), 5.0, 10.0, 10.0)
+    sol = AdaptiveLayer(_PlanarRecorder(), pd).solve(obs)
+    assert sol.extra["adaptive_bounds"]["u_warm"].shape == (2,)  # the PD's velocities are the planar tracker's too
+    gone = Observation(0.0, 0, [[0, 0, 0]], [[8, 0, 0]], [[5, 0, 0]], np.zeros((1, 3)), [False])
+    inner = _PlanarRecorder()
+    AdaptiveLayer(inner, HeuristicAdaptive(HeuristicAdaptiveParams(), 5.0, 10.0, 10.0)).solve(gone)
+    assert inner.bounds[-1] is None
+
+
 @pytest.mark.parametrize(("cls", "kwargs", "field"), [
     (HeuristicAdaptiveParams, {"d_near": 30.0}, "d_near"),
     (HeuristicAdaptiveParams, {"v_stall": 0.0}, "v_stall"),
