@@ -2,15 +2,44 @@
 
 Two adapters map the engagement to new bounds for the next solve of the
 tracker -- ``v_min, v_max, r_min`` (the keys of
-:meth:`chase.ocp.minmax.tracker.MinMaxTracker.solve`'s ``bounds``), the sampling
-reference's ``n_sam`` and a warm-start control ``u_warm`` -- without rebuilding
-any Opti problem: the tracker takes bounds as parameters.
+:meth:`chase.ocp.minmax.tracker.MinMaxTracker.solve`'s ``bounds``) and the
+sampling reference's ``n_sam`` -- without rebuilding any Opti problem: the
+tracker takes bounds as parameters.
 
-- :class:`HeuristicAdaptive` (5.24)-(5.25) steps the values by distance.
-- :class:`PDAdaptive` (5.26)-(5.29) predicts the velocity the UAV needs,
-  re-centres the speed band on it and proposes its control as a warm start.
+- :class:`HeuristicAdaptive` (5.24)-(5.25) steps the values by distance:
+  slower, wider turns and more samples near the target, faster, tighter turns
+  and fewer samples far from it.
+- :class:`PDAdaptive` (5.26)-(5.29) computes the velocity the UAV requires
+  to close at top speed and raises the floor of the speed band to its speed.
 
-:class:`AdaptiveLayer` puts either in front of a controller.
+:class:`AdaptiveLayer` puts either in front of a controller and shows it the
+engagement as the controller's tracker sees it (planar in the min-max
+tracker's ``"2d"`` mode). The min-max pursuer flies the adapted band and
+radius as well as planning with them
+(:meth:`chase.scenarios.pursuers.minmax.MinMaxPursuer.solve`).
+
+Why these readings, measured on ``chase mc ch5-adaptive --runs 4 --quick``
+with the previous ones (``docs/deviations.md``, "Adaptive optimisation,
+measured"):
+
+- the heuristic, fed the 3D range while the altitude law holds the UAV about
+  10 m above the target (9.6-11.9 m on average) and the safety layer keeps
+  it beyond 10 m, was in its ``d < 10`` branch in 0 % of the solves and in
+  ``d > 20`` in 65-75 %, where the envelope's clamps leave only
+  ``v_min = 6 m/s``: a band edge the tracker applied to the speed predicted
+  2 s ahead, which a turning plan satisfies with its normal acceleration
+  alone. The aircraft held 5.0-5.3 m/s in 77-88 % of the samples with and
+  without the layer, and none of its differences from the original was
+  significant (the score's was 0.00002);
+- the PD adapter re-centred a band of the original's 5 m/s width on the
+  planar speed of ``v_ap``. With the target behind, ``v_ap = v_a + u_ap
+  t_pred`` is a point mass reversing through zero speed (1-3 m/s), and the
+  band collapsed to ``[5, 5] m/s`` in 42-85 % of the solves. A band that pins
+  the predicted speed at the current one leaves a turn only what braking pays
+  for: the turn rate with the target more than 30 deg off the nose fell from
+  0.31-0.45 rad/s to 0.01-0.05 rad/s (3 of 4 runs; 0.32 in the fourth), the
+  UAV flew on away from the target, and the energy rose by 21 J/kg and the
+  area by 91 m s.
 """
 from __future__ import annotations
 
@@ -158,14 +187,16 @@ class PDAdaptiveParams:
 
     The thesis gives no numbers; ``u_max`` is chapter 5's largest acceleration
     bound (5 m/s^2), ``t_pred`` a few control steps. ``v_max_limit`` is the
-    ``v_a_max`` of (5.26b) and (5.29b), the airframe's top speed.
+    ``v_a_max`` of (5.26b) and (5.29b), the airframe's top speed (set it to
+    the plant's ``v_max``) and the top of the adapted band; ``v_stall`` the
+    lowest floor the band may get.
     """
 
     k_p: float = 1.0  # 1/s, velocity error to acceleration, (5.27b)
     k_d: float = 0.2  # s, derivative gain of (5.27b) and feed-forward gain of (5.27a)
     t_pred: float = 1.0  # s, t_prd of (5.26), (5.29a)
     u_max: float = 5.0  # m/s^2, u_a_max of (5.28)
-    v_stall: float = 4.0  # m/s, lower clamp of the re-centred band
+    v_stall: float = 4.0  # m/s, lower clamp of the band's floor
     v_max_limit: float = 20.0  # m/s, v_a_max
 
     def __post_init__(self) -> None:
@@ -183,7 +214,7 @@ def _clip_norm(x: np.ndarray, limit: float) -> np.ndarray:
 
 
 class PDAdaptive:
-    """Predictive PD adaptation (5.26)-(5.29): re-centre the speed band, propose a warm start.
+    """Predictive PD adaptation (5.26)-(5.29): the speed the UAV requires becomes the floor of its band.
 
     With ``e`` the unit vector from the UAV to the target::
 
@@ -194,10 +225,8 @@ class PDAdaptive:
         u_ap   = u_req clipped to norm u_max                           (5.28)
         v_ap   = v_a + u_ap t_pred, clipped to norm v_max_limit        (5.29)
 
-    The tracker's speed band, of the initial width ``w = v_max - v_min``, is
-    re-centred on the planar speed of ``v_ap``: ``[c - w/2, c + w/2]``, then
-    clamped to ``[v_stall, v_max_limit]`` with ``v_min <= v_max``; ``u_ap`` is
-    the tracker's warm start.
+    The tracker's band becomes ``[clip(|v_ap,xy|, v_stall, v_max_limit),
+    v_max_limit]``, ``r_min`` stays the tracker's own.
 
     Readings: (5.26b)'s ``e_uav`` is (5.19b)'s, which points from the target to
     the UAV; a pursuer's desired velocity points the other way, at the target.
@@ -205,6 +234,17 @@ class PDAdaptive:
     velocity ``v_q - v_a``, the feed-forward of the target's motion. (5.26c-d)
     define a predicted distance that no later equation uses. On the first
     update ``v_err_prev = v_err`` (no derivative kick).
+
+    The thesis says the PD "computes the required velocity and acceleration"
+    and adjusts the tracking parameters with them, but not which parameter
+    takes which: we read ``v_ap``, "the required velocity ... constrained to
+    the maximum velocity", as the band's two edges, the speed the UAV must at
+    least fly and the ``v_a_max`` it may not exceed. A fixed wing cannot fly
+    the point-mass answer ``|v_ap| < v_stall`` (reversing through zero speed
+    while the target is behind); the floor then stays at ``v_stall``, the band
+    open to the top, so that the tracker keeps the turn it needs. ``u_ap`` is
+    returned for the log but drives nothing: the tracker is warm-started from
+    its own previous solution, and the layer adapts bounds, not the command.
 
     Parameters
     ----------
@@ -230,8 +270,8 @@ class PDAdaptive:
         Returns
         -------
         dict
-            ``v_min, v_max, r_min`` (tracker bounds), ``u_warm`` (``u_ap``,
-            m/s^2) and ``v_req`` (``v_ap``, m/s), arrays of the input's length.
+            ``v_min, v_max, r_min`` (tracker bounds, m/s and m), ``u_ap``
+            (m/s^2) and ``v_ap`` (m/s), arrays of the input's length.
         """
         p = self.params
         x_a, v_a = np.asarray(uav_pos, dtype=float), np.asarray(uav_vel, dtype=float)
@@ -244,10 +284,8 @@ class PDAdaptive:
         self._v_err_prev = v_err
         u_ap = _clip_norm(p.k_p * (v_err + p.k_d * (v_err - prev) / p.t_pred), p.u_max)
         v_ap = _clip_norm(v_a + u_ap * p.t_pred, p.v_max_limit)
-        half = 0.5 * (self.initial["v_max"] - self.initial["v_min"])
-        centre = math.hypot(v_ap[0], v_ap[1])
-        v_min, v_max = _speed_band(centre - half, centre + half, p.v_stall, p.v_max_limit)
-        return {"v_min": v_min, "v_max": v_max, "r_min": self.initial["r_min"], "u_warm": u_ap, "v_req": v_ap}
+        v_min, v_max = _speed_band(math.hypot(v_ap[0], v_ap[1]), p.v_max_limit, p.v_stall, p.v_max_limit)
+        return {"v_min": v_min, "v_max": v_max, "r_min": self.initial["r_min"], "u_ap": u_ap, "v_ap": v_ap}
 
 
 class AdaptiveLayer:

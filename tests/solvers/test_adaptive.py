@@ -86,13 +86,28 @@ def test_heuristic_bounds_always_valid(rng):
 
 
 def test_pd_first_update_by_hand():
-    """At rest, target due east: u_ap = u_max e, v_ap = u_ap t_pred, band of width 5 re-centred on 5 m/s."""
+    """At rest, target due east: v_err = 10 e, u_ap = u_max e, v_ap = u_ap t_pred = 5 m/s: the band's floor."""
     adapter = PDAdaptive(PDAdaptiveParams(k_p=1.0, k_d=0.2, t_pred=1.0, u_max=5.0, v_max_limit=10.0),
                          v_min=5.0, v_max=10.0, r_min=10.0)
     b = adapter.update(np.zeros(3), np.zeros(3), np.array([100.0, 0.0, 0.0]), np.zeros(3))
-    np.testing.assert_allclose(b["u_warm"], [5.0, 0.0, 0.0])
-    np.testing.assert_allclose(b["v_req"], [5.0, 0.0, 0.0])
-    assert (b["v_min"], b["v_max"], b["r_min"]) == pytest.approx((4.0, 7.5, 10.0))  # 2.5 clamped to v_stall
+    np.testing.assert_allclose(b["u_ap"], [5.0, 0.0, 0.0])
+    np.testing.assert_allclose(b["v_ap"], [5.0, 0.0, 0.0])
+    assert (b["v_min"], b["v_max"], b["r_min"]) == pytest.approx((5.0, 10.0, 10.0))
+
+
+@pytest.mark.parametrize(("target_x", "expected"), [
+    # ahead: v_err = 10 - 8 + 0.2 (0 - 8) = 0.4, u_ap = 0.4, v_ap = 8.4 m/s: fly at least 8.4 m/s
+    (100.0, (8.4, 10.0)),
+    # behind: v_err = -10 - 8 - 1.6 = -19.6, u_ap = -5, v_ap = 3 m/s, below the stall speed: the floor stays
+    # at v_stall and the band open to v_a_max (the re-centred band of the old reading was [5, 5])
+    (-100.0, (5.0, 10.0)),
+])
+def test_pd_required_speed_is_the_floor_of_the_band(target_x, expected):
+    """UAV at 8 m/s East, target hovering 100 m East or West; k_p 1, k_d 0.2, t_pred 1 s, u_max 5, band [5, 10]."""
+    adapter = PDAdaptive(PDAdaptiveParams(v_stall=5.0, v_max_limit=10.0), 5.0, 10.0, 10.0)
+    b = adapter.update(np.zeros(2), np.array([8.0, 0.0]), np.array([target_x, 0.0]), np.zeros(2))
+    assert (b["v_min"], b["v_max"]) == pytest.approx(expected)
+    assert float(np.linalg.norm(b["v_ap"])) == pytest.approx(8.4 if target_x > 0 else 3.0)
 
 
 def test_pd_derivative_term_by_hand():
@@ -102,7 +117,7 @@ def test_pd_derivative_term_by_hand():
     adapter.update(np.zeros(2), np.zeros(2), np.array([100.0, 0.0]), np.zeros(2))  # v_err = (10, 0)
     b = adapter.update(np.zeros(2), np.zeros(2), np.array([0.0, 100.0]), np.zeros(2))  # v_err = (0, 10)
     u_req = np.array([0.0, 10.0]) + 0.2 * (np.array([0.0, 10.0]) - np.array([10.0, 0.0]))
-    np.testing.assert_allclose(b["u_warm"], 5.0 * u_req / np.linalg.norm(u_req))
+    np.testing.assert_allclose(b["u_ap"], 5.0 * u_req / np.linalg.norm(u_req))
 
 
 def test_pd_required_velocity_points_at_the_target_and_respects_v_max(rng):
@@ -110,13 +125,13 @@ def test_pd_required_velocity_points_at_the_target_and_respects_v_max(rng):
     adapter = PDAdaptive(p, 5.0, 10.0, 10.0)
     b = adapter.update(np.zeros(3), np.zeros(3), np.array([30.0, -40.0, 10.0]), np.zeros(3))
     los = np.array([30.0, -40.0, 10.0]) / np.linalg.norm([30.0, -40.0, 10.0])
-    np.testing.assert_allclose(b["v_req"], 12.0 * los)  # 25 m/s requested, clipped to v_max (5.29b)
+    np.testing.assert_allclose(b["v_ap"], 12.0 * los)  # 25 m/s requested, clipped to v_max (5.29b)
     for _ in range(200):
         adapter.reset()
         b = adapter.update(rng.normal(0, 50, 3), rng.normal(0, 8, 3), rng.normal(0, 50, 3), rng.normal(0, 5, 3))
-        assert np.linalg.norm(b["v_req"]) <= p.v_max_limit + 1e-9
-        assert np.linalg.norm(b["u_warm"]) <= p.u_max + 1e-9
-        assert p.v_stall <= b["v_min"] <= b["v_max"] <= p.v_max_limit
+        assert np.linalg.norm(b["v_ap"]) <= p.v_max_limit + 1e-9
+        assert np.linalg.norm(b["u_ap"]) <= p.u_max + 1e-9
+        assert p.v_stall <= b["v_min"] <= b["v_max"] == p.v_max_limit  # never a collapsed band below the top
 
 
 def test_adapted_bounds_reach_the_tracker_without_rebuilding():
@@ -175,7 +190,7 @@ def test_layer_shows_the_adapter_the_trackers_view():
         assert inner.bounds[-1]["v_max"] == v_max
     pd = PDAdaptive(PDAdaptiveParams(v_max_limit=10.0), 5.0, 10.0, 10.0)
     sol = AdaptiveLayer(_PlanarRecorder(), pd).solve(obs)
-    assert sol.extra["adaptive_bounds"]["u_warm"].shape == (2,)  # the PD's velocities are the planar tracker's too
+    assert sol.extra["adaptive_bounds"]["u_ap"].shape == (2,)  # the PD's velocities are the planar tracker's too
     gone = Observation(0.0, 0, [[0, 0, 0]], [[8, 0, 0]], [[5, 0, 0]], np.zeros((1, 3)), [False])
     inner = _PlanarRecorder()
     AdaptiveLayer(inner, HeuristicAdaptive(HeuristicAdaptiveParams(), 5.0, 10.0, 10.0)).solve(gone)
