@@ -174,14 +174,28 @@ def _check_adaptive_campaign(out, runs: int) -> None:
     assert (out / "table_5_1.md").read_text().startswith(f"# Table 5.1 analogue: {runs} paired")
 
 
+def _run_metrics(out, metric: str) -> dict[str, float]:
+    with (out / "runs.csv").open() as fh:
+        return {row["variant"]: float(row[metric]) for row in csv.DictReader(fh)}
+
+
 def test_chase_mc_ch5_adaptive_quick_writes_table_5_1(tmp_path, capsys):
     out = tmp_path / "mc"
     assert main(["mc", "ch5-adaptive", "--runs", "1", "--quick", "--workers", "2", "--out", str(out)]) == 0
     assert f"wrote {out / 'table_5_1.md'}" in capsys.readouterr().out
     _check_adaptive_campaign(out, 1)
-    with (out / "runs.csv").open() as fh:
-        area = {row["variant"]: float(row["dist_area"]) for row in csv.DictReader(fh)}
+    area, score, energy = (_run_metrics(out, m) for m in ("dist_area", "thesis_score", "thesis_energy_mean"))
     assert area["original"] != area["original_gust"]  # the gust (10-15 s) acts inside the quick 20 s
+    # Regression checks, thresholds calibrated on our own run 0 (seed 5), not thesis numbers. The score is the
+    # mean speed ratio (scenarios.analysis.ch5.indices), so it rises only if the adapted band is flown, not
+    # only planned: run 0 measured +0.041 (heuristic) and +0.082 (pd), +0.033 and +0.144 in the gust, where
+    # planning alone gave -0.001 and -0.005 (+0.004 and -0.012 in the gust).
+    for layer in ("heuristic", "pd"):
+        for wind in ("", "_gust"):
+            assert score[layer + wind] - score["original" + wind] > 0.02, layer + wind
+    # The PD band no longer collapses to [5, 5] m/s behind the target: run 0 measured +3.9 J/kg (+3.3 in the
+    # gust) over the original; the collapsing band cost +26.4 J/kg (+41.2 in the gust).
+    assert energy["pd"] - energy["original"] < 10.0 and energy["pd_gust"] - energy["original_gust"] < 10.0
 
 
 @pytest.mark.slow
