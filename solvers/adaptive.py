@@ -197,7 +197,7 @@ class PDAdaptiveParams:
     t_pred: float = 1.0  # s, t_prd of (5.26), (5.29a)
     u_max: float = 5.0  # m/s^2, u_a_max of (5.28)
     v_stall: float = 4.0  # m/s, lower clamp of the band's floor
-    v_max_limit: float = 20.0  # m/s, v_a_max
+    v_max_limit: float = 20.0  # m/s, v_a_max of (5.26b) and (5.29b), the top of the band
 
     def __post_init__(self) -> None:
         val.nonnegative("k_p", self.k_p)
