@@ -40,7 +40,9 @@ def extra_metrics(scenario: Any, result: ClosedLoopResult) -> dict[str, float | 
 
 def run_metrics(scenario: Any, result: ClosedLoopResult) -> dict[str, float | int | str]:
     """Everything ``metrics.json`` holds: the generic metrics, then every extension's (which win on a clash)."""
-    return {**compute_metrics(result, scenario.metrics), **extra_metrics(scenario, result)}
+    independent = scenario.events.collision_radius is None  # UAVs of separate engagements (ch4-fpa-options)
+    return {**compute_metrics(result, scenario.metrics, uav_separation=not independent),
+            **extra_metrics(scenario, result)}
 
 
 def extra_plots(scenario: Any, result: ClosedLoopResult, folder: Path) -> list[Path]:

@@ -123,11 +123,15 @@ def _aggregate(key: str, values: list[float]) -> float:
     return float(np.mean(values))
 
 
-def compute_metrics(result: ClosedLoopResult, params: MetricParams) -> dict[str, float | int | str]:
+def compute_metrics(result: ClosedLoopResult, params: MetricParams, *,
+                    uav_separation: bool = True) -> dict[str, float | int | str]:
     """All generic metrics of ``result`` as a flat dict (see the module docstring).
 
     Per-UAV quantities aggregate over UAVs by :func:`_aggregate`; with several
     UAVs each also appears as ``uavN.<name>``; ``targetN.path_length`` per target.
+    ``min_sep_uav_uav`` (m) is left out with ``uav_separation=False``: UAVs that
+    fly independent engagements on one time axis (``[events] collision_radius =
+    "none"``, ch4-fpa-options) have no separation to report.
     A run's chapter metrics are added by :func:`chase.scenarios.analysis.extensions.run_metrics`.
     """
     d = tracking_distance(result)
@@ -146,6 +150,7 @@ def compute_metrics(result: ClosedLoopResult, params: MetricParams) -> dict[str,
     if nu > 1:
         for i, p in enumerate(per):
             out.update({f"uav{i}.{k}": v for k, v in p.items()})
+    if nu > 1 and uav_separation:
         sep = np.linalg.norm(result.uav_pos[:, :, None] - result.uav_pos[:, None, :], axis=3)
         sep[:, np.arange(nu), np.arange(nu)] = np.inf
         out["min_sep_uav_uav"] = float(sep.min())

@@ -5,7 +5,8 @@
 - ``neutralised``: a target leaves the mission, by capture or by engagement,
   i.e. a UAV within ``engage_radius`` for ``engage_time`` seconds (7.7).
   A neutralised target is frozen and no longer steps, senses or counts.
-- ``collision``: two UAVs closer than ``collision_radius``.
+- ``collision``: two UAVs closer than ``collision_radius``; with ``collision_radius = None`` the UAVs fly
+  independent engagements that share only a time axis (ch4-fpa-options), and no UAV-UAV event is recorded.
 - ``leave_arena``: an agent outside the arena box.
 
 Collisions and arena exits are reported when they begin, not at every step.
@@ -47,7 +48,7 @@ class EventParams:
     capture_radius: float | None = None  # m; None: no capture
     engage_radius: float | None = None  # m; None: no neutralisation by engagement
     engage_time: float = 5.0  # s, dwell inside engage_radius that neutralises (7.7)
-    collision_radius: float = 1.0  # m, UAV-UAV separation that counts as a collision
+    collision_radius: float | None = 1.0  # m, UAV-UAV separation that counts as a collision; None: UAVs independent
     stop_on: tuple[str, ...] = ("all_neutralised", "collision")  # subset of STOP_CONDITIONS
 
     def __post_init__(self) -> None:
@@ -56,7 +57,10 @@ class EventParams:
         if self.engage_radius is not None:
             val.positive("engage_radius", self.engage_radius)
         val.positive("engage_time", self.engage_time)
-        val.positive("collision_radius", self.collision_radius)
+        if self.collision_radius is not None:
+            val.positive("collision_radius", self.collision_radius)
+        elif "collision" in self.stop_on:
+            raise ValueError("stop_on: 'collision' needs a collision_radius (it is none: the UAVs are independent)")
         for name in self.stop_on:
             if name not in STOP_CONDITIONS:
                 raise ValueError(f"stop_on: unknown condition {name!r} (known: {', '.join(STOP_CONDITIONS)})")
@@ -98,6 +102,19 @@ class EventMonitor:
         self.active[j] = False
         self.events.append(Event(t, step, "neutralised", (self.target_names[j],), how))
 
+    def _collisions(self, t: float, step: int, uav_pos: np.ndarray, radius: float) -> set[str]:
+        """Record the UAV pairs that come within ``radius`` (m) at this sample; ``{"collision"}`` if one did."""
+        new: set[str] = set()
+        for i in range(len(uav_pos)):
+            for k in range(i + 1, len(uav_pos)):
+                if float(np.linalg.norm(uav_pos[i] - uav_pos[k])) >= radius:
+                    self._colliding.discard((i, k))
+                elif (i, k) not in self._colliding:
+                    self._colliding.add((i, k))
+                    self.events.append(Event(t, step, "collision", (self.uav_names[i], self.uav_names[k])))
+                    new.add("collision")
+        return new
+
     def check(self, step: int, t: float, dt: float, uav_pos: np.ndarray, target_pos: np.ndarray) -> str | None:
         """Record the events of sample ``step``; returns the stop condition met, if any."""
         p = self.params
@@ -117,14 +134,8 @@ class EventMonitor:
             for i, j in zip(*np.nonzero(self._dwell >= p.engage_time - 1e-9)):
                 if self.active[j]:
                     self._neutralise(t, step, int(j), f"engaged by {self.uav_names[i]} for {p.engage_time:g} s")
-        for i in range(len(uav_pos)):
-            for k in range(i + 1, len(uav_pos)):
-                if float(np.linalg.norm(uav_pos[i] - uav_pos[k])) >= p.collision_radius:
-                    self._colliding.discard((i, k))
-                elif (i, k) not in self._colliding:
-                    self._colliding.add((i, k))
-                    self.events.append(Event(t, step, "collision", (self.uav_names[i], self.uav_names[k])))
-                    new.add("collision")
+        if p.collision_radius is not None:  # None: independent UAVs, no pair to check
+            new |= self._collisions(t, step, uav_pos, p.collision_radius)
         agents = [*zip(self.uav_names, uav_pos),
                   *((n, q) for n, q, a in zip(self.target_names, target_pos, self.active) if a)]
         for name, q in agents:

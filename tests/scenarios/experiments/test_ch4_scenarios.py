@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from chase.models.params import FixedWingParams
-from chase.scenarios.analysis.extensions import extra_metrics
+from chase.scenarios.analysis.extensions import extra_metrics, run_metrics
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.scenario import load_scenario
 from chase.scenarios.pursuers.altitude_channel import AltitudeChannel
@@ -74,6 +74,16 @@ def test_fpa_options_quick_climb_at_the_fpa_limit():
         assert np.all(sigma[climbing] >= 0.9 * SIGMA_MAX)
         assert np.all(np.diff(result.uav_pos[:, i, 2]) >= 0.0)
     assert np.isnan(m["uav0.t_enter_band"])  # 60 s at <= 2.4 m/s cannot climb 230 m
+
+
+def test_fpa_options_uavs_are_independent_engagements():
+    """One start, one horizontal tracker: the three UAVs overlap, which is no collision (collision_radius none)."""
+    scenario, result, _ = _run("ch4-fpa-options", quick=True)
+    m = run_metrics(scenario, result)
+    sep = np.linalg.norm(result.uav_pos[:, 0] - result.uav_pos[:, 1], axis=1)
+    assert sep.min() < 1.0  # they do overlap: with a 1 m collision radius this run recorded 3 collisions
+    assert scenario.events.collision_radius is None and m["events_collision"] == 0
+    assert "min_sep_uav_uav" not in m and m["min_sep_uav_target"] > 0.0
 
 
 @pytest.mark.parametrize("quick, final", [pytest.param(True, 0.02, id="quick"),

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from chase.models import FixedWing, zoh_matrices
+from chase.scenarios.analysis.extensions import run_metrics
 from chase.scenarios.config.build import build_loop, run_scenario
 from chase.scenarios.config.scenario import load_scenario, scenario_from_table, scenario_table
 from chase.scenarios.sim.agents import DoubleIntegratorAgent
@@ -192,6 +193,23 @@ def test_collision_between_uavs_ends_the_run():
     assert np.linalg.norm(r.uav_pos[-1, 0] - r.uav_pos[-1, 1]) < 5.0
     assert np.linalg.norm(r.uav_pos[-2, 0] - r.uav_pos[-2, 1]) >= 5.0  # reported when it begins
 
+
+
+def test_independent_uavs_record_no_collision_and_no_uav_separation():
+    """``collision_radius = "none"``: UAVs of separate engagements on one time axis (ch4-fpa-options)."""
+    t = scenario_table(load_scenario(DEMO))
+    t["uav"] = [dict(t["uav"][0], name=name) for name in ("a", "b")]  # one start, one path: 0 m apart throughout
+    overrides = ["duration=5.0", "events.stop_on=[]"]
+    counted = scenario_from_table(t, overrides)
+    independent = scenario_from_table(t, [*overrides, "events.collision_radius=none"])
+    r = run_scenario(counted)
+    assert sum(e.kind == "collision" for e in r.events) == 1 and run_metrics(counted, r)["min_sep_uav_uav"] == 0.0
+    r = run_scenario(independent)
+    m = run_metrics(independent, r)
+    assert not any(e.kind == "collision" for e in r.events) and m["events_collision"] == 0
+    assert "min_sep_uav_uav" not in m and "uav1.dist_mean" in m
+    with pytest.raises(ValueError, match="'collision' needs a collision_radius"):
+        scenario_from_table(t, ["events.collision_radius=none", 'events.stop_on=["collision"]'])
 
 def test_leaving_the_arena_is_an_event_and_a_stop_condition():
     # flying west first, the UAV needs a turn of >= r_min = 100 m to head for the target in the east
