@@ -23,14 +23,29 @@ time instead of overshooting it, which a weak vertical box (a small
 Reading. ``h_min`` enters (6.28) against a distance, so it is read as the
 minimum *height above the cluster*, ``h_min - h_c`` (``h_c`` the cluster's
 altitude, thesis 6.6.2: ``h_min = h_c + 50``); likewise ``p_rmax = f_c /
-(h_min - h_c)``. The UAV's horizontal position at the end of the look-ahead
-is ``p_xy + v_xy T`` (the horizontal channel is not this problem's).
+(h_min - h_c)``. The horizontal geometry is the UAV's current one, ``p_xy``:
+Algorithm 3 measures ``rho`` and ``d`` from the UAV's state, and only ``h``
+depends on ``a_z``. (Projected straight ahead, ``p_xy + v_xy T``, a fixed wing
+circling the cluster at 5 m/s is 35-48 m from the centre after ``T = 10 s``
+instead of 8-18 m, and the logged ``J_h`` of ch6-swarm, the analogue of Fig.
+6.9, then ranked the UAVs by that projection: 0.027, 0.034, 0.045 for 50,
+60, 70 mm, against 0.009, 0.005, 0.003 at their actual positions.)
 
-Focal length. With ``p_rlim = p_rmax / 30`` as printed, ``p_rlim h_min =
-f_c / 30`` and ``J_x = ((d - h_min) / (29 h_min))^2``: the focal length
-cancels, so the three cameras of 6.6.2 fly at the same altitude. A fixed
-calibration constant ``p_rlim`` (the same for the whole team) keeps ``f_c`` in
-``J_x``, and then a longer lens climbs higher; both are selectable.
+Focal length. With ``p_rlim = p_rmax / 30`` and each UAV's own ``p_rmax =
+f_c / h_min``, ``p_rlim h_min = f_c / 30`` and ``J_x = ((d - h_min) / (29
+h_min))^2``: the focal length cancels, so the three cameras of 6.6.2 would
+fly one altitude law, against the thesis' result (6.6.2, Fig. 6.9: the focal
+length changes each UAV's cost and altitude) and (6.22)'s optical range
+``d / f_c``. Algorithm 3 takes ``p_rlim`` as one input for the team (item 4,
+"maximum allowable projection ratio"), beside the per-UAV ``f_ci`` (item 7),
+so the team's calibration is one constant: ``p_rlim = p_rmax / 30`` with
+``p_rmax = f_ref / h_min`` of one reference lens ``f_ref`` (``[team.altitude]``
+uses the team's longest, the largest projection ratio). Then ``J_x = ((d -
+h_min) / (f_c / p_rlim - h_min))^2``: ``f_c / p_rlim`` is the camera's largest
+admissible distance, so a longer lens pays less for the same distance (half
+the ``J_x`` of the 50 mm lens for the 70 mm one at ``h_min = 50 m``), the
+direction of 6.6.2. ``f_ref = None`` keeps the cancelling per-UAV reading; a
+fixed ``p_rlim`` is selectable too.
 
 The band is soft, with an exact L1 (plus L2) penalty on a slack (as
 :mod:`chase.ocp.altitude.problem`), so a UAV outside it still gets the fastest recovery.
@@ -104,9 +119,15 @@ class MultiTargetAltitude:
         self._previous = None
 
     def p_rlim(self, height: float) -> float:
-        """``p_rlim``: the fixed constant, or ``p_rmax / pr_ratio`` with ``p_rmax = f_c / height`` (6.27)."""
+        """``p_rlim``: the fixed constant, or ``p_rmax / pr_ratio`` with ``p_rmax = f / height`` (6.27), m^-1 x m.
+
+        ``f`` is the team's reference lens ``f_ref`` when given (one calibration for the team), else this
+        UAV's own ``f_c`` (then ``f_c`` cancels out of ``J_x``); ``height`` is ``h_min`` above the cluster, m.
+        """
         p = self.params
-        return p.p_rlim if p.p_rlim is not None else p.f_c / height / p.pr_ratio
+        if p.p_rlim is not None:
+            return p.p_rlim
+        return (p.f_ref if p.f_ref is not None else p.f_c) / height / p.pr_ratio
 
     def solve(self, uav_pos: ArrayLike, uav_vel: ArrayLike, targets: ArrayLike, *, h_min: float, h_max: float,
               centre: ArrayLike | None = None, warm_start: bool = True) -> Solution:
@@ -152,7 +173,7 @@ class MultiTargetAltitude:
         slots[:, q.shape[0]:] = q[:1].T  # masked slots repeat a real target (keeps dz finite)
         mask = np.zeros(p.n_targets)
         mask[:q.shape[0]] = 1.0
-        xy = pos[:2] + vel[:2] * p.lookahead
+        xy = pos[:2]  # the UAV's horizontal position now (Algorithm 3); the look-ahead acts on h only
         values = [pos[2], vel[2], xy, slots, mask, c, lo, hi, self.p_rlim(lo - c[2])]
         if not warm_start:
             self.reset()

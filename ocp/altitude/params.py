@@ -102,6 +102,11 @@ class MultiTargetAltitudeParams:
         ``p_rmax / p_rlim`` (30), used when ``p_rlim`` is ``None``.
     p_rlim : float or None
         A fixed calibration constant instead of ``p_rmax / pr_ratio``.
+    f_ref : float or None
+        The focal length, m, whose ``p_rmax = f_ref / h_min`` (6.27) sets ``p_rlim = p_rmax / pr_ratio``
+        when ``p_rlim`` is ``None``: one calibration for the whole team (Algorithm 3 takes ``p_rlim`` as a
+        single input beside the per-UAV ``f_ci``), so ``f_c`` stays in ``J_x``. ``None``: this UAV's own
+        ``f_c``, which then cancels out of ``J_x``.
     lookahead : float
         ``T``, s.
     uz : tuple of float
@@ -122,6 +127,7 @@ class MultiTargetAltitudeParams:
     rho_lim: float = math.radians(70.0)  # rad
     pr_ratio: float = 30.0
     p_rlim: float | None = None
+    f_ref: float | None = None  # m
     lookahead: float = 2.0  # s
     uz: tuple[float, float] = (-2.0, 2.0)  # m/s^2
     w_band: float = 100.0  # 1/m, 1/m^2 (J_h is dimensionless)
@@ -141,6 +147,8 @@ class MultiTargetAltitudeParams:
             raise ValueError(f"pr_ratio: must be > 1, got {self.pr_ratio!r}")
         if self.p_rlim is not None:
             val.positive("p_rlim", self.p_rlim)
+        if self.f_ref is not None:
+            val.positive("f_ref", self.f_ref)
         val.positive("lookahead", self.lookahead)
         object.__setattr__(self, "uz", val.interval("uz", self.uz, contains_zero=True))
         val.positive("w_band", self.w_band)

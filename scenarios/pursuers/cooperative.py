@@ -124,7 +124,8 @@ class CooperativePursuer:
         self.pursuit = self._tracker("pursue", params.backend) if "pursue" in self._problems else None
         self.altitude = None
         if team.spec.altitude is not None:
-            self.altitude = MultiTargetAltitude(team.spec.altitude.params(team.n_target, cams[index], airframe.uz))
+            self.altitude = MultiTargetAltitude(team.spec.altitude.params(team.n_target, cams[index], airframe.uz,
+                                                                          tuple(cams)))
         if team.spec.altitude is not None:
             params.check_watch_band(team.spec.altitude.margin)
         self.plan_dt = params.dt

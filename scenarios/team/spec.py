@@ -75,7 +75,9 @@ class ClusterAltitudeSpec:
     h_max_offset: float = 70.0  # m above the cluster
     rho_lim: float = math.radians(70.0)  # rad, worst admissible off-vertical angle
     pr_ratio: float = 30.0  # p_rmax / p_rlim, used when p_rlim is none
-    p_rlim: float | None = None  # a fixed calibration constant instead (brings f_c back into J_x)
+    p_rlim: float | None = None  # a fixed calibration constant instead of p_rmax / pr_ratio
+    # Algorithm 3 takes one p_rlim for the team, so by default the longest lens's p_rmax sets it and f_c stays in J_x
+    p_rlim_lens: str = "team"  # whose p_rmax sets p_rlim: "team" (the longest lens) or "own" (f_c cancels from J_x)
     lookahead: float = 2.0  # s
     w_band: float = 100.0  # exact penalty on leaving the band
     band_checks: int = 1  # points along the look-ahead where the band holds (1: at its end, as printed)
@@ -85,14 +87,20 @@ class ClusterAltitudeSpec:
         lo = val.positive("h_min_offset", self.h_min_offset)
         if val.finite("h_max_offset", self.h_max_offset) <= lo:
             raise ValueError(f"h_max_offset: must be > h_min_offset ({lo:g}), got {self.h_max_offset!r}")
+        if self.p_rlim_lens not in ("team", "own"):
+            raise ValueError(f"p_rlim_lens: must be 'team' or 'own', got {self.p_rlim_lens!r}")
         if not 0 <= val.finite("margin", self.margin) < (self.h_max_offset - lo) / 2:
             raise ValueError(f"margin: must be in [0, {(self.h_max_offset - lo) / 2:g}), got {self.margin!r}")
-        self.params(1, DEFAULT_FOCAL_LENGTH, (-1.0, 1.0))
+        self.params(1, DEFAULT_FOCAL_LENGTH, (-1.0, 1.0), (DEFAULT_FOCAL_LENGTH,))
 
-    def params(self, n_targets: int, f_c: float, uz: tuple[float, float]) -> MultiTargetAltitudeParams:
-        """One UAV's problem settings: ``n_targets`` slots, focal length ``f_c`` (m), vertical box ``uz``."""
+    def params(self, n_targets: int, f_c: float, uz: tuple[float, float],
+               team_lenses: tuple[float, ...]) -> MultiTargetAltitudeParams:
+        """One UAV's problem settings: ``n_targets`` slots, focal length ``f_c`` (m), vertical box ``uz``
+        (m/s^2) and every UAV's focal length ``team_lenses`` (m; the longest sets ``p_rlim`` with ``"team"``)."""
+        f_ref = max(team_lenses) if self.p_rlim_lens == "team" else None
         return MultiTargetAltitudeParams(n_targets=n_targets, f_c=f_c, rho_lim=self.rho_lim,
-                                         pr_ratio=self.pr_ratio, p_rlim=self.p_rlim, lookahead=self.lookahead,
+                                         pr_ratio=self.pr_ratio, p_rlim=self.p_rlim, f_ref=f_ref,
+                                         lookahead=self.lookahead,
                                          uz=uz, w_band=self.w_band, band_checks=self.band_checks)
 
 

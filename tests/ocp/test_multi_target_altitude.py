@@ -24,11 +24,12 @@ def _grid_cost(a, pos, vel, q, h_min, h_max, centre, p):
     """J_h by the thesis' definitions, independently of the Opti form, for an array of a_z."""
     T = p.lookahead
     h = pos[2] + vel[2] * T + 0.5 * a * T**2
-    xy = pos[:2] + vel[:2] * T
+    xy = pos[:2]  # the horizontal geometry now (Algorithm 3), not projected along the look-ahead
     l = np.linalg.norm(q[:, :2] - xy, axis=1)
     rho = np.max(np.arctan2(l[None, :], h[:, None] - q[None, :, 2]), axis=1)
     height = h_min - centre[2]
-    p_rlim = p.f_c / height / 30.0 if p.p_rlim is None else p.p_rlim
+    lens = p.f_c if p.f_ref is None else p.f_ref  # the team's reference lens sets p_rmax (6.27)
+    p_rlim = lens / height / 30.0 if p.p_rlim is None else p.p_rlim
     d = np.linalg.norm(np.column_stack([np.tile(xy, (a.size, 1)), h]) - centre, axis=1)
     j_x = p_rlim**2 * (d - height) ** 2 / (p.f_c - p_rlim * height) ** 2
     j_rho = np.tan(rho) ** 2 / math.tan(RHO_LIM) ** 2
@@ -98,6 +99,24 @@ def test_focal_length_cancels_as_printed_but_not_with_a_fixed_calibration():
              for f in (0.05, 0.06, 0.07)]
     assert fixed[0] == pytest.approx(printed[0], abs=1e-6)
     assert fixed[0] < fixed[1] < fixed[2]
+
+
+def test_a_team_reference_lens_keeps_the_focal_length_in_j_x():
+    """One p_rlim = (f_ref / h_min) / 30 for the team: a longer lens pays less J_x and climbs higher (6.22)."""
+    q, kw = _cluster(3.0), dict(h_min=70.0, h_max=110.0, centre=[0.0, 0.0, 20.0])
+    pos, vel = np.array([0.0, 0.0, 80.0]), np.zeros(3)
+    team = [MultiTargetAltitude(MultiTargetAltitudeParams(f_c=f, f_ref=0.07, lookahead=5.0, uz=(-6.0, 6.0)))
+            for f in (0.05, 0.06, 0.07)]
+    sols = [alt.solve(pos, vel, q, **kw) for alt in team]
+    heights = [s.extra["h"] for s in sols]
+    assert heights[0] < heights[1] < heights[2]
+    # One calibration for all: J_x's scale f_c / p_rlim - h_min is 1021.4, 1235.7, 1450 m at h_min = 50 m.
+    p_rlim = [alt.p_rlim(50.0) for alt in team]
+    assert p_rlim[0] == p_rlim[1] == p_rlim[2] == pytest.approx(0.07 / 50.0 / 30.0)
+    # The own-lens reading (f_ref none) makes the three identical: the printed per-UAV calibration.
+    own = [MultiTargetAltitude(MultiTargetAltitudeParams(f_c=f, lookahead=5.0, uz=(-6.0, 6.0))).p_rlim(50.0)
+           for f in (0.05, 0.07)]
+    assert own[0] * 0.07 == pytest.approx(own[1] * 0.05)
 
 
 def test_masked_slots_and_warm_start():
