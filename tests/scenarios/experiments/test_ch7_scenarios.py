@@ -157,13 +157,22 @@ def _projectile_campaign(tmp_path, runs: int, workers: int):
 
 
 def _check_campaign(records, runs: int) -> None:
-    assert len(records) == runs and all(r.status == "ok" for r in records)
-    launches = sum(r.metrics["net_launches"] for r in records)
-    hits = sum(r.metrics["net_hits"] for r in records)
-    assert launches >= 3 * runs and hits / launches >= 0.95
-    for r in records:
-        if r.metrics["net_misses"]:
-            assert r.metrics["net_miss_distance_min"] > 2.0
+    """Ours nets >= 95 % of its launches; the thesis' launch (the paired `thesis_launch` variant) is flown beside it."""
+    assert len(records) == 2 * runs and all(r.status == "ok" for r in records)
+    rates = {}
+    for variant in ("ours", "thesis_launch"):
+        chosen = [r for r in records if r.variant == variant]
+        assert len(chosen) == runs
+        launches = sum(r.metrics["net_launches"] for r in chosen)
+        rates[variant] = sum(r.metrics["net_hits"] for r in chosen) / launches
+        assert launches >= 3 * runs if variant == "ours" else launches >= runs
+        for r in chosen:
+            if r.metrics["net_misses"]:
+                assert r.metrics["net_miss_distance_min"] > 2.0
+    assert rates["ours"] >= 0.95
+    # Launched at the UAV's own velocity (7.6.3) PN, which steers only across the line of sight, rarely recovers:
+    # 1 net in 269 launches over our 20-run campaign. A regression check from our runs, not a thesis number.
+    assert rates["thesis_launch"] <= 0.5
 
 
 def test_quick_projectile_campaign_nets_at_least_95_percent(tmp_path):
