@@ -2,10 +2,13 @@
 from __future__ import annotations
 
 import importlib
+import math
 import re
 
 import pytest
+import tomllib
 
+from chase.scenarios.config.scenario import load_scenario, scenario_names, scenario_table
 from chase.scenarios.config.schema_doc import MARKER, campaign_table, key_tables, markdown
 from chase.scenarios.report.html import markdown_to_html
 from tests.support import ROOT
@@ -107,3 +110,73 @@ def test_named_modules_and_files_exist(page):
         if "NAME" not in f and where and not any((b / f).exists() for b in where):
             missing.append(f)
     assert not missing, f"{page} names what the tree does not have: {missing}"
+
+
+# ------------------------------------------------------------------ models.md's per-scenario tables
+def _slug(heading: str) -> str:
+    """The anchor a Markdown renderer (GitHub's rule) gives a heading: lower case, punctuation dropped, '-' for ' '."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def _scenario_tables() -> dict[str, list[tuple[str, str, str, str]]]:
+    """``### `NAME` (...)`` under "## The experiments" -> its rows ``(key, value, thesis, why)``, cells as written."""
+    text = (DOCS / "models.md").read_text().partition("## The experiments")[2]
+    parts = re.split(r"^### `([\w.-]+)`.*$", text, flags=re.M)
+    tables = {}
+    for name, body in zip(parts[1::2], parts[2::2]):
+        rows = [[c.strip() for c in line.strip().strip("|").split("|")] for line in body.splitlines()
+                if line.startswith("| `")]
+        assert all(len(r) == 4 for r in rows), f"{name}: every row has key | value | thesis | why"
+        tables[name] = [(r[0].strip("`"), r[1], r[2], r[3]) for r in rows]
+    return tables
+
+
+def _literal(cell: str):
+    """A backquoted TOML literal as Python (``none``: unset), or the bare text of a non-literal cell."""
+    if not (cell.startswith("`") and cell.endswith("`")):
+        return cell
+    text = cell[1:-1]
+    return None if text == "none" else tomllib.loads(f"v = {text}")["v"]
+
+
+def _resolve(table, path: str):
+    """``uav[1].controller.dt`` in a resolved scenario table; ``uav.KEY`` must be the same for every UAV."""
+    head, _, rest = path.partition(".")
+    key, index = re.fullmatch(r"(\w+)(?:\[(\d+)\])?", head).groups()
+    node = table.get(key)
+    if isinstance(node, list) and node and isinstance(node[0], dict):
+        values = [_resolve(item, rest) for item in (node if index is None else [node[int(index)]])]
+        assert all(v == values[0] for v in values), f"{path}: differs between entries ({values}): index it"
+        return values[0]
+    return node if not rest or node is None else _resolve(node, rest)
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
+        return math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-12)
+    return a == b
+
+
+def test_models_page_has_a_parameter_table_for_every_scenario():
+    assert set(_scenario_tables()) == {name for name, _ in scenario_names()}
+
+
+@pytest.mark.parametrize("name", sorted(name for name, _ in scenario_names()))
+def test_models_page_values_are_the_scenario_files(name):
+    """Each row's value is what the loaded scenario has, and each difference from the thesis says why."""
+    table = scenario_table(load_scenario(name))
+    anchors = {_slug(h) for h in re.findall(r"^#+ (.+)$", (DOCS / "deviations.md").read_text(), flags=re.M)}
+    # reference-style links keep the rows short: ``[start boxes][d6]`` with ``[d6]: deviations.md#...`` below
+    refs = dict(re.findall(r"^\[(\w+)\]: deviations\.md#([\w-]+)$", (DOCS / "models.md").read_text(), flags=re.M))
+    wrong, unexplained = [], []
+    for key, value, thesis, why in _scenario_tables()[name]:
+        if not _same(_literal(value), _resolve(table, key)):
+            wrong.append(f"{key}: page {value}, file `{_resolve(table, key)}`")
+        if thesis != "-" and not _same(_literal(thesis), _literal(value)):
+            links = [refs.get(ref, "") for ref in re.findall(r"\]\[(\w+)\]", why)]
+            if not links or not set(links) <= anchors:
+                unexplained.append(f"{key}: {value} against the thesis' {thesis}")
+    assert not wrong, f"docs/models.md states values the scenario does not have: {wrong}"
+    assert not unexplained, f"differences from the thesis without a deviations.md link: {unexplained}"
