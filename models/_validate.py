@@ -75,8 +75,23 @@ def vector(name: str, value: ArrayLike, size: int | tuple[int, ...]) -> np.ndarr
     return arr.copy()
 
 
-def count(name: str, value: object, lo: int) -> int:
-    """Require an integer ``>= lo`` (one-line ValueError naming the field)."""
+MAX_COUNT = 1_000_000
+"""The largest sample count, grid size or iteration limit a table may set: past it a run allocates gigabytes or
+runs for hours before a check could say so."""
+MAX_STAGES = 1000
+"""The longest horizon (stages) of an NLP built by Opti: its build time and memory grow with the stages (the
+thesis' horizons have 10-20)."""
+
+
+def count(name: str, value: object, lo: int, hi: int = MAX_COUNT) -> int:
+    """Require an integer in ``[lo, hi]`` (one-line ValueError naming the field)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
         raise ValueError(f"{name}: must be an integer >= {lo}, got {value!r}")
+    if value > hi:
+        raise ValueError(f"{name}: must be an integer <= {hi}, got {value!r}")
     return int(value)
+
+
+def stages(name: str, value: object) -> int:
+    """Require a horizon length in ``[1, MAX_STAGES]``."""
+    return count(name, value, 1, MAX_STAGES)

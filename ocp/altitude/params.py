@@ -64,9 +64,7 @@ class AltitudeParams:
     backend: Backend | str = Backend(tol=1e-10)
 
     def __post_init__(self) -> None:
-        if isinstance(self.N, bool) or not isinstance(self.N, (int, np.integer)) or self.N < 1:
-            raise ValueError(f"N: must be an integer >= 1, got {self.N!r}")
-        object.__setattr__(self, "N", int(self.N))
+        object.__setattr__(self, "N", val.stages("N", self.N))
         object.__setattr__(self, "dt", val.positive("dt", self.dt))
         object.__setattr__(self, "uz", val.interval("uz", self.uz, contains_zero=True))
         sigma = val.in_range("sigma_max", self.sigma_max, 0.0, math.pi / 2, open_lo=True)

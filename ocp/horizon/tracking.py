@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from chase.models._validate import nonnegative, positive, vector
+from chase.models._validate import nonnegative, positive, stages, vector
 
 
 @dataclass(frozen=True)
@@ -84,9 +84,7 @@ class TrackingProblem:
     w_final: float = 10.0
 
     def __post_init__(self) -> None:
-        if isinstance(self.N, bool) or not isinstance(self.N, (int, np.integer)) or self.N < 1:
-            raise ValueError(f"N: must be an integer >= 1, got {self.N!r}")
-        object.__setattr__(self, "N", int(self.N))
+        object.__setattr__(self, "N", stages("N", self.N))
         object.__setattr__(self, "dt", positive("dt", self.dt))
         u_min, u_max = _box("u_min", self.u_min), _box("u_max", self.u_max)
         for i, (lo, hi) in enumerate(zip(u_min, u_max)):

@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 from matplotlib.figure import Figure
 
 from chase.ocp.nlp.solution import Solution
@@ -35,7 +34,7 @@ from chase.scenarios.analysis.output import check_out, json_ready, staged_folder
 from chase.scenarios.analysis.plots import UAV_COLOURS, palette_colour, save_figure
 from chase.scenarios.config import registry
 from chase.scenarios.config.build import build_loop
-from chase.scenarios.config.scenario import Scenario, resolve_path, scenario_from_table
+from chase.scenarios.config.scenario import Scenario, read_table, resolve_path, scenario_from_table
 from chase.scenarios.pursuers.cooperative import CooperativePursuer
 from chase.scenarios.pursuers.minmax import MinMaxPursuer, build_tracker
 from chase.scenarios.pursuers.params import BACKENDS
@@ -137,12 +136,7 @@ def controller_overrides(name: str, scenario: Scenario) -> list[str]:
 
 
 def _table(source: str) -> dict[str, Any]:
-    path = resolve_path(source)
-    try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    return read_table(resolve_path(source))
 
 
 def _mean_metrics(runs: list[dict[str, Any]]) -> dict[str, Any]:

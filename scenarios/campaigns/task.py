@@ -11,13 +11,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
 from chase.scenarios.analysis.extensions import run_metrics
 from chase.scenarios.config import toml_writer
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.campaign import CampaignSpec, Override
-from chase.scenarios.config.scenario import resolve_path, scenario_from_table
+from chase.scenarios.config.scenario import read_table, resolve_path, scenario_from_table
 
 MAIN_METRICS = ("dist_area", "dist_mean", "dist_min", "frac_in_range", "control_effort", "path_length",
                 "breakaway_intercepted", "breakaway_frac_cluster_in_view")
@@ -26,12 +24,7 @@ MAIN_METRICS = ("dist_area", "dist_mean", "dist_min", "frac_in_range", "control_
 
 def read_scenario_file(source: str | Path) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """The scenario table without its ``[campaign]`` table, and that table (``None`` if absent)."""
-    path = resolve_path(source)
-    try:
-        with path.open("rb") as fh:
-            table = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    table = read_table(resolve_path(source))
     return table, table.pop("campaign", None)
 
 

@@ -136,6 +136,7 @@ class Scenario:
     target: tuple[TargetSpec, ...] = ()
     seed: int = 0
     quick_duration: float = 20.0  # s, the duration cap of --quick
+    max_steps: int = 2_000_000  # plant steps x agents a run may take (its log grows with it); raise it to go past
     arena: Arena = Arena()
     sensing: SensingParams = SensingParams()
     events: EventParams = EventParams()
@@ -159,6 +160,8 @@ class Scenario:
         if self.seed < 0:
             raise ValueError(f"seed: must be >= 0, got {self.seed}")
         val.positive("quick_duration", self.quick_duration)
+        if self.max_steps < 1:
+            raise ValueError(f"max_steps: must be >= 1, got {self.max_steps}")
         if not self.uav:
             raise ValueError("uav: at least one UAV is required")
         names = [a.name for a in self.uav] + [a.name for a in self.target]
@@ -233,11 +236,29 @@ def parse_scenario(table: dict[str, Any], singles: frozenset[str] = frozenset())
     scenario = build(Scenario, table, "", custom=custom)
     for kind in AGENT_LISTS:
         for i, spec in enumerate(getattr(scenario, kind)):
+            where = kind if kind in singles else join(kind, i)
             if not scenario.arena.contains(spec.pos):
-                where = kind if kind in singles else join(kind, i)
                 raise ValueError(f"{where}.pos: {list(spec.pos)} lies outside the arena "
                                  f"{list(scenario.arena.lo)} .. {list(scenario.arena.hi)}")
+            _check_start_speed(spec, where)
     return scenario
+
+
+# The speed limit of each model, and whether it bounds the horizontal speed (a ground vehicle) or the speed.
+_SPEED_LIMITS = (("v_max", False), ("v_gmax", True))
+
+
+def _check_start_speed(spec: UavSpec | TargetSpec, where: str) -> None:
+    """A start no faster than the agent's own limit (a start below a UAV's stall band is allowed: the plant
+    saturates it into the band within a step, as the chapter 7 campaigns' randomised starts need)."""
+    for key, horizontal in _SPEED_LIMITS:
+        limit = getattr(spec.params, key, None)
+        if limit is None:
+            continue
+        speed = math.hypot(*(spec.vel[:2] if horizontal else spec.vel))
+        if speed > limit * (1.0 + 1e-9):
+            raise ValueError(f"{where}.vel: {'horizontal ' if horizontal else ''}speed {speed:.6g} m/s exceeds "
+                             f"{key} = {limit:g} m/s")
 
 
 def data_dir() -> Path:
@@ -269,6 +290,46 @@ def resolve_path(source: str | Path) -> Path:
     return path
 
 
+MAX_FILE_BYTES = 4 * 2**20
+"""The largest scenario file read (the bundled ones are under 20 kB)."""
+
+
+def read_table(path: Path) -> dict[str, Any]:
+    """The parsed TOML of a scenario file: a regular file of at most :data:`MAX_FILE_BYTES`, read no further.
+
+    Raises
+    ------
+    ValueError
+        Not a regular file, too large, or not valid TOML (one line naming the path).
+    OSError
+        The file cannot be read.
+    """
+    if path.exists() and not path.is_file():
+        raise ValueError(f"{path}: not a regular file")
+    with path.open("rb") as fh:
+        data = fh.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:
+        raise ValueError(f"{path}: larger than {MAX_FILE_BYTES // 2**20} MB; a scenario file is a few kB")
+    try:
+        return tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ValueError(f"{path}: arrays or tables nested too deeply") from None
+
+
+def check_work(scenario: Scenario) -> None:
+    """Refuse a run longer than its ``max_steps`` before anything is allocated (one line, with the estimate)."""
+    agents = len(scenario.uav) + len(scenario.target)
+    steps = scenario.duration / scenario.dt_sim  # a float: a hostile ratio may not fit an integer
+    if steps * agents > scenario.max_steps:
+        raise ValueError(f"duration: {scenario.duration:g} s at dt_sim = {scenario.dt_sim:g} s is {steps:.3g} plant "
+                         f"steps for {agents} agents ({steps * agents:.3g} agent-steps), over max_steps = "
+                         f"{scenario.max_steps:.3g}; shorten the run or raise max_steps (--set max_steps=N)")
+
+
 def load_scenario(source: str | Path, overrides: list[str] | tuple[str, ...] = (), *, seed: int | None = None,
                   quick: bool = False) -> Scenario:
     """Load, override and validate a scenario.
@@ -291,13 +352,7 @@ def load_scenario(source: str | Path, overrides: list[str] | tuple[str, ...] = (
     OSError
         The file cannot be read.
     """
-    path = resolve_path(source)
-    try:
-        with path.open("rb") as fh:
-            table = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML: {exc}") from None
-    return scenario_from_table(table, overrides, seed=seed, quick=quick)
+    return scenario_from_table(read_table(resolve_path(source)), overrides, seed=seed, quick=quick)
 
 
 def scenario_from_table(table: dict[str, Any], overrides: list[str] | tuple[str, ...] = (), *,
@@ -315,18 +370,13 @@ def scenario_from_table(table: dict[str, Any], overrides: list[str] | tuple[str,
     scenario = parse_scenario(table, singles)
     if quick and scenario.duration > scenario.quick_duration:
         scenario = dataclasses.replace(scenario, duration=max(scenario.quick_duration, scenario.dt_ctrl))
+    check_work(scenario)
     return scenario
 
 
 def load_claims(source: str | Path) -> tuple[Claim, ...]:
     """The validated ``[[claim]]`` tables of a scenario (:mod:`chase.scenarios.config.claims`)."""
-    path = resolve_path(source)
-    try:
-        with path.open("rb") as fh:
-            table = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML: {exc}") from None
-    return split_claims(table)
+    return split_claims(read_table(resolve_path(source)))
 
 
 def scenario_table(scenario: Scenario) -> dict[str, Any]:

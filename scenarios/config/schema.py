@@ -13,12 +13,15 @@ default is ``None``, or when it is given as the string ``"none"``.
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from collections.abc import Callable, Collection, Mapping
 from typing import Any
 
 NONE_WORD = "none"
+INT_LIMIT = 2**63
+"""Integers must lie in ``(-INT_LIMIT, INT_LIMIT)``: every integer of a table becomes a C integer somewhere."""
 
 
 def join(path: str, key: str | int) -> str:
@@ -59,10 +62,20 @@ def coerce(value: Any, annotation: Any, path: str) -> Any:
     if annotation is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError(f"{path}: must be a number, got {_describe(value)}")
-        return float(value)
+        try:
+            number = float(value)
+        except OverflowError:
+            raise ValueError(f"{path}: must be a finite number, got an integer of {len(str(abs(value)))} "
+                             "digits") from None
+        if not math.isfinite(number):
+            raise ValueError(f"{path}: must be a finite number, got {value!r}")
+        return number
     if annotation is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ValueError(f"{path}: must be an integer, got {_describe(value)}")
+        if not -INT_LIMIT < value < INT_LIMIT:
+            raise ValueError(f"{path}: must be an integer of magnitude below 2**63, got one of {len(str(abs(value)))} "
+                             "digits")
         return value
     if annotation in (bool, str):
         if not isinstance(value, annotation):

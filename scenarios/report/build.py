@@ -39,7 +39,7 @@ from chase.scenarios.campaigns.table_7_1 import CONTROLLERS
 from chase.scenarios.campaigns.task import read_scenario_file
 from chase.scenarios.config.campaign import CampaignSpec
 from chase.scenarios.config.claims import split_claims
-from chase.scenarios.config.scenario import scenario_names
+from chase.scenarios.config.scenario import load_scenario, scenario_names
 from chase.scenarios.report.document import Entry, render_markdown
 from chase.scenarios.report.html import html_page
 from chase.scenarios.report.jobs import Job, JobResult, JobRunner
@@ -161,9 +161,14 @@ def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = F
             raise ValueError(f"{flag}: must be >= 1, got {value}")
     if sources is not None and not sources:
         raise ValueError("--only: names no scenario")
+    chosen = sources if sources is not None else [n for n, _ in scenario_names()]
+    for source in chosen:  # a bad name fails here, not as a job after the report folder is written
+        try:
+            load_scenario(source)
+        except (ValueError, OSError) as exc:
+            raise ValueError(f"--only: {exc}") from None
     check_report_out(out)
     # Files by absolute path: the jobs run inside the report folder.
-    chosen = sources if sources is not None else [n for n, _ in scenario_names()]
     entries = [describe(str(Path(s).resolve()) if is_file(s) else s) for s in chosen]
     run_jobs, campaign_jobs = plan(entries, quick=quick, runs=runs, jobs=jobs)
     started = datetime.datetime.now().astimezone()

@@ -37,8 +37,9 @@ class Arena:
         object.__setattr__(self, "hi", tuple(hi.tolist()))
 
     def contains(self, p: np.ndarray) -> bool:
-        """Whether ``p`` lies in the closed box."""
-        return bool(np.all(p >= self.lo) and np.all(p <= self.hi))
+        """Whether ``p`` lies in the closed box, axis by axis."""
+        q = np.asarray(p, dtype=float)
+        return bool(np.all(q >= np.asarray(self.lo)) and np.all(q <= np.asarray(self.hi)))
 
 
 @dataclass(frozen=True)

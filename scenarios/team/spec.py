@@ -145,6 +145,10 @@ def check_team(scenario: Any) -> None:
     if team is None:
         if cooperative:
             raise ValueError(f"team: uav[{cooperative[0]}] has a cooperative controller, which needs a [team] table")
+        referenced = [i for i, u in enumerate(scenario.uav) if u.driver.reference == "cooperative"]
+        if referenced:
+            raise ValueError(f"uav[{referenced[0]}].driver.reference: the cooperative controller needs a [team] "
+                             "table")
         return
     n = len(scenario.uav)
     if team.focal_lengths is not None and len(team.focal_lengths) != n:

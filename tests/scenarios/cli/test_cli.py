@@ -130,10 +130,27 @@ def _bad_file(tmp_path: Path) -> Path:
     (["run", DEMO, "--seed", "x"], "argument --seed: invalid int value"),
     (["run"], "the following arguments are required: NAME"),
     (["fly"], "invalid choice: 'fly'"),
+    # Checks that check every axis and every value, before anything runs or is allocated.
+    (["run", DEMO, "--set", "uav.pos=[0, 0, 99999]"], "uav.pos: [0.0, 0.0, 99999.0] lies outside the arena"),
+    (["run", DEMO, "--set", "uav.vel=[nan, 0, 0]"], "uav.vel[0]: must be a finite number, got nan"),
+    (["run", DEMO, "--set", "uav.vel=[1e308, 0, 0]"], "uav.vel: speed 1e+308 m/s exceeds v_max = 20 m/s"),
+    (["run", DEMO, "--set", "uav.vel=[25, 0, 0]"], "uav.vel: speed 25 m/s exceeds v_max = 20 m/s"),
+    (["run", DEMO, "--set", "target.vel=[20, 0, 0]"], "target.vel: horizontal speed 20 m/s exceeds v_gmax = 12.5"),
+    (["run", DEMO, "--set", "duration=1" + "0" * 400], "duration: must be a finite number, got an integer of 401"),
+    (["run", DEMO, "--set", "seed=1" + "0" * 400], "seed: must be an integer of magnitude below 2**63"),
+    (["run", DEMO, "--set", "duration=1e308"], "duration: 1e+308 s at dt_sim = 0.02 s is inf plant steps"),
+    (["run", DEMO, "--set", "duration=2e5"], "(2e+07 agent-steps), over max_steps = 2e+06; shorten the run or raise"),
+    (["run", DEMO, "--set", "dt_sim=1e-300"], "over max_steps"),
+    (["run", DEMO, "--set", "uav.driver.reference='cooperative'"], "the cooperative controller needs a [team] table"),
+    (["run", "DEEP"], "arrays or tables nested too deeply"),
+    (["run", "/dev/zero"], "/dev/zero: not a regular file"),
+    (["report", "--quick", "--only", "no-such", "--out", "rep"], "--only: unknown scenario 'no-such'"),
 ])
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch, argv, fragment):
     monkeypatch.chdir(tmp_path)
-    argv = [str(_bad_file(tmp_path)) if a == "BROKEN" else a for a in argv]
+    deep = tmp_path / "deep.toml"
+    deep.write_text("x = " + "[" * 5000 + "]" * 5000 + "\n")
+    argv = [str(_bad_file(tmp_path)) if a == "BROKEN" else str(deep) if a == "DEEP" else a for a in argv]
     before = set(tmp_path.iterdir())
     try:
         code = main([*argv, "--out", str(tmp_path / "out")] if argv[0] == "run" and len(argv) > 1 else argv)
