@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 from pathlib import Path
@@ -155,6 +156,11 @@ def main(argv: list[str] | None = None) -> int:
         signum = getattr(exc, "signum", signal.SIGINT)
         print(f"chase: interrupted ({signal.Signals(signum).name}); no output written", file=sys.stderr)
         return 128 + signum
+    except BrokenPipeError:
+        # The reader went away (`chase solve ... | head -c1`): exit as a process killed by SIGPIPE would, quietly;
+        # stdout is pointed at /dev/null so that flushing it at exit raises nothing more.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
 
 
 if __name__ == "__main__":

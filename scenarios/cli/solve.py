@@ -28,7 +28,7 @@ def add_solve_parser(subparsers: Any) -> argparse.ArgumentParser:
         "shape with the target's v_gmax, ax, ay (turn_rate_max) and the UAV's v_max. altitude: 3D states, "
         "params h and z_d or h_d. A limit given as null or left out is off.")
     p.add_argument("problem", metavar="PROBLEM", choices=problem_names(), help=", ".join(problem_names()))
-    p.add_argument("--input", metavar="FILE.json", required=True, help="the problem as JSON")
+    p.add_argument("--input", metavar="FILE.json", required=True, help="the problem as JSON ('-': standard input)")
     p.add_argument("--plot", metavar="PNG", help="minmax and evader: save both players' cost contours over the "
                    "control plane with the limits and both optima (thesis Fig. 3.6)")
     p.set_defaults(func=cmd_solve)

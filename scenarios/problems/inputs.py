@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -52,13 +53,38 @@ def _reject_constant(name: str) -> float:
     raise ValueError(f"{name} is not a number JSON allows")
 
 
+MAX_INPUT_BYTES = 2**20
+"""The largest JSON input read (a problem is under 1 kB)."""
+
+
+def _read_bytes(path: str | Path) -> bytes:
+    """At most ``MAX_INPUT_BYTES + 1`` bytes of a regular file, or of standard input for ``"-"``."""
+    if str(path) == "-":
+        return sys.stdin.buffer.read(MAX_INPUT_BYTES + 1)
+    file = Path(path)
+    if file.exists() and not file.is_file():
+        raise ValueError(f"{path}: not a regular file")
+    with file.open("rb") as fh:
+        return fh.read(MAX_INPUT_BYTES + 1)
+
+
 def read_json(path: str | Path) -> dict[str, Any]:
-    """The parsed file; ``NaN``/``Infinity`` literals are rejected. Raises ``ValueError`` or ``OSError``."""
-    text = Path(path).read_text()
+    """The parsed file (``"-"``: standard input); ``NaN``/``Infinity`` literals are rejected.
+
+    Raises ``ValueError`` (too large, not UTF-8, not JSON, nested too deeply) or ``OSError``.
+    """
+    data = _read_bytes(path)
+    path = "standard input" if str(path) == "-" else path
+    if len(data) > MAX_INPUT_BYTES:
+        raise ValueError(f"{path}: larger than {MAX_INPUT_BYTES // 2**20} MB; a problem is a few hundred bytes")
     try:
-        doc = json.loads(text, parse_constant=_reject_constant)
+        doc = json.loads(data.decode("utf-8"), parse_constant=_reject_constant)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}: not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})") from None
+    except RecursionError:
+        raise ValueError(f"{path}: arrays or objects nested too deeply") from None
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
     if not isinstance(doc, dict):
@@ -81,23 +107,29 @@ def _table(doc: dict[str, Any], key: str, allowed: set[str], required: set[str])
     return value
 
 
-def _number(path: str, value: Any) -> float:
+def number(path: str, value: Any) -> float:
+    """A finite JSON number (an integer too large for a float is refused, not overflowed)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{path}: must be a number, got {json.dumps(value)}")
-    if not math.isfinite(value):
-        raise ValueError(f"{path}: must be finite, got {value!r}")
-    return float(value)
+        raise ValueError(f"{path}: must be a finite number, got {json.dumps(value)}")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ValueError(f"{path}: must be a finite number, got an integer of {len(str(abs(value)))} digits") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{path}: must be a finite number, got {value!r}")
+    return x
 
 
-def _vector(path: str, value: Any, sizes: tuple[int, ...]) -> np.ndarray:
+def vector(path: str, value: Any, sizes: tuple[int, ...]) -> np.ndarray:
+    """A JSON array of one of ``sizes`` finite numbers."""
     if not isinstance(value, list) or len(value) not in sizes:
         allowed = " or ".join(map(str, sizes))
         raise ValueError(f"{path}: must be an array of {allowed} numbers, got {json.dumps(value)}")
-    return np.array([_number(f"{path}[{i}]", v) for i, v in enumerate(value)])
+    return np.array([number(f"{path}[{i}]", v) for i, v in enumerate(value)])
 
 
 def _pair(path: str, value: Any) -> tuple[float, float]:
-    lo, hi = _vector(path, value, (2,))
+    lo, hi = vector(path, value, (2,))
     return float(lo), float(hi)
 
 
@@ -132,7 +164,7 @@ def _engagement(doc: dict[str, Any], sizes: tuple[int, ...]) -> Engagement:
     vectors = []
     for who in ("uav", "target"):
         table = _table(doc, who, set(), {"pos", "vel"})
-        vectors += [_vector(f"{who}.{k}", table[k], sizes) for k in ("pos", "vel")]
+        vectors += [vector(f"{who}.{k}", table[k], sizes) for k in ("pos", "vel")]
     dims = {v.size for v in vectors}
     if len(dims) > 1:
         raise ValueError(f"uav, target: pos and vel must all have the same length, got {[v.size for v in vectors]}")
@@ -189,12 +221,12 @@ def _uav(params: dict[str, Any], dim: int, own: bool) -> FixedWingParams:
     and lower speed default to the model's (thesis 3.5.2) values.
     """
     d = FixedWingParams(dim=dim)
-    v_max = _optional(params, "v_max", _number)
-    kwargs = dict(dim=dim, v_max=v_max, v_min=_optional(params, "v_min", _number, default=min(d.v_min, v_max)),
+    v_max = _optional(params, "v_max", number)
+    kwargs = dict(dim=dim, v_max=v_max, v_min=_optional(params, "v_min", number, default=min(d.v_min, v_max)),
                   ux=_optional(params, "ux", _pair, default=d.ux), uy=_optional(params, "uy", _pair, default=d.uy),
-                  uz=_optional(params, "uz", _pair, default=d.uz), r_min=_optional(params, "r_min", _number))
+                  uz=_optional(params, "uz", _pair, default=d.uz), r_min=_optional(params, "r_min", number))
     for key in ("bank_max", "turn_rate_max", "sigma_max"):
-        kwargs[key] = _optional(params, key, _number) if own else None
+        kwargs[key] = _optional(params, key, number) if own else None
     return _prefixed(lambda: FixedWingParams(**kwargs))
 
 
@@ -202,7 +234,7 @@ def _tracker(params: dict[str, Any], dim: int, own: bool) -> TrackerParams:
     """The UAV's min-max problem (``own``: the minmax input; else the evader input's plot side)."""
     mode = "2d" if dim == 2 else _optional(params, "mode", _word, ("native3d", "moving_frame"), default="native3d")
     uav = _uav(params, dim, own)
-    dt, v_gmax = _optional(params, "dt", _number, default=2.0), _optional(params, "v_gmax", _number)
+    dt, v_gmax = _optional(params, "dt", number, default=2.0), _optional(params, "v_gmax", number)
     model = _optional(params, "target_model", _word, ("kim", "flee"), default="kim")
     return _prefixed(lambda: TrackerParams(dt=dt, v_gmax=v_gmax, mode=mode, uav=uav, target_model=model))
 
@@ -213,13 +245,13 @@ def _evader(params: dict[str, Any], own: bool) -> EvaderParams:
     In a minmax input the target's box defaults to one the speed disc lies
     inside (the tracker assumes no acceleration limit, thesis below 3.13).
     """
-    v_gmax = _optional(params, "v_gmax", _number)
-    dt = _optional(params, "dt", _number, default=2.0)
+    v_gmax = _optional(params, "v_gmax", number)
+    dt = _optional(params, "dt", number, default=2.0)
     reach = (-2.0 * abs(v_gmax) / dt, 2.0 * abs(v_gmax) / dt) if dt > 0 else (-1.0, 1.0)
     ax, ay = (_optional(params, k, _pair, default=reach) for k in ("ax", "ay"))
-    turn = _optional(params, "turn_rate_max", _number) if own else None
+    turn = _optional(params, "turn_rate_max", number) if own else None
     target = _prefixed(lambda: GroundTargetParams(dim=2, v_gmax=v_gmax, ax=ax, ay=ay, turn_rate_max=turn))
-    v_amax = _optional(params, "v_max", _number)
+    v_amax = _optional(params, "v_max", number)
     model = _optional(params, "target_model", _word, ("kim", "flee"), default="kim")
     return _prefixed(lambda: EvaderParams(dt=dt, v_amax=v_amax, target=target, target_model=model))
 
@@ -237,10 +269,10 @@ def parse_problem(problem: str, doc: dict[str, Any]) -> ProblemInput:
         state = _engagement(doc, (3,))
         if (params.get("z_d") is None) == (params.get("h_d") is None):
             raise ValueError("params.z_d: give exactly one of z_d (absolute, m) or h_d (above the target, m)")
-        band = {k: _number(f"params.{k}", params[k]) for k in ("h", "z_d", "h_d") if params.get(k) is not None}
+        band = {k: number(f"params.{k}", params[k]) for k in ("h", "z_d", "h_d") if params.get(k) is not None}
         if band["h"] < 0:
             raise ValueError(f"params.h: must be >= 0, got {band['h']:g}")
-        kwargs: dict[str, Any] = {k: _optional(params, k, _number)
+        kwargs: dict[str, Any] = {k: _optional(params, k, number)
                                   for k in ("dt", "sigma_max", "lambda_a", "lambda_v", "w_band")}
         kwargs.update(N=_optional(params, "N", _integer), uz=_optional(params, "uz", _pair),
                       middle_term=_optional(params, "middle_term", _word, ("fpa", "printed")))

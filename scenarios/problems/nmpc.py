@@ -20,7 +20,6 @@ backend's own diagnostics (``"gradient"``: ``projected_gradient``, ``violation``
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable
 from typing import Any
 
@@ -28,22 +27,11 @@ import numpy as np
 
 from chase.ocp.horizon.nmpc import NMPCParams
 from chase.ocp.nlp.solution import Solution
+from chase.scenarios.problems.inputs import number, vector
 from chase.solvers.nmpc_osqp import make_nmpc
 
 TOP_KEYS = ("uav", "target", "params", "backend")
 PARAM_KEYS = ("N", "dt", "u_min", "u_max", "v_max", "w_pos", "w_u", "w_final")
-
-
-def _number(path: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{path}: must be a finite number, got {json.dumps(value)}")
-    return float(value)
-
-
-def _vector(path: str, value: Any) -> np.ndarray:
-    if not isinstance(value, list) or len(value) != 3:
-        raise ValueError(f"{path}: must be an array of 3 numbers, got {json.dumps(value)}")
-    return np.array([_number(f"{path}[{i}]", v) for i, v in enumerate(value)])
 
 
 def _object(path: str, value: Any, keys: tuple[str, ...], required: tuple[str, ...] = ()) -> dict[str, Any]:
@@ -64,7 +52,7 @@ def nmpc_problem(doc: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, NMPCPara
     states = {}
     for who in ("uav", "target"):
         table = _object(who, doc[who], ("pos", "vel"), ("pos", "vel"))
-        states[who] = [_vector(f"{who}.{k}", table[k]) for k in ("pos", "vel")]
+        states[who] = [vector(f"{who}.{k}", table[k], (3,)) for k in ("pos", "vel")]
     given = _object("params", doc.get("params", {}), PARAM_KEYS)
     kwargs: dict[str, Any] = {}
     for key, value in given.items():
@@ -73,9 +61,9 @@ def nmpc_problem(doc: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, NMPCPara
                 raise ValueError(f"params.N: must be an integer >= 1, got {json.dumps(value)}")
             kwargs[key] = value
         elif key in ("u_min", "u_max"):
-            kwargs[key] = tuple(_vector(f"params.{key}", value))
+            kwargs[key] = tuple(vector(f"params.{key}", value, (3,)))
         else:
-            kwargs[key] = _number(f"params.{key}", value)
+            kwargs[key] = number(f"params.{key}", value)
     backend = doc.get("backend", "ipopt")
     if not isinstance(backend, str):
         raise ValueError(f"backend: must be a string, got {json.dumps(backend)}")

@@ -6,8 +6,12 @@ and (3.20)-(3.23) on a dense theta grid, and the UAV's limits from (3.9) and
 """
 from __future__ import annotations
 
+import io
 import json
 import math
+import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -32,7 +36,7 @@ ALTITUDE = {"uav": {"pos": [1000.0, 1000.0, 50.0], "vel": [25.0, 0.0, 0.0]},
 
 def _run(tmp_path, capsys, problem: str, doc: dict | str, *extra: str) -> tuple[int, str, str]:
     path = tmp_path / "input.json"
-    path.write_text(doc if isinstance(doc, str) else json.dumps(doc))
+    path.write_text(doc if isinstance(doc, str) else json.dumps(doc), encoding="latin-1")
     code = main(["solve", problem, "--input", str(path), *extra])
     out = capsys.readouterr()
     return code, out.out, out.err
@@ -142,7 +146,7 @@ BAD = [
     ("missing v_gmax", {**MINMAX, "params": {k: v for k, v in MINMAX["params"].items() if k != "v_gmax"}},
      "params.v_gmax: required key missing"),
     ("NaN literal", json.dumps(MINMAX).replace('"v_min": 10.0', '"v_min": NaN'), "NaN"),
-    ("NaN string", _with(MINMAX, v_min="nan"), "params.v_min: must be a number"),
+    ("NaN string", _with(MINMAX, v_min="nan"), "params.v_min: must be a finite number"),
     ("v_min > v_max", _with(MINMAX, v_min=25.0), "params.v_min: must be <= v_max"),
     ("box without 0", _with(MINMAX, ux=[1.0, 2.0]), "params.ux: must contain 0"),
     ("lo > hi", _with(MINMAX, uy=[3.0, -3.0]), "params.uy: must satisfy lo <= hi"),
@@ -150,6 +154,11 @@ BAD = [
     ("mixed lengths", {**MINMAX, "target": {"pos": [1.0, 2.0, 3.0], "vel": [0.0, 0.0]}}, "same length"),
     ("bad solver", {**MINMAX, "solver": "magic"}, "solver: must be one of"),
     ("negative dt", _with(MINMAX, dt=-1.0), "params.dt: must be > 0"),
+    ("huge integer", json.dumps(MINMAX).replace('"v_min": 10.0', '"v_min": 1' + "0" * 400),
+     "params.v_min: must be a finite number, got an integer of 401 digits"),
+    ("deep nesting", '{"uav": ' + "[" * 100000 + "]" * 100000 + "}", "nested too deeply"),
+    ("too large", '{"uav": "' + "x" * (2**20 + 1) + '"}', "larger than 1 MB"),
+    ("not UTF-8", b'{"uav": "\xff"}'.decode("latin-1"), "not UTF-8 text"),
 ]
 
 
@@ -158,6 +167,31 @@ def test_bad_minmax_input_exits_2_with_one_line(tmp_path, capsys, doc, message):
     code, out, err = _run(tmp_path, capsys, "minmax", doc)
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and err.startswith("chase: error: ") and message in err
+
+
+def test_standard_input_is_read_for_a_dash(tmp_path, capsys, monkeypatch):
+    file_code, from_file, _ = _run(tmp_path, capsys, "minmax", MINMAX)
+    monkeypatch.setattr("sys.stdin", io.TextIOWrapper(io.BytesIO(json.dumps(MINMAX).encode())))
+    assert main(["solve", "minmax", "--input", "-"]) == 0 == file_code
+    assert json.loads(capsys.readouterr().out)["u"] == json.loads(from_file)["u"]
+
+
+def test_a_device_is_not_read(capsys):
+    assert main(["solve", "minmax", "--input", "/dev/zero"]) == 2
+    assert capsys.readouterr().err == "chase: error: /dev/zero: not a regular file\n"
+
+
+def test_a_closed_pipe_ends_the_command_quietly(tmp_path):
+    """``chase solve ... | head -c1``: no traceback, the status of a process ended by SIGPIPE."""
+    path = tmp_path / "input.json"
+    path.write_text(json.dumps(MINMAX))
+    reader = subprocess.Popen([sys.executable, "-m", "chase", "solve", "minmax", "--input", str(path)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert reader.stdout is not None and reader.stderr is not None
+    reader.stdout.close()  # the reader goes away before the answer is printed
+    err = reader.stderr.read().decode()
+    assert reader.wait(timeout=120) == 128 + signal.SIGPIPE
+    assert "Traceback" not in err and err == "", err
 
 
 def test_a_missing_input_file_exits_2(tmp_path, capsys):

@@ -92,6 +92,8 @@ def test_gradient_backend_solves_the_same_problem_as_ipopt():
 @pytest.mark.parametrize("change, message", [
     ({"params": {"N": 0}}, r"^params.N: must be an integer >= 1, got 0$"),
     ({"params": {"N": 2.5}}, r"^params.N: must be an integer >= 1, got 2.5$"),
+    ({"params": {"N": 1000000}}, r"^params.N: must be an integer <= 1000, got 1000000$"),
+    ({"params": {"N": 2**63}}, r"^params.N: must be an integer <= 1000, got 9223372036854775808$"),
     ({"params": {"dt": 0}}, r"^params.dt: must be > 0, got 0.0$"),
     ({"params": {"w_pos": -1}}, r"^params.w_pos: must be >= 0, got -1.0$"),
     ({"params": {"u_min": [1, 0, 0], "u_max": [0, 0, 0]}}, r"^params.u_min\[0\]: must be <= u_max\[0\], got 1 > 0$"),
