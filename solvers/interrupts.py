@@ -10,8 +10,10 @@ solve, the interrupted solve is not counted, and nothing the run computed is kep
 """
 from __future__ import annotations
 
+import os
 import signal
 import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
@@ -68,6 +70,20 @@ def handled() -> Iterator[None]:
         _requested.clear()
 
 
-def ignore_in_worker() -> None:
-    """A campaign worker's initializer: the terminal's Ctrl-C is for the parent, which stops the workers."""
+PARENT_POLL = 0.5
+"""s between a worker's checks that its parent is alive."""
+
+
+def ignore_in_worker(parent: int) -> None:
+    """A campaign worker's initializer: the terminal's Ctrl-C is for the parent, which stops the workers;
+    and a worker whose parent (process ``parent``, given by the parent: it may die while the worker starts)
+    died of SIGKILL, which no parent can handle, ends itself within :data:`PARENT_POLL` instead of living on
+    as an orphan."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="chase-parent-watch", daemon=True).start()

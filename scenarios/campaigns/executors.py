@@ -10,6 +10,7 @@ from __future__ import annotations
 import ipaddress
 import logging
 import multiprocessing
+import os
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any, TypeVar
@@ -84,7 +85,7 @@ def _pool(fn: Callable[[Task], Any], tasks: list[Task], workers: int) -> Iterato
     # The workers ignore the terminal's Ctrl-C: the parent decides, and on a stop request it ends
     # them at once, so no run that was interrupted reaches the store.
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=interrupts.ignore_in_worker)
+                               initializer=interrupts.ignore_in_worker, initargs=(os.getpid(),))
     try:
         pending = {pool.submit(fn, task): task for task in tasks}
         while pending:

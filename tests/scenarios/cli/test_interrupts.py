@@ -149,3 +149,27 @@ def test_an_interrupted_campaign_commits_no_interrupted_run_and_resumes_equal(tm
                              env={**os.environ})
     assert resumed.returncode == 0, resumed.stderr
     assert _rows(db) == reference
+
+
+def _alive(group: int) -> list[str]:
+    rows = subprocess.run(["ps", "-o", "pid=,stat=,ppid=,args=", "-g", str(group)], capture_output=True,
+                          text=True).stdout.splitlines()
+    return [row for row in rows if row.split()[1][0] != "Z"]  # a zombie is dead, only not yet reaped
+
+
+def test_the_workers_of_a_killed_campaign_end_with_it(tmp_path):
+    """SIGKILL reaches the parent alone and no handler runs: its workers notice and end within seconds."""
+    path = _campaign_file(tmp_path)
+    db = tmp_path / "mc" / "runs.sqlite"
+    proc = _chase("mc", str(path), "--workers", "2", "--out", "mc", cwd=tmp_path)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None and len(_alive(proc.pid)) < 3:
+        time.sleep(0.1)  # the parent and its two workers
+    assert proc.poll() is None and len(_alive(proc.pid)) >= 3, "the workers never started"
+    proc.kill()
+    proc.wait(timeout=10)
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline and _alive(proc.pid):
+        time.sleep(0.1)
+    assert _alive(proc.pid) == [], "a worker outlived its killed parent by 5 s"
+    assert not db.exists() or all(r[1] == "ok" for r in _rows(db).values())
