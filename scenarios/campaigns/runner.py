@@ -24,7 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 from chase.scenarios.campaigns.executors import run_tasks
-from chase.scenarios.campaigns.store import RunRecord, RunStore, dumps
+from chase.scenarios.campaigns.store import CampaignError, RunRecord, RunStore, dumps
 from chase.scenarios.campaigns.summary import write_report
 from chase.scenarios.config.campaign import CampaignSpec, Override, run_seed, run_seed_sequences, sample_overrides
 
@@ -33,10 +33,6 @@ log = logging.getLogger(__name__)
 Metrics = Mapping[str, float | str]
 Runner = Callable[[str, tuple[Override, ...], int, bool], Metrics]
 """``runner(scenario, overrides, seed, quick) -> metrics``: one closed loop; raises on a bad run."""
-
-
-class CampaignError(ValueError):
-    """A user mistake about the campaign itself (its folder, a resume that does not match)."""
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ earlier run. Only the campaign's parent process writes; workers return records.
 """
 from __future__ import annotations
 
+import fcntl
 import json
 import math
 import sqlite3
@@ -86,6 +87,10 @@ class RunRecord:
     wall_time: float
 
 
+class CampaignError(ValueError):
+    """A user mistake about the campaign itself (its folder, its store, a resume that does not match)."""
+
+
 class RunStore:
     """``runs.sqlite`` of one campaign directory.
 
@@ -98,13 +103,30 @@ class RunStore:
     def __init__(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
-        self._db = sqlite3.connect(path, isolation_level=None)
-        self._db.execute("PRAGMA journal_mode = WAL")
-        self._db.execute("PRAGMA synchronous = FULL")
-        self._db.executescript(_SCHEMA)
+        if path.exists() and not path.is_file():
+            raise CampaignError(f"{path}: not a file; a campaign store is the file runs.sqlite, move this away")
+        # One writer per store: a second `chase mc --resume` into the folder would run the same runs twice. The
+        # lock is an flock on the file itself, which SQLite's own (fcntl) locks do not see, and it dies with us.
+        self._lock = path.open("ab")
+        try:
+            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._lock.close()
+            raise CampaignError(f"{path}: another chase process is writing this campaign; wait for it to end or "
+                                "choose another --out") from None
+        try:
+            self._db = sqlite3.connect(path, isolation_level=None)
+            self._db.execute("PRAGMA journal_mode = WAL")
+            self._db.execute("PRAGMA synchronous = FULL")
+            self._db.executescript(_SCHEMA)
+        except sqlite3.DatabaseError as exc:
+            self._lock.close()
+            raise CampaignError(f"{path}: not a readable campaign store ({exc}); move it away and run the campaign "
+                                "into a new --out") from None
 
     def close(self) -> None:
         self._db.close()
+        self._lock.close()
 
     def __enter__(self) -> RunStore:
         return self
@@ -115,7 +137,16 @@ class RunStore:
     def identity(self) -> dict[str, Any] | None:
         """The stored description of the campaign, ``None`` for a new store."""
         row = self._db.execute("SELECT value FROM campaign WHERE key = 'identity'").fetchone()
-        return None if row is None else json.loads(row[0])
+        if row is None:
+            return None
+        try:
+            identity = json.loads(row[0])
+        except (TypeError, json.JSONDecodeError):
+            identity = None
+        if not isinstance(identity, dict):
+            raise CampaignError(f"{self.path}: its campaign identity is damaged (not a JSON object); move the store "
+                                "away and run the campaign into a new --out")
+        return identity
 
     def set_identity(self, identity: Mapping[str, Any]) -> None:
         with self._transaction():

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -46,8 +47,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
         if args.plot is not None:
             if args.problem not in ("minmax", "evader"):
                 raise ValueError("--plot: the contour plot is for minmax and evader")
-            if not Path(args.plot).parent.is_dir():
+            plot = Path(args.plot)
+            if not plot.parent.is_dir():
                 raise ValueError(f"--plot {args.plot}: the folder does not exist")
+            if plot.is_dir():
+                raise ValueError(f"--plot {args.plot}: is a folder; name the PNG file to write")
+            if not os.access(plot.parent, os.W_OK):
+                raise ValueError(f"--plot {args.plot}: cannot write into {plot.parent}")
         doc = read_json(args.input)
         header, solve = prepare(args.problem, doc)
         inp = parse_problem(args.problem, doc) if args.plot is not None else None

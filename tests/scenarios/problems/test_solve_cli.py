@@ -194,6 +194,13 @@ def test_a_closed_pipe_ends_the_command_quietly(tmp_path):
     assert "Traceback" not in err and err == "", err
 
 
+def test_a_plot_onto_a_folder_is_refused_before_solving(tmp_path, capsys):
+    (tmp_path / "fig.png").mkdir()
+    code, out, err = _run(tmp_path, capsys, "minmax", MINMAX, "--plot", str(tmp_path / "fig.png"))
+    assert code == 2 and out == "" and err == f"chase: error: --plot {tmp_path / 'fig.png'}: is a folder; name the " \
+                                              "PNG file to write\n"
+
+
 def test_a_missing_input_file_exits_2(tmp_path, capsys):
     assert main(["solve", "minmax", "--input", str(tmp_path / "none.json")]) == 2
     err = capsys.readouterr().err
