@@ -124,6 +124,9 @@ class TeamLog:
         The UAV assigned to a break-away target and that target (-1: none), held between updates.
     alt_cost : (T, Nu)
         Each UAV's multi-target altitude cost ``J_h`` (6.20) at updates.
+    alt_cost_x : (T, Nu)
+        Its optical-range term ``J_x`` (6.28), the only part of ``J_h`` in which the focal length enters, at
+        updates (``J_h = (J_x + J_rho) / 2``).
     cluster_centre : (T, 3)
         Cluster centre, m (at updates).
     cluster_perimeter, cluster_area, cluster_diameter : (T,)
@@ -146,6 +149,7 @@ class TeamLog:
     pursuer: np.ndarray
     pursued: np.ndarray
     alt_cost: np.ndarray
+    alt_cost_x: np.ndarray
     cluster_centre: np.ndarray
     cluster_perimeter: np.ndarray
     cluster_area: np.ndarray
@@ -198,7 +202,8 @@ class TeamCoordinator(LoopExtension):
             "filter_slack": np.full(T, np.nan), "filter_active": np.full(T, -1, dtype=np.int32),
             "filter_time": np.full(T, np.nan),
             "pursuer": np.full(T, -1, dtype=np.int16), "pursued": np.full(T, -1, dtype=np.int16),
-            "alt_cost": np.full((T, nu), np.nan), "cluster_centre": np.full((T, 3), np.nan),
+            "alt_cost": np.full((T, nu), np.nan), "alt_cost_x": np.full((T, nu), np.nan),
+            "cluster_centre": np.full((T, 3), np.nan),
             "cluster_perimeter": np.full(T, np.nan), "cluster_area": np.full(T, np.nan),
             "cluster_diameter": np.full(T, np.nan),
         }
@@ -292,6 +297,7 @@ class TeamCoordinator(LoopExtension):
         for i, decision in enumerate(decisions):
             if decision.source == "controller" and "J_h" in decision.solution.extra:
                 log["alt_cost"][k, i] = decision.solution.extra["J_h"]
+                log["alt_cost_x"][k, i] = decision.solution.extra["J_x"]
         if self._assigned is not None:
             log["pursuer"][k], log["pursued"][k] = self._assigned.uav, self._assigned.target
         if self._cluster is not None:

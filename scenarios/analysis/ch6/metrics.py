@@ -19,8 +19,18 @@ Per UAV ``i`` (``uavN.*``, with the extreme over the team unprefixed):
   (``frac_all_in_fov_after_acq``, ``t_all_in_fov_first``) and from the end
   of the initial climb, the last UAV's ``t_alt_band_first``
   (``frac_all_in_fov_after_climb``).
+- With a multi-target altitude cost (6.20) logged: ``uavN.alt_cost_median``,
+  the median of its ``J_h`` over the updates (dimensionless); ``alt_cost_lens_order``,
+  the fraction of the pairs of UAVs with different focal lengths in which the
+  longer lens has the lower median ``J_h`` (1: every pair in the order of
+  thesis Fig. 6.9, 0: every pair reversed); ``alt_cost_lens_share``, the median
+  over the updates and UAVs of ``J_x / (J_x + J_rho) = J_x / (2 J_h)``, the
+  fraction of ``J_h`` that the lens can change (``J_rho`` does not depend on
+  it; 0 to 1).
 - With ``[team.assignment]``: ``breakaway_*`` of the first break-away: when it
-  was assigned and to which UAV, the pursuer's closest approach to it before
+  was assigned and to which UAV, whether that UAV was the one nearest the
+  break-away target at the assignment (``breakaway_pursuer_nearest``, 1 or 0;
+  3D distance), the pursuer's closest approach to it before
   it reached the facility (within ``arrive_radius``), whether that is an
   interception (within ``intercept_radius``), and the fraction of that time
   during which the other UAVs kept every remaining member of the cluster in
@@ -124,6 +134,39 @@ def _altitude(result: ClosedLoopResult, members: np.ndarray) -> dict[str, float]
     return out
 
 
+def lens_cost_order(focal_lengths: np.ndarray, cost: np.ndarray) -> float:
+    """Fraction of the UAV pairs with different ``focal_lengths`` (m) whose longer lens has the lower median of
+    ``cost`` ``(T, Nu)`` over its finite samples; NaN without such a pair (module docstring)."""
+    med = [float(np.median(c[np.isfinite(c)])) if np.isfinite(c).any() else math.nan for c in np.asarray(cost).T]
+    pairs = ordered = 0
+    for i in range(len(med)):
+        for j in range(len(med)):
+            if focal_lengths[i] > focal_lengths[j] and np.isfinite(med[i]) and np.isfinite(med[j]):
+                pairs += 1
+                ordered += med[i] < med[j]
+    return ordered / pairs if pairs else math.nan
+
+
+def lens_cost_share(cost_x: np.ndarray, cost: np.ndarray) -> float:
+    """Median of ``J_x / (2 J_h)`` over the samples where both are finite and ``J_h > 0``; NaN if none."""
+    ok = np.isfinite(cost_x) & np.isfinite(cost) & (cost > 0)
+    return float(np.median(cost_x[ok] / (2.0 * cost[ok]))) if ok.any() else math.nan
+
+
+def _altitude_cost(result: ClosedLoopResult) -> dict[str, float]:
+    team = result.extensions["team"]
+    out = {f"uav{i}.alt_cost_median": float(np.nanmedian(c)) for i, c in enumerate(team.alt_cost.T)
+           if np.isfinite(c).any()}
+    out["alt_cost_lens_order"] = lens_cost_order(team.focal_lengths, team.alt_cost)
+    out["alt_cost_lens_share"] = lens_cost_share(team.alt_cost_x, team.alt_cost)
+    return out
+
+
+def nearest_uav(uav_pos: np.ndarray, target_pos: np.ndarray) -> int:
+    """Index of the UAV of ``uav_pos`` ``(Nu, 3)`` nearest ``target_pos`` ``(3,)`` (3D distance, m)."""
+    return int(np.argmin(np.linalg.norm(np.asarray(uav_pos) - np.asarray(target_pos), axis=1)))
+
+
 def _breakaway(result: ClosedLoopResult, members: np.ndarray) -> dict[str, float]:
     team = result.extensions["team"]
     assigned = np.flatnonzero(team.pursued >= 0)
@@ -141,6 +184,7 @@ def _breakaway(result: ClosedLoopResult, members: np.ndarray) -> dict[str, float
     return {
         "breakaway_detected": 1.0, "breakaway_target": float(b), "breakaway_uav": float(a),
         "breakaway_t_assign": float(result.t[k0]),
+        "breakaway_pursuer_nearest": float(nearest_uav(result.uav_pos[k0], result.target_pos[k0, b]) == a),
         "breakaway_t_arrive": float(result.t[k1]) if arrived.size else math.nan,
         "breakaway_min_dist": float(gap.min()),
         "breakaway_intercepted": float(close.size > 0),
@@ -195,6 +239,8 @@ def team_metrics(result: ClosedLoopResult, params: MetricParams) -> dict[str, fl
         out["min_sep_uav_target_kept"] = float(np.where(kept, rel, np.inf).min())
     if np.all(np.isfinite(team.band)):
         out.update(_altitude(result, members))
+    if np.isfinite(team.alt_cost).any():
+        out.update(_altitude_cost(result))
     if np.all(np.isfinite(team.facility)):
         out.update(_breakaway(result, members))
     return out
