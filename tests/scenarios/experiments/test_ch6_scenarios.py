@@ -210,8 +210,9 @@ def test_breakaway_the_others_keep_the_cluster_in_view(breakaway):
     assert metrics["breakaway_frac_cluster_in_view"] == pytest.approx(kept.mean())
     # Watching from the loiter. Under the 0.26 rad FPA limit the two trackers need about 16 s after the assignment to
     # climb into the watch band and reach the orbit, with the cluster in view 0 % and 31 % of the first two 10 s, so
-    # this 60 s run keeps it in view 59 % of the pursuit (84 % without the limit; aimed at the centre, passing over the
-    # cluster: 77 %). Regression checks from our runs: the whole pursuit, and every sample once on station.
+    # this 70 s run keeps it in view 67 % of the pursuit (59 % in 60 s; 84 % in 60 s without the limit; aimed at the
+    # centre, passing over the cluster: 77 %). Regression checks from our runs: the whole pursuit, and every sample
+    # once on station.
     assert kept.mean() >= 0.55
     on_station = log["t"][k0:end + 1] >= log["t"][k0] + 20.0
     assert kept[on_station].mean() >= 0.95
