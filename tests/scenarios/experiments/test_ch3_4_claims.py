@@ -1,7 +1,9 @@
-"""The claims of the chapter 3-4 experiments (thesis 3.5, 4.4): stated, and judged alike by the quick and full runs.
+"""The claims of the chapter 3-4 and 6 experiments (thesis 3.5, 4.4, 6.5-6.6): stated, and judged alike by the
+quick and full runs.
 
-The full runs take 6-40 s of CPU each (about 2 min together), so the comparison is marked slow; the
-report (`chase report --quick`) judges the quick forms.
+The full runs take 6-40 s of CPU each (about 2 min together for chapters 3-4, 1.5 min for chapter 6), so the
+comparison is marked slow; the report (`chase report --quick`) judges the quick forms. Claims on a campaign
+(ch6-breakaway's breakaway.json and summary.json) are judged by the report on its campaign, not here.
 """
 from __future__ import annotations
 
@@ -16,6 +18,10 @@ CH3_4 = ("ch3-constraints", "ch3-straight", "ch3-zigzag", "ch3-evasive-3d", "ch4
          "ch4-below", "ch4-above")
 FIGURES = {"trajectories", "states", "distance", "manoeuvre", "engagements", "altitude", "image_size"}
 """The figures a chapter 3-4 run writes (chase.scenarios.analysis.plots, .ch3_4.plots)."""
+CH6 = ("ch6-coop-single", "ch6-swarm", "ch6-breakaway")
+CH6_FIGURES = {"team_trajectories", "velocities", "accelerations", "separations", "altitude_band", "cluster",
+               "altitude_cost"}
+"""The figures a chapter 6 run writes (chase.scenarios.analysis.ch6.plots)."""
 
 
 @pytest.mark.parametrize("name", CH3_4)
@@ -26,10 +32,18 @@ def test_every_chapter_3_4_experiment_states_its_claims(name):
     assert all(c.thesis.startswith(("3.", "4.")) for c in claims)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", CH3_4)
-def test_the_quick_form_judges_every_claim_as_the_full_run(name):
+@pytest.mark.parametrize("name", CH6)
+def test_every_chapter_6_experiment_states_its_claims(name):
     claims = load_claims(name)
+    assert any(not c.campaign for c in claims) and all(c.comparable for c in claims)
+    assert {c.figure for c in claims} <= CH6_FIGURES | {""}
+    assert all(c.thesis.startswith("6.") for c in claims)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", CH3_4 + CH6)
+def test_the_quick_form_judges_every_claim_as_the_full_run(name):
+    claims = [c for c in load_claims(name) if not c.campaign]
     verdicts = {}
     for quick in (True, False):
         scenario = load_scenario(name, quick=quick)
