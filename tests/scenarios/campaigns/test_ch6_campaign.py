@@ -89,8 +89,9 @@ def test_breakaway_100_run_campaign(tmp_path):
     assert sum(intercepted) >= 90
     report = json.loads((tmp_path / "mc-ch6-breakaway" / "breakaway.json").read_text())["base"]
     assert report["intercepted"] == sum(intercepted) and report["runs"] == 100
-    # The others keep the cluster in view (measured 0.924 mean, 0.805 worst with the watch orbit; 0.741 and 0.58
-    # aimed at the centre).
-    assert report["cluster_in_view_mean"] >= 0.9 and report["cluster_in_view_min"] >= 0.75
+    # The others keep the cluster in view. Regression check: 0.924 mean, 0.805 worst over 100 runs without a
+    # flight-path-angle limit; under the thesis' 0.26 rad limit the watchers need about 16 s to climb into their
+    # band, and 4 full runs measured a 0.807 mean (the claim says "direction only", docs/deviations.md).
+    assert report["cluster_in_view_mean"] >= 0.75 and report["cluster_in_view_min"] >= 0.5
     for r in rows:
         assert float(r["min_sep_uav_uav"]) >= 6.0 and float(r["min_sep_uav_target_kept"]) >= 10.0
