@@ -17,6 +17,10 @@ import numpy as np
 from chase.models import _validate as val
 
 
+NOISE_MAX = 1e6
+"""The largest noise level of ``[sensing]`` (m, m^2/s^3, m/s)."""
+
+
 @dataclass(frozen=True)
 class SensingParams:
     """The sensing model of a scenario (table ``[sensing]``)."""
@@ -26,9 +30,10 @@ class SensingParams:
     initial_velocity_std: float = 20.0  # m/s, prior std of the velocity before the first fix
 
     def __post_init__(self) -> None:
-        val.nonnegative("position_noise", self.position_noise)
-        val.positive("accel_noise", self.accel_noise)
-        val.positive("initial_velocity_std", self.initial_velocity_std)
+        # The filter squares these (covariances): past 1e6 they say nothing physical and only overflow.
+        val.in_range("position_noise", self.position_noise, 0.0, NOISE_MAX)
+        val.in_range("accel_noise", self.accel_noise, 0.0, NOISE_MAX, open_lo=True)
+        val.in_range("initial_velocity_std", self.initial_velocity_std, 0.0, NOISE_MAX, open_lo=True)
 
 
 class ConstantVelocityKalman:

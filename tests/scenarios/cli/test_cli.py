@@ -142,6 +142,7 @@ def _bad_file(tmp_path: Path) -> Path:
     (["run", DEMO, "--set", "duration=2e5"], "(2e+07 agent-steps), over max_steps = 2e+06; shorten the run or raise"),
     (["run", DEMO, "--set", "dt_sim=1e-300"], "over max_steps"),
     (["run", DEMO, "--set", "uav.driver.reference='cooperative'"], "the cooperative controller needs a [team] table"),
+    (["run", DEMO, "--set", "sensing.position_noise=1e308"], "sensing.position_noise: must be in [0, 1e+06]"),
     (["run", "DEEP"], "arrays or tables nested too deeply"),
     (["run", "/dev/zero"], "/dev/zero: not a regular file"),
     (["report", "--quick", "--only", "no-such", "--out", "rep"], "--only: unknown scenario 'no-such'"),

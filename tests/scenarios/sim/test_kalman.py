@@ -79,8 +79,8 @@ def test_noisy_sensor_is_seeded():
 
 
 @pytest.mark.parametrize("field, value, message", [
-    ("position_noise", -1.0, "position_noise: must be >= 0"),
-    ("accel_noise", 0.0, "accel_noise: must be > 0"),
+    ("position_noise", -1.0, "position_noise: must be in \\[0, 1e\\+06\\]"),
+    ("accel_noise", 0.0, "accel_noise: must be in \\(0, 1e\\+06\\]"),
     ("initial_velocity_std", float("nan"), "initial_velocity_std: must be finite"),
 ])
 def test_bad_sensing_parameters(field, value, message):
