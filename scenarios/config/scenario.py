@@ -246,19 +246,22 @@ def parse_scenario(table: dict[str, Any], singles: frozenset[str] = frozenset())
 
 # The speed limit of each model, and whether it bounds the horizontal speed (a ground vehicle) or the speed.
 _SPEED_LIMITS = (("v_max", False), ("v_gmax", True))
+START_SPEED_FACTOR = 2.0
+"""A start may exceed its agent's top speed up to this factor: the plant saturates it into the band in its first
+step, and the campaigns' Gaussian starts need it (ch5's reach 1.07 v_max); a start beyond it is a typo."""
 
 
 def _check_start_speed(spec: UavSpec | TargetSpec, where: str) -> None:
-    """A start no faster than the agent's own limit (a start below a UAV's stall band is allowed: the plant
-    saturates it into the band within a step, as the chapter 7 campaigns' randomised starts need)."""
+    """A start no faster than :data:`START_SPEED_FACTOR` times the agent's own limit (slower than a UAV's stall band
+    is allowed: the chapter 7 campaigns draw starts below it)."""
     for key, horizontal in _SPEED_LIMITS:
         limit = getattr(spec.params, key, None)
         if limit is None:
             continue
         speed = math.hypot(*(spec.vel[:2] if horizontal else spec.vel))
-        if speed > limit * (1.0 + 1e-9):
+        if speed > START_SPEED_FACTOR * limit:
             raise ValueError(f"{where}.vel: {'horizontal ' if horizontal else ''}speed {speed:.6g} m/s exceeds "
-                             f"{key} = {limit:g} m/s")
+                             f"{START_SPEED_FACTOR:g} {key} = {START_SPEED_FACTOR * limit:g} m/s")
 
 
 def data_dir() -> Path:

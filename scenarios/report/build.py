@@ -39,7 +39,7 @@ from chase.scenarios.campaigns.table_7_1 import CONTROLLERS
 from chase.scenarios.campaigns.task import read_scenario_file
 from chase.scenarios.config.campaign import CampaignSpec
 from chase.scenarios.config.claims import split_claims
-from chase.scenarios.config.scenario import load_scenario, scenario_names
+from chase.scenarios.config.scenario import resolve_path, scenario_names
 from chase.scenarios.report.document import Entry, render_markdown
 from chase.scenarios.report.html import html_page
 from chase.scenarios.report.jobs import Job, JobResult, JobRunner
@@ -162,11 +162,15 @@ def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = F
     if sources is not None and not sources:
         raise ValueError("--only: names no scenario")
     chosen = sources if sources is not None else [n for n, _ in scenario_names()]
-    for source in chosen:  # a bad name fails here, not as a job after the report folder is written
+    # A name that is no scenario fails here, before the report folder is written; a file that names a broken
+    # scenario is an experiment that failed, and the report shows it.
+    for source in chosen:
         try:
-            load_scenario(source)
-        except (ValueError, OSError) as exc:
+            path = resolve_path(source)
+        except ValueError as exc:
             raise ValueError(f"--only: {exc}") from None
+        if not path.is_file():
+            raise ValueError(f"--only: {source}: no such file")
     check_report_out(out)
     # Files by absolute path: the jobs run inside the report folder.
     entries = [describe(str(Path(s).resolve()) if is_file(s) else s) for s in chosen]

@@ -16,7 +16,6 @@ import numpy as np
 
 from chase.models import _validate as val
 
-
 NOISE_MAX = 1e6
 """The largest noise level of ``[sensing]`` (m, m^2/s^3, m/s)."""
 

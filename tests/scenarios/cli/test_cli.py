@@ -133,9 +133,9 @@ def _bad_file(tmp_path: Path) -> Path:
     # Checks that check every axis and every value, before anything runs or is allocated.
     (["run", DEMO, "--set", "uav.pos=[0, 0, 99999]"], "uav.pos: [0.0, 0.0, 99999.0] lies outside the arena"),
     (["run", DEMO, "--set", "uav.vel=[nan, 0, 0]"], "uav.vel[0]: must be a finite number, got nan"),
-    (["run", DEMO, "--set", "uav.vel=[1e308, 0, 0]"], "uav.vel: speed 1e+308 m/s exceeds v_max = 20 m/s"),
-    (["run", DEMO, "--set", "uav.vel=[25, 0, 0]"], "uav.vel: speed 25 m/s exceeds v_max = 20 m/s"),
-    (["run", DEMO, "--set", "target.vel=[20, 0, 0]"], "target.vel: horizontal speed 20 m/s exceeds v_gmax = 12.5"),
+    (["run", DEMO, "--set", "uav.vel=[1e308, 0, 0]"], "uav.vel: speed 1e+308 m/s exceeds 2 v_max = 40 m/s"),
+    (["run", DEMO, "--set", "uav.vel=[41, 0, 0]"], "uav.vel: speed 41 m/s exceeds 2 v_max = 40 m/s"),
+    (["run", DEMO, "--set", "target.vel=[20, 20, 0]"], "target.vel: horizontal speed 28.2843 m/s exceeds 2 v_gmax"),
     (["run", DEMO, "--set", "duration=1" + "0" * 400], "duration: must be a finite number, got an integer of 401"),
     (["run", DEMO, "--set", "seed=1" + "0" * 400], "seed: must be an integer of magnitude below 2**63"),
     (["run", DEMO, "--set", "duration=1e308"], "duration: 1e+308 s at dt_sim = 0.02 s is inf plant steps"),
