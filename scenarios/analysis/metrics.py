@@ -106,12 +106,13 @@ _SOLVER_KEYS = {
 
 
 def _solver(result: ClosedLoopResult) -> dict[str, float]:
-    """Solve-time quantiles over every controller solve of every UAV, and the summed counters."""
+    """Solve-time quantiles and sum (``solve_time_total``, s) over every controller solve of every UAV, and the
+    summed counters."""
     times = result.solve_time[np.isfinite(result.solve_time)]
     out: dict[str, float] = {}
     if times.size:
         out.update(solve_time_median=float(np.median(times)), solve_time_p90=float(np.percentile(times, 90)),
-                   solve_time_max=float(times.max()))
+                   solve_time_max=float(times.max()), solve_time_total=float(times.sum()))
     for stats in result.stats:
         for key, value in stats.as_dict().items():
             out[_SOLVER_KEYS[key]] = out.get(_SOLVER_KEYS[key], 0) + value

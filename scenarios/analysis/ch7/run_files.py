@@ -7,11 +7,16 @@ string``):
   ``s_qtot`` (m), ``eps_f``, ``d_rel`` (m), ``t_tot`` (s), ``p_met`` (1/s), and
   ``targetN.t_neutralised`` (s from the start, NaN if never);
 - the outcome: ``mission_complete`` (1 when every target was neutralised),
+  ``duration_capped`` (1 when the run stopped at its ``duration`` cap, 0 when
+  it ended otherwise: the mission completed, a collision, the arena left),
   ``targets_neutralised``, ``targets_reached_facility``, ``t_mission`` (s, NaN
   if the run ended first), ``facility_dist_min`` (m, the closest any target in
   the mission came to the facility);
 - the order: ``selection_order`` and ``neutralised_order`` (target indices,
-  comma-separated) and ``neutralised_by`` (the rules, same order);
+  comma-separated), ``neutralised_by`` (the rules, same order) and
+  ``neutralised_in_order`` (1 when every target was neutralised in the order of
+  their indices, target-1 first as in the thesis' 7.6.1-7.6.2 sequence, else 0;
+  :func:`in_index_order`);
 - the net projectile: ``net_launches``, ``net_hits``, ``net_misses``,
   ``net_success_rate`` (hits per launch), ``net_hit_range_max`` (m, the
   largest range at which a net deployed) and, for the shots that missed, the
@@ -75,6 +80,11 @@ def shots(result: ClosedLoopResult) -> list[tuple[int, int, float, str]]:
     return out
 
 
+def in_index_order(order: list[int], n_q: int) -> float:
+    """1.0 when ``order`` (the neutralised targets' indices, in time) is ``0, 1, ..., n_q - 1``, else 0.0."""
+    return float(n_q > 0 and list(order) == list(range(n_q)))
+
+
 def _sample(result: ClosedLoopResult, t: float) -> int:
     return int(round((t - float(result.t[0])) / result.dt_sim))
 
@@ -101,12 +111,14 @@ def mission_summary(result: ClosedLoopResult) -> dict[str, float | str]:
     n_q = len(result.target_names)
     out.update(
         mission_complete=float(len(neutralised) == n_q),
+        duration_capped=float(result.termination == "duration"),
         targets_neutralised=len(neutralised),
         targets_reached_facility=sum(e.kind == REACHED_FACILITY for e in events),
         t_mission=complete[0] - float(result.t[0]) if complete else math.nan,
         facility_dist_min=_facility_distance(result, np.asarray(log.facility, dtype=float)),
         selection_order=_joined([e.target for e in events if e.kind == SELECT and e.target is not None]),
         neutralised_order=_joined([e.target for e in neutralised]),
+        neutralised_in_order=in_index_order([-1 if e.target is None else e.target for e in neutralised], n_q),
         neutralised_by=_joined([e.detail for e in neutralised]),
     )
     launches = sum(e.kind == LAUNCH for e in events)

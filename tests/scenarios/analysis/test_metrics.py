@@ -101,6 +101,16 @@ def test_solver_statistics():
     assert m["events_capture"] == 1 and m["events_leave_arena"] == 1 and m["events_collision"] == 0
 
 
+def test_solve_time_total_sums_every_solve_and_skips_the_samples_without_one():
+    n = len(flyover().t)
+    times = np.full((n, 1), np.nan)
+    times[[0, 5, 9], 0] = [0.010, 0.002, 0.0005]  # three solves: 12.5 ms in all
+    m = compute_metrics(flyover(solve_times=times), MetricParams())
+    assert m["solve_time_total"] == pytest.approx(0.0125)
+    assert unit("solve_time_total") == "s"
+    assert "solve_time_total" not in compute_metrics(flyover(), MetricParams())  # no solve, no total
+
+
 def test_inactive_targets_do_not_count():
     r = flyover()
     active = r.target_active.copy()

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from chase.scenarios.analysis.ch7.metrics import MissionMetrics, mission_metrics
+from chase.scenarios.analysis.ch7.run_files import in_index_order
 
 T = np.arange(11.0)  # s, 1 s samples
 UAV = np.stack([10.0 * T, 0 * T, 0 * T], axis=1)  # 10 m/s along x
@@ -77,3 +78,13 @@ def test_invalid_arrays_are_rejected_naming_the_argument(kwargs, field):
             "tracked": np.zeros(3, dtype=int), **kwargs}
     with pytest.raises(ValueError, match=f"^{field}: "):
         mission_metrics(**args)
+
+
+@pytest.mark.parametrize("order, n_q, expected", [
+    ([0, 1, 2], 3, 1.0),  # target-1, -2, -3: the thesis' sequence
+    ([0, 2, 1], 3, 0.0),  # all three, another order
+    ([0, 1], 3, 0.0),  # one never neutralised
+    ([], 0, 0.0),  # no target: nothing was neutralised in any order
+])
+def test_neutralised_in_order_is_one_only_for_every_target_in_index_order(order, n_q, expected):
+    assert in_index_order(order, n_q) == expected

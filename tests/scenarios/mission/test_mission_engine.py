@@ -108,6 +108,7 @@ def test_metrics_and_log_carry_the_mission(run):
     scenario, r, _ = run
     m = run_metrics(scenario, r)
     assert m["mission_complete"] == 0.0 and m["targets_neutralised"] == 2 and m["targets_reached_facility"] == 1
+    assert r.termination == "mission_complete" and m["duration_capped"] == 0.0  # ended with no target left
     assert m["selection_order"].startswith(m["neutralised_order"])
     times = [m[f"target{j}.t_neutralised"] for j in range(3)]
     assert sum(np.isnan(times)) == 1 and all(0 < t <= m["t_tot"] for t in times if not np.isnan(t))
@@ -116,6 +117,15 @@ def test_metrics_and_log_carry_the_mission(run):
     selects = arrays["mission_event_kind"] == "select"
     scores = arrays["mission_event_scores"]
     assert np.isfinite(scores[selects]).any(axis=1).all() and np.isnan(scores[~selects]).all()
+
+
+def test_a_run_stopped_at_its_duration_is_flagged_capped():
+    table = copy.deepcopy(TABLE)
+    table["duration"] = 5.0  # the first dwell takes longer
+    scenario = scenario_from_table(table)
+    r = run_scenario(scenario)
+    m = run_metrics(scenario, r)
+    assert r.termination == "duration" and m["duration_capped"] == 1.0 and m["mission_complete"] == 0.0
 
 
 def test_a_run_without_a_mission_has_no_mission_log():
