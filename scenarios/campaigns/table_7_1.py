@@ -10,7 +10,9 @@ besides the campaign's files (``runs.sqlite``, ``runs.csv``, ``summary.json``,
 - ``comparison.md``: Table 7.1's analogue, our mean +- sample standard
   deviation beside the thesis' numbers, the better controller per metric, and
   a verdict that says plainly which did better on each metric;
-- ``comparison.json``: the same as data;
+- ``comparison.json``: the same as data, with per controller the runs, the
+  missions completed and the runs stopped at the duration cap (``missions``)
+  and each metric's mean over the NMPC's (``ratio_to_nmpc.<controller>.<metric>``);
 - ``fig7_7_s_utot.png`` (Fig. 7.7): the UAV path length, one histogram per
   controller (the campaign's ``hist_s_utot.png`` overlays them);
 - ``compare_trajectories.png`` and ``compare_axes.png`` (Fig. 7.6): each controller
@@ -19,8 +21,8 @@ besides the campaign's files (``runs.sqlite``, ``runs.csv``, ``summary.json``,
 
 "Better" follows the thesis' reading (7.7): shorter paths ``s_utot``,
 ``s_qtot``, a larger ``eps_f``, a smaller ``d_rel``, a shorter ``t_tot`` and a
-larger ``p_met``; for the extra rows more missions completed, fewer solver
-failures and faster solves. A difference counts only when the paired
+larger ``p_met``; for the extra rows more missions completed, fewer runs
+stopped at the duration cap, fewer solver failures and faster solves. A difference counts only when the paired
 difference over the shared runs is more than two standard errors from zero;
 otherwise the verdict says neither did clearly better.
 
@@ -74,11 +76,15 @@ TABLE_METRICS = (("s_utot", "lower"), ("s_qtot", "lower"), ("eps_f", "higher"), 
                  ("t_tot", "lower"), ("p_met", "higher"))
 """The columns of Table 7.1 and which direction is better."""
 
-EXTRA_METRICS = (("mission_complete", "higher"), ("targets_reached_facility", "lower"),
-                 ("target0.t_neutralised", "lower"), ("target1.t_neutralised", "lower"),
-                 ("target2.t_neutralised", "lower"), ("solver_failures", "lower"), ("fallbacks", "lower"),
-                 ("solve_time_median", "lower"), ("solve_time_p90", "lower"), ("solve_time_max", "lower"))
-"""Further rows: the outcome, the neutralisation times, the solver statistics."""
+EXTRA_METRICS = (("mission_complete", "higher"), ("duration_capped", "lower"),
+                 ("targets_reached_facility", "lower"), ("target0.t_neutralised", "lower"),
+                 ("target1.t_neutralised", "lower"), ("target2.t_neutralised", "lower"),
+                 ("solver_failures", "lower"), ("fallbacks", "lower"),
+                 ("solve_time_median", "lower"), ("solve_time_p90", "lower"), ("solve_time_max", "lower"),
+                 ("solve_time_total", "lower"))
+"""Further rows: the outcome (a completed mission, a run stopped at its duration cap), the neutralisation
+times, the solver statistics (``solve_time_total``: a run's CPU time in all its solves, the thesis' "computation
+time")."""
 
 UNITS = {"s_utot": "m", "s_qtot": "m", "d_rel": "m", "t_tot": "s", "p_met": "1/s", "t_neutralised": "s"}
 
@@ -143,7 +149,7 @@ def paired_verdict(records: Sequence[RunRecord], a: str, b: str, metric: str, be
     return out
 
 
-MS = frozenset({"solve_time_median", "solve_time_p90", "solve_time_max"})
+MS = frozenset({"solve_time_median", "solve_time_p90", "solve_time_max", "solve_time_total"})
 """Metrics stored in s and shown in ms."""
 
 
@@ -197,16 +203,51 @@ class Comparison:
         :func:`paired_verdict` of every metric and controller pair.
     text : str
         ``comparison.md``.
+    missions : dict
+        ``controller -> {runs, completed, capped}`` (:func:`mission_counts`).
     """
 
     controllers: tuple[str, ...]
     stats: dict[str, dict[str, dict[str, Any]]]
     verdicts: list[dict[str, Any]]
     text: str
+    missions: dict[str, dict[str, int]] = dataclasses.field(default_factory=dict)
+
+    def ratio_to_nmpc(self) -> dict[str, dict[str, float]]:
+        """``controller -> metric -> mean / nmpc's mean`` (a ratio below 1: a smaller mean than the NMPC's).
+
+        Only for the controllers other than ``nmpc`` when ``nmpc`` is compared, and the metrics whose two
+        means are finite with the NMPC's non-zero.
+        """
+        if "nmpc" not in self.controllers:
+            return {}
+        out: dict[str, dict[str, float]] = {}
+        for c in self.controllers:
+            if c == "nmpc":
+                continue
+            out[c] = {}
+            for metric, by in self.stats.items():
+                ref, mine = by["nmpc"]["mean"], by[c]["mean"]
+                if ref is not None and mine is not None and ref != 0.0:
+                    out[c][metric] = mine / ref
+        return out
 
     def as_json(self) -> dict[str, Any]:
+        """``comparison.json``: the statistics, verdicts, mission counts, ratios to the NMPC and the thesis."""
         return {"controllers": list(self.controllers), "stats": self.stats, "verdicts": self.verdicts,
+                "missions": self.missions, "ratio_to_nmpc": self.ratio_to_nmpc(),
                 "thesis": THESIS, "thesis_row": {c: THESIS_ROW.get(c) for c in self.controllers}}
+
+
+def mission_counts(records: Sequence[RunRecord], controllers: Sequence[str]) -> dict[str, dict[str, int]]:
+    """Per controller: ``runs`` that ran (status ok), ``completed`` missions (every target neutralised,
+    ``mission_complete`` 1) and runs ``capped`` (stopped at the scenario's duration, ``duration_capped`` 1)."""
+    out = {}
+    for c in controllers:
+        mine = [r for r in records if r.variant == c and r.status == "ok"]
+        out[c] = {"runs": len(mine), "completed": sum(r.metrics.get("mission_complete") == 1.0 for r in mine),
+                  "capped": sum(r.metrics.get("duration_capped") == 1.0 for r in mine)}
+    return out
 
 
 def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *, scenario: str,
@@ -218,12 +259,16 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
     pairs = [(a, b) for i, a in enumerate(controllers) for b in controllers[i + 1:]]
     verdicts = [paired_verdict(records, a, b, m, better) | {"a": a, "b": b} for m, better in metrics
                 for a, b in pairs]
-    ok = {c: sum(r.variant == c and r.status == "ok" for r in records) for c in controllers}
+    missions = mission_counts(records, controllers)
     head = ["metric", *[f"{c} (ours)" for c in controllers]]
     thesis_rows = sorted({THESIS_ROW[c] for c in controllers if c in THESIS_ROW}, key=list(THESIS).index)
     head += [f"{row} (thesis)" for row in thesis_rows] + ["better (ours)", "better (thesis)"]
     lines = [f"# {scenario}: {' vs '.join(controllers)} over {runs} paired runs",
-             "", "Runs completed: " + ", ".join(f"{c} {ok[c]}" for c in controllers) + ".", "",
+             "", "Runs completed: " + ", ".join(f"{c} {missions[c]['runs']}" for c in controllers) + ". "
+             "Missions completed (every target neutralised): "
+             + ", ".join(f"{c} {missions[c]['completed']} of {missions[c]['runs']}" for c in controllers) + "; "
+             "stopped at the duration cap: " + ", ".join(f"{c} {missions[c]['capped']}" for c in controllers) + ".",
+             "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for metric, better in metrics:
         row = [_label(metric), *[_cell(stats[metric][c], metric) for c in controllers]]
@@ -255,7 +300,7 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
     for v in verdicts:
         means = {c: stats[v["metric"]][c]["mean"] for c in (v["a"], v["b"])}
         lines.append(_sentence(v, means, v["a"], v["b"]))
-    return Comparison(controllers, stats, verdicts, "\n".join(lines) + "\n")
+    return Comparison(controllers, stats, verdicts, "\n".join(lines) + "\n", missions)
 
 
 def plot_compare_trajectories(results: Mapping[str, ClosedLoopResult], path: Path, title: str) -> Path:

@@ -70,6 +70,27 @@ def test_table_sets_the_thesis_beside_ours_and_says_who_did_better(rng):
     assert c.stats["s_utot"]["nmpc"]["n"] == 20
 
 
+def test_missions_completed_and_capped_are_counted_and_means_set_over_the_nmpcs():
+    def run(name, i, complete, capped, s_utot):
+        metrics = {"mission_complete": complete, "duration_capped": capped, "s_utot": s_utot}
+        return RunRecord(name, i, i, "ok", None, (), metrics, 0.0)
+
+    recs = [run("nmpc", 0, 1.0, 0.0, 400.0), run("nmpc", 1, 0.0, 1.0, 600.0),
+            run("gradient_open_loop", 0, 1.0, 0.0, 300.0), run("gradient_open_loop", 1, 1.0, 0.0, 450.0),
+            RunRecord("gradient_open_loop", 2, 2, "failed", "boom", (), {}, 0.0)]
+    c = compare_records(recs, ["nmpc", "gradient_open_loop"], scenario="x", runs=3)
+    assert c.missions == {"nmpc": {"runs": 2, "completed": 1, "capped": 1},
+                          "gradient_open_loop": {"runs": 2, "completed": 2, "capped": 0}}
+    assert ("Missions completed (every target neutralised): nmpc 1 of 2, gradient_open_loop 2 of 2; stopped at "
+            "the duration cap: nmpc 1, gradient_open_loop 0.") in c.text
+    doc = c.as_json()
+    assert doc["ratio_to_nmpc"]["gradient_open_loop"]["s_utot"] == pytest.approx(375.0 / 500.0)
+    assert doc["ratio_to_nmpc"]["gradient_open_loop"]["mission_complete"] == pytest.approx(1.0 / 0.5)
+    assert "nmpc" not in doc["ratio_to_nmpc"] and doc["missions"] == c.missions
+    assert compare_records(recs, ["gradient_open_loop", "nmpc"][:1] + ["gradient"], scenario="x",
+                           runs=3).ratio_to_nmpc() == {}
+
+
 def test_controller_names_are_checked():
     assert [n for n, _ in controller_variants(["nmpc", "gradient", "sampling"])] == ["nmpc", "gradient", "sampling"]
     for bad, message in ((["nmpc"], "at least two"), (["nmpc", "mpc"], "unknown controller 'mpc'"),

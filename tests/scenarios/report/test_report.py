@@ -72,6 +72,7 @@ def _shortened(name: str, seconds: float, extra: str = "") -> str:
     text = (data_dir() / f"{name}.toml").read_text()
     text = re.sub(r"^duration = .*$", f"duration = {seconds}", text, flags=re.M)
     text = re.sub(r"^quick_duration = .*$", "", text, flags=re.M)
+    text = text.split("\n[[claim]]")[0] + "\n"  # the file's own claims (of its full runs) are not this test's
     return text + extra
 
 
@@ -113,7 +114,8 @@ def test_error_line(text, line):
 
 def test_describe_finds_the_thesis_section_and_the_campaign():
     e = describe("ch7-compare")
-    assert (e.section, e.campaign, e.controllers, e.variants) == ("7.6.2", True, ("nmpc", "gradient"), 2)
+    assert (e.section, e.campaign, e.controllers, e.variants) == ("7.6.2", True,
+                                                                   ("nmpc", "gradient", "gradient_open_loop"), 3)
     assert describe("ch7-projectile").controllers == ()  # a mission campaign of its own: chase mc
     assert e.quick_duration < e.duration
     assert describe("demo-pursuit").section == ""
@@ -127,8 +129,9 @@ def test_plan_quick_and_full():
     runs, campaigns = plan(entries, quick=True, runs=4, jobs=2)
     assert [j.argv[:2] for j in runs] == [("run", "ch7-compare"), ("run", "ch5-adaptive"), ("run", "demo-pursuit")]
     assert all(j.argv[-1] == "--quick" for j in runs + campaigns)
-    assert [(j.kind, j.name, j.units) for j in campaigns] == [("compare", "ch7-compare", 8), ("mc", "ch5-adaptive", 24)]
-    assert campaigns[0].argv[2:4] == ("--controllers", "nmpc,gradient")
+    assert [(j.kind, j.name, j.units) for j in campaigns] == [("compare", "ch7-compare", 12),
+                                                              ("mc", "ch5-adaptive", 24)]
+    assert campaigns[0].argv[2:4] == ("--controllers", "nmpc,gradient,gradient_open_loop")
     runs, campaigns = plan(entries, quick=False, runs=100, jobs=2)
     assert "--quick" not in runs[0].argv and ("--runs", "100") == campaigns[1].argv[2:4]
 
