@@ -1,7 +1,10 @@
-"""The claims of the chapter 3-4 experiments (thesis 3.5, 4.4): stated, and judged alike by the quick and full runs.
+"""The claims of the chapter 3-4 and 7 experiments (thesis 3.5, 4.4, 7.6): stated, and judged alike by the quick
+and full runs.
 
 The full runs take 6-40 s of CPU each (about 2 min together), so the comparison is marked slow; the
-report (`chase report --quick`) judges the quick forms.
+report (`chase report --quick`) judges the quick forms. Of chapter 7 only the claims a run decides (its
+``metrics.json``) are compared here; those of the campaigns (``summary.json``, ``comparison.json``) are
+judged on the campaigns' runs, which a quick campaign shares with the full one (the same seeds and starts).
 """
 from __future__ import annotations
 
@@ -14,6 +17,7 @@ from chase.scenarios.config.scenario import load_claims, load_scenario
 
 CH3_4 = ("ch3-constraints", "ch3-straight", "ch3-zigzag", "ch3-evasive-3d", "ch4-fpa-options", "ch4-image-size",
          "ch4-below", "ch4-above")
+CH7 = ("ch7-countermeasure", "ch7-projectile", "ch7-compare")
 FIGURES = {"trajectories", "states", "distance", "manoeuvre", "engagements", "altitude", "image_size"}
 """The figures a chapter 3-4 run writes (chase.scenarios.analysis.plots, .ch3_4.plots)."""
 
@@ -26,10 +30,17 @@ def test_every_chapter_3_4_experiment_states_its_claims(name):
     assert all(c.thesis.startswith(("3.", "4.")) for c in claims)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", CH3_4)
-def test_the_quick_form_judges_every_claim_as_the_full_run(name):
+@pytest.mark.parametrize("name", CH7)
+def test_every_chapter_7_experiment_states_its_claims(name):
     claims = load_claims(name)
+    assert 1 <= len(claims) <= 4 and all(c.thesis.startswith(("7.", "Table 7.", "Fig. 7.")) for c in claims)
+    assert all(c.reason.strip() for c in claims if c.direction is not None)  # a weaker rule says why
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", CH3_4 + ("ch7-countermeasure", "ch7-projectile"))
+def test_the_quick_form_judges_every_claim_as_the_full_run(name):
+    claims = [c for c in load_claims(name) if not c.campaign]
     verdicts = {}
     for quick in (True, False):
         scenario = load_scenario(name, quick=quick)
