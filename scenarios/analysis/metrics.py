@@ -19,6 +19,7 @@ from chase.scenarios.config.scenario import MetricParams
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 UNITS = {
+    "duration_capped": "",  # a 0/1 flag (chase.scenarios.analysis.ch7.run_files), before "duration"
     "duration": "s", "dist_area": "m s", "dist": "m", "time": "s", "t_first": "s", "min_sep": "m",
     "control_effort": "m^2/s^3", "path_length": "m", "solve_time": "s",
     "thesis_energy": "J/kg", "wind_score": "s", "path_rms_error": "m", "path_max_error": "m",

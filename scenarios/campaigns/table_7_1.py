@@ -12,7 +12,10 @@ besides the campaign's files (``runs.sqlite``, ``runs.csv``, ``summary.json``,
   a verdict that says plainly which did better on each metric;
 - ``comparison.json``: the same as data, with per controller the runs, the
   missions completed and the runs stopped at the duration cap (``missions``)
-  and each metric's mean over the NMPC's (``ratio_to_nmpc.<controller>.<metric>``);
+  and each metric's mean over the NMPC's (``ratio_to_nmpc.<controller>.<metric>``),
+  and both again over the runs whose mission completed (``completed.stats``,
+  ``completed.ratio_to_nmpc``: Table 7.1's times and paths are those of missions
+  that neutralised all three);
 - ``fig7_7_s_utot.png`` (Fig. 7.7): the UAV path length, one histogram per
   controller (the campaign's ``hist_s_utot.png`` overlays them);
 - ``compare_trajectories.png`` and ``compare_axes.png`` (Fig. 7.6): each controller
@@ -205,6 +208,8 @@ class Comparison:
         ``comparison.md``.
     missions : dict
         ``controller -> {runs, completed, capped}`` (:func:`mission_counts`).
+    completed_stats : dict
+        As ``stats``, over the runs whose mission completed (every target neutralised).
     """
 
     controllers: tuple[str, ...]
@@ -212,31 +217,38 @@ class Comparison:
     verdicts: list[dict[str, Any]]
     text: str
     missions: dict[str, dict[str, int]] = dataclasses.field(default_factory=dict)
+    completed_stats: dict[str, dict[str, dict[str, Any]]] = dataclasses.field(default_factory=dict)
 
-    def ratio_to_nmpc(self) -> dict[str, dict[str, float]]:
+    def ratio_to_nmpc(self, completed: bool = False) -> dict[str, dict[str, float]]:
         """``controller -> metric -> mean / nmpc's mean`` (a ratio below 1: a smaller mean than the NMPC's).
 
+        Over every run, or with ``completed`` over the runs whose mission completed (``completed_stats``).
         Only for the controllers other than ``nmpc`` when ``nmpc`` is compared, and the metrics whose two
         means are finite with the NMPC's non-zero.
         """
-        if "nmpc" not in self.controllers:
-            return {}
-        out: dict[str, dict[str, float]] = {}
-        for c in self.controllers:
-            if c == "nmpc":
-                continue
-            out[c] = {}
-            for metric, by in self.stats.items():
-                ref, mine = by["nmpc"]["mean"], by[c]["mean"]
-                if ref is not None and mine is not None and ref != 0.0:
-                    out[c][metric] = mine / ref
-        return out
+        return _ratios(self.completed_stats if completed else self.stats, self.controllers)
 
     def as_json(self) -> dict[str, Any]:
         """``comparison.json``: the statistics, verdicts, mission counts, ratios to the NMPC and the thesis."""
         return {"controllers": list(self.controllers), "stats": self.stats, "verdicts": self.verdicts,
                 "missions": self.missions, "ratio_to_nmpc": self.ratio_to_nmpc(),
+                "completed": {"stats": self.completed_stats, "ratio_to_nmpc": self.ratio_to_nmpc(completed=True)},
                 "thesis": THESIS, "thesis_row": {c: THESIS_ROW.get(c) for c in self.controllers}}
+
+
+def _ratios(stats: Mapping[str, Mapping[str, Mapping[str, Any]]],
+            controllers: Sequence[str]) -> dict[str, dict[str, float]]:
+    if "nmpc" not in controllers:
+        return {}
+    out: dict[str, dict[str, float]] = {}
+    for c in controllers:
+        if c != "nmpc":
+            out[c] = {}
+            for metric, by in stats.items():
+                ref, mine = by["nmpc"]["mean"], by[c]["mean"]
+                if ref is not None and mine is not None and ref != 0.0:
+                    out[c][metric] = mine / ref
+    return out
 
 
 def mission_counts(records: Sequence[RunRecord], controllers: Sequence[str]) -> dict[str, dict[str, int]]:
@@ -260,6 +272,8 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
     verdicts = [paired_verdict(records, a, b, m, better) | {"a": a, "b": b} for m, better in metrics
                 for a, b in pairs]
     missions = mission_counts(records, controllers)
+    done = [r for r in records if r.metrics.get("mission_complete") == 1.0]
+    completed_stats = {m: {c: _stats(_values(done, c, m).values()) for c in controllers} for m, _ in metrics}
     head = ["metric", *[f"{c} (ours)" for c in controllers]]
     thesis_rows = sorted({THESIS_ROW[c] for c in controllers if c in THESIS_ROW}, key=list(THESIS).index)
     head += [f"{row} (thesis)" for row in thesis_rows] + ["better (ours)", "better (thesis)"]
@@ -284,8 +298,13 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
     lines += ["", "Mean ± sample standard deviation over the runs where the metric is defined. The thesis' "
               "table is not internally consistent (its eps_f is not s_qtot / s_utot, and p_met follows from "
               "none of its columns); compare directions, not values. Solve times are CPU milliseconds per solve (the "
-              f"median, 90th percentile and largest of each run, averaged over the runs). No verdict on fewer than "
+              f"median, 90th percentile and largest of each run, averaged over the runs; solve_time_total: a run's "
+              f"CPU time in all its solves). No verdict on fewer than "
               f"{MIN_PAIRS} paired runs.",
+              "", "Over the completed missions only (Table 7.1's paths and times are those of missions that "
+              "neutralised all three): " + "; ".join(
+                  f"{m} " + ", ".join(f"{c} {_cell(completed_stats[m][c], m)} (n = {completed_stats[m][c]['n']})"
+                                      for c in controllers) for m, _ in TABLE_METRICS) + ".",
               "", "## Verdict", ""]
     table_names = {m for m, _ in TABLE_METRICS}
     for a, b in pairs:
@@ -300,7 +319,7 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
     for v in verdicts:
         means = {c: stats[v["metric"]][c]["mean"] for c in (v["a"], v["b"])}
         lines.append(_sentence(v, means, v["a"], v["b"]))
-    return Comparison(controllers, stats, verdicts, "\n".join(lines) + "\n", missions)
+    return Comparison(controllers, stats, verdicts, "\n".join(lines) + "\n", missions, completed_stats)
 
 
 def plot_compare_trajectories(results: Mapping[str, ClosedLoopResult], path: Path, title: str) -> Path:

@@ -107,7 +107,7 @@ def test_solve_time_total_sums_every_solve_and_skips_the_samples_without_one():
     times[[0, 5, 9], 0] = [0.010, 0.002, 0.0005]  # three solves: 12.5 ms in all
     m = compute_metrics(flyover(solve_times=times), MetricParams())
     assert m["solve_time_total"] == pytest.approx(0.0125)
-    assert unit("solve_time_total") == "s"
+    assert unit("solve_time_total") == "s" and unit("duration_capped") == "" and unit("duration") == "s"
     assert "solve_time_total" not in compute_metrics(flyover(), MetricParams())  # no solve, no total
 
 
