@@ -13,9 +13,9 @@ besides the campaign's files (``runs.sqlite``, ``runs.csv``, ``summary.json``,
 - ``comparison.json``: the same as data, with per controller the runs, the
   missions completed and the runs stopped at the duration cap (``missions``)
   and each metric's mean over the NMPC's (``ratio_to_nmpc.<controller>.<metric>``),
-  and both again over the runs whose mission completed (``completed.stats``,
-  ``completed.ratio_to_nmpc``: Table 7.1's times and paths are those of missions
-  that neutralised all three);
+  and both again over the runs whose mission every compared controller
+  completed (``completed.stats``, ``completed.ratio_to_nmpc``: Table 7.1's times
+  and paths are those of missions that neutralised all three);
 - ``fig7_7_s_utot.png`` (Fig. 7.7): the UAV path length, one histogram per
   controller (the campaign's ``hist_s_utot.png`` overlays them);
 - ``compare_trajectories.png`` and ``compare_axes.png`` (Fig. 7.6): each controller
@@ -209,7 +209,8 @@ class Comparison:
     missions : dict
         ``controller -> {runs, completed, capped}`` (:func:`mission_counts`).
     completed_stats : dict
-        As ``stats``, over the runs whose mission completed (every target neutralised).
+        As ``stats``, over the runs whose mission every compared controller completed (every target
+        neutralised; run ``i`` of each shares its start).
     """
 
     controllers: tuple[str, ...]
@@ -222,7 +223,8 @@ class Comparison:
     def ratio_to_nmpc(self, completed: bool = False) -> dict[str, dict[str, float]]:
         """``controller -> metric -> mean / nmpc's mean`` (a ratio below 1: a smaller mean than the NMPC's).
 
-        Over every run, or with ``completed`` over the runs whose mission completed (``completed_stats``).
+        Over every run, or with ``completed`` over the runs whose mission every controller completed
+        (``completed_stats``).
         Only for the controllers other than ``nmpc`` when ``nmpc`` is compared, and the metrics whose two
         means are finite with the NMPC's non-zero.
         """
@@ -272,7 +274,12 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
     verdicts = [paired_verdict(records, a, b, m, better) | {"a": a, "b": b} for m, better in metrics
                 for a, b in pairs]
     missions = mission_counts(records, controllers)
-    done = [r for r in records if r.metrics.get("mission_complete") == 1.0]
+    # The runs (shared starts) whose mission every compared controller completed: a paired comparison of
+    # completed missions, not one of each controller's easiest starts.
+    finished = [{r.index for r in records if r.variant == c and r.status == "ok"
+                 and r.metrics.get("mission_complete") == 1.0} for c in controllers]
+    common = set.intersection(*finished) if finished else set()
+    done = [r for r in records if r.index in common]
     completed_stats = {m: {c: _stats(_values(done, c, m).values()) for c in controllers} for m, _ in metrics}
     head = ["metric", *[f"{c} (ours)" for c in controllers]]
     thesis_rows = sorted({THESIS_ROW[c] for c in controllers if c in THESIS_ROW}, key=list(THESIS).index)
@@ -301,8 +308,8 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
               f"median, 90th percentile and largest of each run, averaged over the runs; solve_time_total: a run's "
               f"CPU time in all its solves). No verdict on fewer than "
               f"{MIN_PAIRS} paired runs.",
-              "", "Over the completed missions only (Table 7.1's paths and times are those of missions that "
-              "neutralised all three): " + "; ".join(
+              "", "Over the runs whose mission every controller completed (Table 7.1's paths and times are those "
+              f"of missions that neutralised all three; {len(common)} runs): " + "; ".join(
                   f"{m} " + ", ".join(f"{c} {_cell(completed_stats[m][c], m)} (n = {completed_stats[m][c]['n']})"
                                       for c in controllers) for m, _ in TABLE_METRICS) + ".",
               "", "## Verdict", ""]

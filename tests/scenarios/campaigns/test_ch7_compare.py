@@ -87,10 +87,10 @@ def test_missions_completed_and_capped_are_counted_and_means_set_over_the_nmpcs(
     assert doc["ratio_to_nmpc"]["gradient_open_loop"]["s_utot"] == pytest.approx(375.0 / 500.0)
     assert doc["ratio_to_nmpc"]["gradient_open_loop"]["mission_complete"] == pytest.approx(1.0 / 0.5)
     assert "nmpc" not in doc["ratio_to_nmpc"] and doc["missions"] == c.missions
-    # Over the completed missions only: nmpc's run 0 (400 m) against both of gradient_open_loop's (375 m).
-    assert doc["completed"]["stats"]["s_utot"]["nmpc"]["n"] == 1
-    assert doc["completed"]["ratio_to_nmpc"]["gradient_open_loop"]["s_utot"] == pytest.approx(375.0 / 400.0)
-    assert "s_utot nmpc 400 (n = 1), gradient_open_loop 375 ± 106.1 (n = 2)" in c.text
+    # Over the runs both completed, run 0 only: 400 m against 300 m (not gradient_open_loop's run 1 as well).
+    assert doc["completed"]["stats"]["s_utot"]["gradient_open_loop"]["n"] == 1
+    assert doc["completed"]["ratio_to_nmpc"]["gradient_open_loop"]["s_utot"] == pytest.approx(300.0 / 400.0)
+    assert "1 runs): s_utot nmpc 400 (n = 1), gradient_open_loop 300 (n = 1)" in c.text
     assert compare_records(recs, ["gradient_open_loop", "nmpc"][:1] + ["gradient"], scenario="x",
                            runs=3).ratio_to_nmpc() == {}
 
