@@ -269,10 +269,15 @@ def _claim_metric(claim: Claim) -> str:
     return parts[-1] if parts else claim.metric
 
 
+def _claim_unit(claim: Claim) -> str:
+    """The unit of a claim's value: its metric's, none for a ratio of two means (``ratio_to_nmpc.<c>.s_utot``)."""
+    return "" if any(p.startswith("ratio") for p in claim.metric.split(".")) else unit(_claim_metric(claim))
+
+
 def _value(j: Judgement) -> str:
     if j.value is None:
         return "-"
-    u = unit(_claim_metric(j.claim))
+    u = _claim_unit(j.claim)
     return f"{cell(j.value)} {u}".strip()
 
 
@@ -282,7 +287,7 @@ def verdict_rows(entry: Entry, js: Sequence[Judgement], link: bool = True) -> li
     for j in js:
         c = j.claim
         name = f"[{entry.name}](#{slug(entry.name)})" if link else entry.name
-        thesis = "-" if c.thesis_value is None else f"{cell(c.thesis_value)} {unit(_claim_metric(c))}".strip()
+        thesis = "-" if c.thesis_value is None else f"{cell(c.thesis_value)} {_claim_unit(c)}".strip()
         verdict = f"**{j.verdict}**" + (f" ({j.detail})" if j.detail else "")
         rows.append([name, c.thesis, c.text, thesis, _value(j), j.rule, verdict])
     return rows

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from chase.scenarios.cli.main import main
-from chase.scenarios.config.claims import parse_claims
+from chase.scenarios.config.claims import judge, parse_claims
 from chase.scenarios.config.scenario import data_dir
 from chase.scenarios.report.build import check_report_out, describe, plan
 from chase.scenarios.report.document import (
@@ -26,6 +26,7 @@ from chase.scenarios.report.document import (
     metric_rows,
     section_title,
     solver_line,
+    verdict_rows,
 )
 from chase.scenarios.report.html import html_page, inline, markdown_to_html, slug
 from chase.scenarios.report.jobs import JobResult, error_line
@@ -257,6 +258,16 @@ def test_a_claim_of_a_failed_run_is_not_comparable(tmp_path):
                                                            "reproduced": {"below": 1.0}}])))
     (j,) = judgements(tmp_path, claim, None, None)
     assert j.verdict == "not comparable" and j.detail == "the closed loop did not run"
+
+
+def test_a_ratio_claim_shows_no_unit(tmp_path):
+    (claim,) = parse_claims([{"thesis": "Table 7.1", "text": "t", "file": "comparison.json", "thesis_value": 0.836,
+                              "metric": "completed.ratio_to_nmpc.gradient_open_loop.s_utot",
+                              "reproduced": {"below": 1.0}}])
+    entry = Entry("x", "x", "", "", claims=(claim,))
+    doc = {"completed": {"ratio_to_nmpc": {"gradient_open_loop": {"s_utot": 1.079}}}}
+    (row,) = verdict_rows(entry, [judge(claim, doc)])
+    assert row[3:5] == ["0.836", "1.079"]  # a ratio of two path lengths, not metres
 
 
 def test_a_second_report_replaces_the_first(tmp_path, monkeypatch):
