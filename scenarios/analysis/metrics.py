@@ -19,6 +19,7 @@ from chase.scenarios.config.scenario import MetricParams
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 UNITS = {
+    "duration_capped": "",  # a 0/1 flag (chase.scenarios.analysis.ch7.run_files), before "duration"
     "duration": "s", "dist_area": "m s", "dist": "m", "time": "s", "t_first": "s", "min_sep": "m",
     "control_effort": "m^2/s^3", "path_length": "m", "solve_time": "s",
     "thesis_energy": "J/kg", "wind_score": "s", "path_rms_error": "m", "path_max_error": "m",
@@ -106,12 +107,13 @@ _SOLVER_KEYS = {
 
 
 def _solver(result: ClosedLoopResult) -> dict[str, float]:
-    """Solve-time quantiles over every controller solve of every UAV, and the summed counters."""
+    """Solve-time quantiles and sum (``solve_time_total``, s) over every controller solve of every UAV, and the
+    summed counters."""
     times = result.solve_time[np.isfinite(result.solve_time)]
     out: dict[str, float] = {}
     if times.size:
         out.update(solve_time_median=float(np.median(times)), solve_time_p90=float(np.percentile(times, 90)),
-                   solve_time_max=float(times.max()))
+                   solve_time_max=float(times.max()), solve_time_total=float(times.sum()))
     for stats in result.stats:
         for key, value in stats.as_dict().items():
             out[_SOLVER_KEYS[key]] = out.get(_SOLVER_KEYS[key], 0) + value

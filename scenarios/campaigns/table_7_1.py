@@ -10,7 +10,12 @@ besides the campaign's files (``runs.sqlite``, ``runs.csv``, ``summary.json``,
 - ``comparison.md``: Table 7.1's analogue, our mean +- sample standard
   deviation beside the thesis' numbers, the better controller per metric, and
   a verdict that says plainly which did better on each metric;
-- ``comparison.json``: the same as data;
+- ``comparison.json``: the same as data, with per controller the runs, the
+  missions completed and the runs stopped at the duration cap (``missions``)
+  and each metric's mean over the NMPC's (``ratio_to_nmpc.<controller>.<metric>``),
+  and both again over the runs whose mission every compared controller
+  completed (``completed.stats``, ``completed.ratio_to_nmpc``: Table 7.1's times
+  and paths are those of missions that neutralised all three);
 - ``fig7_7_s_utot.png`` (Fig. 7.7): the UAV path length, one histogram per
   controller (the campaign's ``hist_s_utot.png`` overlays them);
 - ``compare_trajectories.png`` and ``compare_axes.png`` (Fig. 7.6): each controller
@@ -19,8 +24,8 @@ besides the campaign's files (``runs.sqlite``, ``runs.csv``, ``summary.json``,
 
 "Better" follows the thesis' reading (7.7): shorter paths ``s_utot``,
 ``s_qtot``, a larger ``eps_f``, a smaller ``d_rel``, a shorter ``t_tot`` and a
-larger ``p_met``; for the extra rows more missions completed, fewer solver
-failures and faster solves. A difference counts only when the paired
+larger ``p_met``; for the extra rows more missions completed, fewer runs
+stopped at the duration cap, fewer solver failures and faster solves. A difference counts only when the paired
 difference over the shared runs is more than two standard errors from zero;
 otherwise the verdict says neither did clearly better.
 
@@ -74,11 +79,15 @@ TABLE_METRICS = (("s_utot", "lower"), ("s_qtot", "lower"), ("eps_f", "higher"), 
                  ("t_tot", "lower"), ("p_met", "higher"))
 """The columns of Table 7.1 and which direction is better."""
 
-EXTRA_METRICS = (("mission_complete", "higher"), ("targets_reached_facility", "lower"),
-                 ("target0.t_neutralised", "lower"), ("target1.t_neutralised", "lower"),
-                 ("target2.t_neutralised", "lower"), ("solver_failures", "lower"), ("fallbacks", "lower"),
-                 ("solve_time_median", "lower"), ("solve_time_p90", "lower"), ("solve_time_max", "lower"))
-"""Further rows: the outcome, the neutralisation times, the solver statistics."""
+EXTRA_METRICS = (("mission_complete", "higher"), ("duration_capped", "lower"),
+                 ("targets_reached_facility", "lower"), ("target0.t_neutralised", "lower"),
+                 ("target1.t_neutralised", "lower"), ("target2.t_neutralised", "lower"),
+                 ("solver_failures", "lower"), ("fallbacks", "lower"),
+                 ("solve_time_median", "lower"), ("solve_time_p90", "lower"), ("solve_time_max", "lower"),
+                 ("solve_time_total", "lower"))
+"""Further rows: the outcome (a completed mission, a run stopped at its duration cap), the neutralisation
+times, the solver statistics (``solve_time_total``: a run's CPU time in all its solves, the thesis' "computation
+time")."""
 
 UNITS = {"s_utot": "m", "s_qtot": "m", "d_rel": "m", "t_tot": "s", "p_met": "1/s", "t_neutralised": "s"}
 
@@ -143,7 +152,7 @@ def paired_verdict(records: Sequence[RunRecord], a: str, b: str, metric: str, be
     return out
 
 
-MS = frozenset({"solve_time_median", "solve_time_p90", "solve_time_max"})
+MS = frozenset({"solve_time_median", "solve_time_p90", "solve_time_max", "solve_time_total"})
 """Metrics stored in s and shown in ms."""
 
 
@@ -197,16 +206,62 @@ class Comparison:
         :func:`paired_verdict` of every metric and controller pair.
     text : str
         ``comparison.md``.
+    missions : dict
+        ``controller -> {runs, completed, capped}`` (:func:`mission_counts`).
+    completed_stats : dict
+        As ``stats``, over the runs whose mission every compared controller completed (every target
+        neutralised; run ``i`` of each shares its start).
     """
 
     controllers: tuple[str, ...]
     stats: dict[str, dict[str, dict[str, Any]]]
     verdicts: list[dict[str, Any]]
     text: str
+    missions: dict[str, dict[str, int]] = dataclasses.field(default_factory=dict)
+    completed_stats: dict[str, dict[str, dict[str, Any]]] = dataclasses.field(default_factory=dict)
+
+    def ratio_to_nmpc(self, completed: bool = False) -> dict[str, dict[str, float]]:
+        """``controller -> metric -> mean / nmpc's mean`` (a ratio below 1: a smaller mean than the NMPC's).
+
+        Over every run, or with ``completed`` over the runs whose mission every controller completed
+        (``completed_stats``).
+        Only for the controllers other than ``nmpc`` when ``nmpc`` is compared, and the metrics whose two
+        means are finite with the NMPC's non-zero.
+        """
+        return _ratios(self.completed_stats if completed else self.stats, self.controllers)
 
     def as_json(self) -> dict[str, Any]:
+        """``comparison.json``: the statistics, verdicts, mission counts, ratios to the NMPC and the thesis."""
         return {"controllers": list(self.controllers), "stats": self.stats, "verdicts": self.verdicts,
+                "missions": self.missions, "ratio_to_nmpc": self.ratio_to_nmpc(),
+                "completed": {"stats": self.completed_stats, "ratio_to_nmpc": self.ratio_to_nmpc(completed=True)},
                 "thesis": THESIS, "thesis_row": {c: THESIS_ROW.get(c) for c in self.controllers}}
+
+
+def _ratios(stats: Mapping[str, Mapping[str, Mapping[str, Any]]],
+            controllers: Sequence[str]) -> dict[str, dict[str, float]]:
+    if "nmpc" not in controllers:
+        return {}
+    out: dict[str, dict[str, float]] = {}
+    for c in controllers:
+        if c != "nmpc":
+            out[c] = {}
+            for metric, by in stats.items():
+                ref, mine = by["nmpc"]["mean"], by[c]["mean"]
+                if ref is not None and mine is not None and ref != 0.0:
+                    out[c][metric] = mine / ref
+    return out
+
+
+def mission_counts(records: Sequence[RunRecord], controllers: Sequence[str]) -> dict[str, dict[str, int]]:
+    """Per controller: ``runs`` that ran (status ok), ``completed`` missions (every target neutralised,
+    ``mission_complete`` 1) and runs ``capped`` (stopped at the scenario's duration, ``duration_capped`` 1)."""
+    out = {}
+    for c in controllers:
+        mine = [r for r in records if r.variant == c and r.status == "ok"]
+        out[c] = {"runs": len(mine), "completed": sum(r.metrics.get("mission_complete") == 1.0 for r in mine),
+                  "capped": sum(r.metrics.get("duration_capped") == 1.0 for r in mine)}
+    return out
 
 
 def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *, scenario: str,
@@ -218,12 +273,23 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
     pairs = [(a, b) for i, a in enumerate(controllers) for b in controllers[i + 1:]]
     verdicts = [paired_verdict(records, a, b, m, better) | {"a": a, "b": b} for m, better in metrics
                 for a, b in pairs]
-    ok = {c: sum(r.variant == c and r.status == "ok" for r in records) for c in controllers}
+    missions = mission_counts(records, controllers)
+    # The runs (shared starts) whose mission every compared controller completed: a paired comparison of
+    # completed missions, not one of each controller's easiest starts.
+    finished = [{r.index for r in records if r.variant == c and r.status == "ok"
+                 and r.metrics.get("mission_complete") == 1.0} for c in controllers]
+    common = set.intersection(*finished) if finished else set()
+    done = [r for r in records if r.index in common]
+    completed_stats = {m: {c: _stats(_values(done, c, m).values()) for c in controllers} for m, _ in metrics}
     head = ["metric", *[f"{c} (ours)" for c in controllers]]
     thesis_rows = sorted({THESIS_ROW[c] for c in controllers if c in THESIS_ROW}, key=list(THESIS).index)
     head += [f"{row} (thesis)" for row in thesis_rows] + ["better (ours)", "better (thesis)"]
     lines = [f"# {scenario}: {' vs '.join(controllers)} over {runs} paired runs",
-             "", "Runs completed: " + ", ".join(f"{c} {ok[c]}" for c in controllers) + ".", "",
+             "", "Runs completed: " + ", ".join(f"{c} {missions[c]['runs']}" for c in controllers) + ". "
+             "Missions completed (every target neutralised): "
+             + ", ".join(f"{c} {missions[c]['completed']} of {missions[c]['runs']}" for c in controllers) + "; "
+             "stopped at the duration cap: " + ", ".join(f"{c} {missions[c]['capped']}" for c in controllers) + ".",
+             "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for metric, better in metrics:
         row = [_label(metric), *[_cell(stats[metric][c], metric) for c in controllers]]
@@ -239,8 +305,13 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
     lines += ["", "Mean ± sample standard deviation over the runs where the metric is defined. The thesis' "
               "table is not internally consistent (its eps_f is not s_qtot / s_utot, and p_met follows from "
               "none of its columns); compare directions, not values. Solve times are CPU milliseconds per solve (the "
-              f"median, 90th percentile and largest of each run, averaged over the runs). No verdict on fewer than "
+              f"median, 90th percentile and largest of each run, averaged over the runs; solve_time_total: a run's "
+              f"CPU time in all its solves). No verdict on fewer than "
               f"{MIN_PAIRS} paired runs.",
+              "", "Over the runs whose mission every controller completed (Table 7.1's paths and times are those "
+              f"of missions that neutralised all three; {len(common)} runs): " + "; ".join(
+                  f"{m} " + ", ".join(f"{c} {_cell(completed_stats[m][c], m)} (n = {completed_stats[m][c]['n']})"
+                                      for c in controllers) for m, _ in TABLE_METRICS) + ".",
               "", "## Verdict", ""]
     table_names = {m for m, _ in TABLE_METRICS}
     for a, b in pairs:
@@ -255,7 +326,7 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
     for v in verdicts:
         means = {c: stats[v["metric"]][c]["mean"] for c in (v["a"], v["b"])}
         lines.append(_sentence(v, means, v["a"], v["b"]))
-    return Comparison(controllers, stats, verdicts, "\n".join(lines) + "\n")
+    return Comparison(controllers, stats, verdicts, "\n".join(lines) + "\n", missions, completed_stats)
 
 
 def plot_compare_trajectories(results: Mapping[str, ClosedLoopResult], path: Path, title: str) -> Path:

@@ -1,9 +1,11 @@
-"""The claims of the chapter 3-4 and 6 experiments (thesis 3.5, 4.4, 6.5-6.6): stated, and judged alike by the
-quick and full runs.
+"""The claims of the chapter 3-4, 6 and 7 experiments (thesis 3.5, 4.4, 6.5-6.6, 7.6): stated, and judged alike
+by the quick and full runs.
 
 The full runs take 6-40 s of CPU each (about 2 min together for chapters 3-4, 1.5 min for chapter 6), so the
-comparison is marked slow; the report (`chase report --quick`) judges the quick forms. Claims on a campaign
-(ch6-breakaway's breakaway.json and summary.json) are judged by the report on its campaign, not here.
+comparison is marked slow; the report (`chase report --quick`) judges the quick forms. Only the claims a run
+decides (its ``metrics.json``) are compared here; those of the campaigns (ch6-breakaway's breakaway.json,
+``summary.json``, ``comparison.json``) are judged on the campaigns' runs, which a quick campaign shares with the
+full one (the same seeds and starts).
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from chase.scenarios.config.scenario import load_claims, load_scenario
 
 CH3_4 = ("ch3-constraints", "ch3-straight", "ch3-zigzag", "ch3-evasive-3d", "ch4-fpa-options", "ch4-image-size",
          "ch4-below", "ch4-above")
+CH7 = ("ch7-countermeasure", "ch7-projectile", "ch7-compare")
 FIGURES = {"trajectories", "states", "distance", "manoeuvre", "engagements", "altitude", "image_size"}
 """The figures a chapter 3-4 run writes (chase.scenarios.analysis.plots, .ch3_4.plots)."""
 CH6 = ("ch6-coop-single", "ch6-swarm", "ch6-breakaway")
@@ -40,8 +43,15 @@ def test_every_chapter_6_experiment_states_its_claims(name):
     assert all(c.thesis.startswith("6.") for c in claims)
 
 
+@pytest.mark.parametrize("name", CH7)
+def test_every_chapter_7_experiment_states_its_claims(name):
+    claims = load_claims(name)
+    assert 1 <= len(claims) <= 4 and all(c.thesis.startswith(("7.", "Table 7.", "Fig. 7.")) for c in claims)
+    assert all(c.reason.strip() for c in claims if c.direction is not None)  # a weaker rule says why
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", CH3_4 + CH6)
+@pytest.mark.parametrize("name", CH3_4 + CH6 + ("ch7-countermeasure", "ch7-projectile"))
 def test_the_quick_form_judges_every_claim_as_the_full_run(name):
     claims = [c for c in load_claims(name) if not c.campaign]
     verdicts = {}

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from chase.scenarios.cli.main import main
-from chase.scenarios.config.claims import parse_claims
+from chase.scenarios.config.claims import judge, parse_claims
 from chase.scenarios.config.scenario import data_dir
 from chase.scenarios.report.build import check_report_out, describe, plan
 from chase.scenarios.report.document import (
@@ -26,6 +26,7 @@ from chase.scenarios.report.document import (
     metric_rows,
     section_title,
     solver_line,
+    verdict_rows,
 )
 from chase.scenarios.report.html import html_page, inline, markdown_to_html, slug
 from chase.scenarios.report.jobs import JobResult, error_line
@@ -72,6 +73,7 @@ def _shortened(name: str, seconds: float, extra: str = "") -> str:
     text = (data_dir() / f"{name}.toml").read_text()
     text = re.sub(r"^duration = .*$", f"duration = {seconds}", text, flags=re.M)
     text = re.sub(r"^quick_duration = .*$", "", text, flags=re.M)
+    text = text.split("\n[[claim]]")[0] + "\n"  # the file's own claims (of its full runs) are not this test's
     return text + extra
 
 
@@ -113,7 +115,8 @@ def test_error_line(text, line):
 
 def test_describe_finds_the_thesis_section_and_the_campaign():
     e = describe("ch7-compare")
-    assert (e.section, e.campaign, e.controllers, e.variants) == ("7.6.2", True, ("nmpc", "gradient"), 2)
+    assert (e.section, e.campaign, e.controllers, e.variants) == ("7.6.2", True,
+                                                                   ("nmpc", "gradient", "gradient_open_loop"), 3)
     assert describe("ch7-projectile").controllers == ()  # a mission campaign of its own: chase mc
     assert e.quick_duration < e.duration
     assert describe("demo-pursuit").section == ""
@@ -127,8 +130,9 @@ def test_plan_quick_and_full():
     runs, campaigns = plan(entries, quick=True, runs=4, jobs=2)
     assert [j.argv[:2] for j in runs] == [("run", "ch7-compare"), ("run", "ch5-adaptive"), ("run", "demo-pursuit")]
     assert all(j.argv[-1] == "--quick" for j in runs + campaigns)
-    assert [(j.kind, j.name, j.units) for j in campaigns] == [("compare", "ch7-compare", 8), ("mc", "ch5-adaptive", 24)]
-    assert campaigns[0].argv[2:4] == ("--controllers", "nmpc,gradient")
+    assert [(j.kind, j.name, j.units) for j in campaigns] == [("compare", "ch7-compare", 12),
+                                                              ("mc", "ch5-adaptive", 24)]
+    assert campaigns[0].argv[2:4] == ("--controllers", "nmpc,gradient,gradient_open_loop")
     runs, campaigns = plan(entries, quick=False, runs=100, jobs=2)
     assert "--quick" not in runs[0].argv and ("--runs", "100") == campaigns[1].argv[2:4]
 
@@ -254,6 +258,16 @@ def test_a_claim_of_a_failed_run_is_not_comparable(tmp_path):
                                                            "reproduced": {"below": 1.0}}])))
     (j,) = judgements(tmp_path, claim, None, None)
     assert j.verdict == "not comparable" and j.detail == "the closed loop did not run"
+
+
+def test_a_ratio_claim_shows_no_unit(tmp_path):
+    (claim,) = parse_claims([{"thesis": "Table 7.1", "text": "t", "file": "comparison.json", "thesis_value": 0.836,
+                              "metric": "completed.ratio_to_nmpc.gradient_open_loop.s_utot",
+                              "reproduced": {"below": 1.0}}])
+    entry = Entry("x", "x", "", "", claims=(claim,))
+    doc = {"completed": {"ratio_to_nmpc": {"gradient_open_loop": {"s_utot": 1.079}}}}
+    (row,) = verdict_rows(entry, [judge(claim, doc)])
+    assert row[3:5] == ["0.836", "1.079"]  # a ratio of two path lengths, not metres
 
 
 def test_a_second_report_replaces_the_first(tmp_path, monkeypatch):
