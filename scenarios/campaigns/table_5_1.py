@@ -18,7 +18,10 @@ folder:
   Significance is a two-sided paired t-test at the 5 % level
   (:data:`ALPHA`) on the per-run differences: the runs of two variants share
   their seeds and starts, so the pairs remove the start-to-start spread
-  (:func:`paired`);
+  (:func:`paired`). Each comparison also holds ``p_thesis``, the one-sided
+  p-value of the thesis' direction (:func:`p_thesis`), the number a claim
+  judges: below ``ALPHA / 2`` exactly when the verdict is *agrees*, below
+  0.5 exactly when the mean difference has the thesis' sign;
 - ``fig_5_3_energy.png``, ``fig_5_4_score.png``: histograms of the energy and
   the score, one panel per controller (no wind), as the thesis' original vs
   adaptive panels;
@@ -76,6 +79,18 @@ def paired_t(d: np.ndarray) -> tuple[float, float]:
     return t, float(2.0 * stats.t.sf(abs(t), n - 1))
 
 
+def p_thesis(t: float, n: int, thesis_sign: float) -> float:
+    """The one-sided p-value of the thesis' direction: ``P(T >= sign t)`` on ``n - 1`` degrees of freedom.
+
+    Small when the paired difference lies significantly in the thesis' direction, near 1 when it
+    lies against it, 0.5 at ``t = 0``; with the two-sided ``p`` of :func:`paired_t` it is ``p / 2``
+    when the sign agrees and ``1 - p / 2`` when it does not.
+    """
+    from scipy import stats
+
+    return float(stats.t.sf(math.copysign(1.0, thesis_sign) * t, n - 1))
+
+
 def verdict(mean_diff: float | None, p: float | None, thesis_sign: float, alpha: float = ALPHA) -> str:
     """One of :data:`VERDICTS` for a paired mean difference ``adaptive - original`` and its p-value.
 
@@ -100,12 +115,13 @@ def paired(records: Sequence[RunRecord], variant: str, reference: str, metric: s
     a, b = _values(records, reference, metric), _values(records, variant, metric)
     common = sorted(a.keys() & b.keys())
     d = np.array([b[i] - a[i] for i in common])
-    out: dict[str, Any] = {"n": len(common), "mean_diff": None, "se": None, "t": None, "p": None}
+    out: dict[str, Any] = {"n": len(common), "mean_diff": None, "se": None, "t": None, "p": None, "p_thesis": None}
     if d.size:
         out["mean_diff"] = float(d.mean())
         out["se"] = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else math.inf
     if d.size > 1:
         out["t"], out["p"] = paired_t(d)
+        out["p_thesis"] = p_thesis(out["t"], d.size, thesis_sign)
     out["verdict"] = verdict(out["mean_diff"], out["p"], thesis_sign)
     return out
 

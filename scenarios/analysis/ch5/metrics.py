@@ -16,6 +16,17 @@ active target (keys carry ``uavN.`` with several UAVs):
   ``time_in_range``);
 - ``safety_activations`` and ``adaptive_updates``: the counters of the
   safety and adaptive layers (0 without the layer);
+- the pursuit of 5.8 (Figs. 5.6-5.13), from the logged tracks
+  (:func:`pursuit_stats`): ``speed_max`` (m/s), the UAV's largest speed;
+  ``frac_in_fov``, the fraction of the run's steps with the target in the
+  nadir cone of ``[metrics] fov_half_angle`` (the engine's ``time_in_fov``
+  over the duration); ``height_above_min`` (m), the least height of the UAV
+  above the target, ``z_a - z_q``; ``alt_dip`` (m), how far the UAV descends
+  from its start before it climbs back, ``min(z_a(0) - min z_a, z_a(end) -
+  min z_a)`` (0 when it never descends, or never climbs after its lowest
+  point); ``dist_undulations``, how often the 3D range rises by at least
+  :data:`UNDULATION` above its last low and falls back by as much (an
+  undulating relative distance: the target opens the range, the UAV closes it);
 - per target on a predefined path or Z manoeuvre (``targetJ.``):
   ``path_rms_error`` and ``path_max_error`` (m), the flown position against
   the reference at every sample.
@@ -26,6 +37,7 @@ lengths are the engine's own ``dist_area``, ``control_effort`` and
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -33,11 +45,12 @@ import numpy as np
 
 from chase.scenarios.analysis.ch3_4.metrics import opponent_track
 from chase.scenarios.analysis.ch5.indices import thesis_energy, thesis_score, wind_score
-from chase.scenarios.analysis.metrics import tracking_distance
+from chase.scenarios.analysis.metrics import in_field_of_view, tracking_distance
 from chase.scenarios.evaders import PathFollowing, predefined_path, z_manoeuvre
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 WIND_RECOVERY = 10.0  # s after the gust counted by wind_score_gust: the tracker's recovery (5.7.3)
+UNDULATION = 5.0  # m, rise and fall of the range that count as one undulation: half the 10 m desired height
 # Per behaviour type with a reference path, the behaviour built from its params (each type its own params).
 _REFERENCES: dict[str, Callable[[Any], PathFollowing]] = {"predefined_path": predefined_path,
                                                          "z_manoeuvre": z_manoeuvre}
@@ -61,6 +74,7 @@ def _uav(scenario: Any, result: ClosedLoopResult, i: int) -> dict[str, float]:
     x_a, v_a = result.uav_pos[valid, i], result.uav_vel[valid, i]
     x_q, t = opponent_track(result, i, result.target_pos)[valid], result.t[valid]
     energy = thesis_energy(x_a, v_a, x_q, v_max=air.v_max, u_max=u_max)
+    out.update(pursuit_stats(t, x_a, v_a, x_q, in_field_of_view(result, scenario.metrics.fov_half_angle)[valid, i]))
     out.update(thesis_energy=energy.total, thesis_energy_mean=energy.mean,
                thesis_score=thesis_score(x_a, v_a, x_q, v_max=air.v_max),
                wind_score=wind_score(t, x_a, v_a, x_q))
@@ -70,6 +84,44 @@ def _uav(scenario: Any, result: ClosedLoopResult, i: int) -> dict[str, float]:
         if window[0] <= window[1]:
             out["wind_score_gust"] = wind_score(t, x_a, v_a, x_q, window)
     return out
+
+
+def undulations(d: np.ndarray, amplitude: float = UNDULATION) -> int:
+    """How often the range ``d`` (m) rises by ``amplitude`` above its running low and then falls by as much.
+
+    A hysteresis count: from a low, a rise of ``amplitude`` arms a peak; a fall of ``amplitude``
+    below the highest value since completes one undulation and starts a new low. NaN samples
+    (no active target) are skipped.
+    """
+    count, low, high, rising = 0, math.inf, -math.inf, False
+    for x in d[np.isfinite(d)]:
+        if not rising:
+            low = min(low, x)
+            if x >= low + amplitude:
+                rising, high = True, x
+        else:
+            high = max(high, x)
+            if x <= high - amplitude:
+                count, rising, low = count + 1, False, x
+    return count
+
+
+def pursuit_stats(t: np.ndarray, x_a: np.ndarray, v_a: np.ndarray, x_q: np.ndarray,
+                  in_fov: np.ndarray) -> dict[str, float]:
+    """``speed_max``, ``frac_in_fov``, ``height_above_min``, ``alt_dip`` and ``dist_undulations`` (docstring).
+
+    ``x_a, v_a`` are the UAV's positions and velocities, ``x_q`` its target's positions
+    (``(T, 3)``, m and m/s, finite), ``in_fov`` whether the target is in the camera cone at each
+    sample; the fraction counts the steps ``0 .. T-2``, as ``time_in_fov`` does.
+    """
+    z = x_a[:, 2]
+    low = float(z.min())
+    steps = max(len(t) - 1, 1)
+    return {"speed_max": float(np.linalg.norm(v_a, axis=1).max()),
+            "frac_in_fov": float(np.count_nonzero(in_fov[:-1])) / steps,
+            "height_above_min": float((z - x_q[:, 2]).min()),
+            "alt_dip": max(min(float(z[0]) - low, float(z[-1]) - low), 0.0),
+            "dist_undulations": float(undulations(np.linalg.norm(x_a - x_q, axis=1)))}
 
 
 def path_errors(scenario: Any, result: ClosedLoopResult, j: int) -> dict[str, float]:

@@ -1,4 +1,5 @@
-"""The thesis' chapter 5 indices on hand-made tracks: energy (5.30-5.34), score (5.35), wind score (5.36)."""
+"""The thesis' chapter 5 indices on hand-made tracks: energy (5.30-5.34), score (5.35), wind score (5.36), and
+the pursuit metrics the chapter 5 claims judge (speed, camera cone, height above the target, dip, undulations)."""
 from __future__ import annotations
 
 import numpy as np
@@ -11,6 +12,7 @@ from chase.scenarios.analysis.ch5.indices import (
     thesis_score_steps,
     wind_score,
 )
+from chase.scenarios.analysis.ch5.metrics import pursuit_stats, undulations
 
 
 def _straight_leg(speed: float = 8.0, d0: float = 100.0, dt: float = 0.5, steps: int = 9):
@@ -159,3 +161,32 @@ def test_invalid_inputs_name_the_argument(call, field):
     with pytest.raises(ValueError, match=rf"^{field}: ") as info:
         call(arrays)
     assert "\n" not in str(info.value)
+
+
+# ------------------------------------------------------------------ the pursuit of 5.8 (ch5 metrics)
+def test_undulations_by_hand():
+    """Ranges 20, 18, 24, 22, 17, 19, 26, 20, 30 m with a 5 m hysteresis: the low 18 rises to 24 (+6, armed),
+    falls to 17 (24 - 7, one); from the low 17 rises to 26 (+9, armed), falls to 20 (26 - 6, two); rises to 30
+    (+10, armed) but never falls back: two undulations. A 10 m hysteresis sees none: no rise of 10 m from a
+    low is followed by a fall of 10 m. NaN samples are skipped."""
+    d = np.array([20.0, 18.0, 24.0, 22.0, np.nan, 17.0, 19.0, 26.0, 20.0, 30.0])
+    assert undulations(d, 5.0) == 2
+    assert undulations(d, 10.0) == 0
+    assert undulations(np.array([10.0, 15.0, 10.0]), 5.0) == 1  # the bounds count (>=, <=)
+
+
+def test_pursuit_stats_by_hand():
+    """Three samples: UAV at heights 20, 12, 15 m over a target at 0, 4, 6 m (heights above 20, 8, 9 m: least 8);
+    speeds |(6, 8, 0)| = 10, |(5, 0, 0)| = 5, |(0, 3, 4)| = 5 m/s (largest 10); it descends 20 - 12 = 8 m and
+    climbs back 15 - 12 = 3 m: dip min(8, 3) = 3 m; in the camera cone at samples 0 and 2, of which the steps
+    0 .. T-2 = 0, 1 count sample 0: half of them. Ranges 20, 8, 9 m: one fall but no rise and fall of 5 m."""
+    t = np.array([0.0, 1.0, 2.0])
+    x_a = np.array([[0.0, 0.0, 20.0], [0.0, 0.0, 12.0], [0.0, 0.0, 15.0]])
+    v_a = np.array([[6.0, 8.0, 0.0], [5.0, 0.0, 0.0], [0.0, 3.0, 4.0]])
+    x_q = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 4.0], [0.0, 0.0, 6.0]])
+    m = pursuit_stats(t, x_a, v_a, x_q, np.array([True, False, True]))
+    assert m == pytest.approx({"speed_max": 10.0, "frac_in_fov": 0.5, "height_above_min": 8.0, "alt_dip": 3.0,
+                               "dist_undulations": 0.0})
+    # a UAV that only climbs has no dip
+    climb = x_a[[1, 2, 0]]  # 12, 15, 20 m
+    assert pursuit_stats(t, climb, v_a, x_q, np.ones(3, bool))["alt_dip"] == 0.0

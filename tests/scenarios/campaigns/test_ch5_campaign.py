@@ -20,6 +20,7 @@ from chase.scenarios.campaigns.table_5_1 import (
     THESIS,
     VERDICTS,
     applies,
+    p_thesis,
     paired,
     paired_t,
     table_5_1,
@@ -133,6 +134,16 @@ def test_verdict_rule_on_constructed_records(diffs, metric, expected):
     e = paired(_pairs(diffs, metric), "pd", "original", metric, sign)
     assert e["verdict"] == expected and e["verdict"] in VERDICTS
     assert e["n"] == len(diffs) and e["mean_diff"] == pytest.approx(np.mean(diffs))
+    # the claims' number: below ALPHA / 2 exactly when the verdict agrees (a claim cannot read the word)
+    assert (e["p_thesis"] is not None and e["p_thesis"] < 0.025) == (expected == "agrees")
+
+
+def test_p_thesis_is_the_one_sided_p_value_of_the_thesis_direction():
+    """t = 8.5206 on 3 degrees of freedom (above): two-sided p = 0.0034, so 0.0017 in the direction of t and
+    1 - 0.0017 = 0.9983 against it; t = 0 gives 0.5 either way."""
+    assert p_thesis(8.5206, 4, 1.0) == pytest.approx(0.0017, abs=1e-4)
+    assert p_thesis(8.5206, 4, -1.0) == pytest.approx(0.9983, abs=1e-4)
+    assert p_thesis(0.0, 4, -1.0) == pytest.approx(0.5) and p_thesis(-math.inf, 4, -1.0) == 0.0
 
 
 def test_paired_t_matches_the_textbook_statistic():
@@ -149,9 +160,10 @@ def test_table_5_1_pairs_only_shared_runs_and_skips_failures():
     e = paired(records, "pd", "original", "thesis_energy_mean", -1)
     assert e["n"] == 3
     assert paired(records[:2], "pd", "original", "thesis_energy_mean", -1) == {
-        "n": 0, "mean_diff": None, "se": None, "t": None, "p": None, "verdict": "not significant"}
+        "n": 0, "mean_diff": None, "se": None, "t": None, "p": None, "p_thesis": None, "verdict": "not significant"}
     one = paired(records[:4], "pd", "original", "thesis_energy_mean", -1)
-    assert one["n"] == 1 and math.isinf(one["se"]) and one["p"] is None and one["verdict"] == "not significant"
+    assert one["n"] == 1 and math.isinf(one["se"]) and one["p"] is None and one["p_thesis"] is None
+    assert one["verdict"] == "not significant"
     assert applies(["original", "heuristic_gust", "heuristic"]) and not applies(["safety", "no_safety"])
 
 
