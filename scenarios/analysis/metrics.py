@@ -19,9 +19,11 @@ from chase.scenarios.config.scenario import MetricParams
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 UNITS = {
+    "dist_undulations": "",  # a count, before "dist"
     "duration": "s", "dist_area": "m s", "dist": "m", "time": "s", "t_first": "s", "min_sep": "m",
     "control_effort": "m^2/s^3", "path_length": "m", "solve_time": "s",
     "thesis_energy": "J/kg", "wind_score": "s", "path_rms_error": "m", "path_max_error": "m",
+    "speed_max": "m/s", "height_above": "m", "alt_dip": "m", "target_descent": "m",
     # chapter 3-4 (chase.scenarios.analysis.ch3_4.metrics)
     "t_": "s", "level_off_time": "s", "horiz_dist_mean_ratio": "", "horiz_dist": "m", "heading_sweep": "rad",
     "bank": "rad", "turn_rate": "rad/s", "turn_radius": "m", "fpa": "rad", "alt_err": "m", "track_gap": "m",

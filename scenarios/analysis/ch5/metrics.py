@@ -24,7 +24,9 @@ active target (keys carry ``uavN.`` with several UAVs):
   above the target, ``z_a - z_q``; ``alt_dip`` (m), how far the UAV descends
   from its start before it climbs back, ``min(z_a(0) - min z_a, z_a(end) -
   min z_a)`` (0 when it never descends, or never climbs after its lowest
-  point); ``dist_undulations``, how often the 3D range rises by at least
+  point); ``target_descent`` (m), the target's largest drop below the
+  highest altitude it has reached so far (0 for a target that only climbs);
+  ``dist_undulations``, how often the 3D range rises by at least
   :data:`UNDULATION` above its last low and falls back by as much (an
   undulating relative distance: the target opens the range, the UAV closes it);
 - per target on a predefined path or Z manoeuvre (``targetJ.``):
@@ -108,7 +110,9 @@ def undulations(d: np.ndarray, amplitude: float = UNDULATION) -> int:
 
 def pursuit_stats(t: np.ndarray, x_a: np.ndarray, v_a: np.ndarray, x_q: np.ndarray,
                   in_fov: np.ndarray) -> dict[str, float]:
-    """``speed_max``, ``frac_in_fov``, ``height_above_min``, ``alt_dip`` and ``dist_undulations`` (docstring).
+    """``speed_max``, ``frac_in_fov``, ``height_above_min``, ``alt_dip``, ``target_descent`` and ``dist_undulations``.
+
+    See the module docstring.
 
     ``x_a, v_a`` are the UAV's positions and velocities, ``x_q`` its target's positions
     (``(T, 3)``, m and m/s, finite), ``in_fov`` whether the target is in the camera cone at each
@@ -121,6 +125,7 @@ def pursuit_stats(t: np.ndarray, x_a: np.ndarray, v_a: np.ndarray, x_q: np.ndarr
             "frac_in_fov": float(np.count_nonzero(in_fov[:-1])) / steps,
             "height_above_min": float((z - x_q[:, 2]).min()),
             "alt_dip": max(min(float(z[0]) - low, float(z[-1]) - low), 0.0),
+            "target_descent": float((np.maximum.accumulate(x_q[:, 2]) - x_q[:, 2]).max()),
             "dist_undulations": float(undulations(np.linalg.norm(x_a - x_q, axis=1)))}
 
 

@@ -123,6 +123,9 @@ def test_metrics_are_strict_json_and_have_units():
     assert unit("solve_time_p90") == "s" and unit("solver_failures") == ""
     assert unit("uav1.t_enter_band") == "s" and unit("turn_rate_max") == "rad/s" and unit("horiz_dist_mean") == "m"
     assert unit("image_size_err_final") == "" and unit("image_size_final") == "m" and unit("target_lateral_near_300")
+    # chapter 5's pursuit metrics: the undulation count is not a distance
+    assert unit("dist_undulations") == "" and unit("speed_max") == "m/s" and unit("height_above_min") == "m"
+    assert unit("alt_dip") == "m" and unit("target_descent") == "m" and unit("frac_in_fov") == ""
 
 
 @pytest.mark.parametrize("kwargs, message", [

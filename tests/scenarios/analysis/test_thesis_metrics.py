@@ -176,17 +176,22 @@ def test_undulations_by_hand():
 
 
 def test_pursuit_stats_by_hand():
-    """Three samples: UAV at heights 20, 12, 15 m over a target at 0, 4, 6 m (heights above 20, 8, 9 m: least 8);
-    speeds |(6, 8, 0)| = 10, |(5, 0, 0)| = 5, |(0, 3, 4)| = 5 m/s (largest 10); it descends 20 - 12 = 8 m and
-    climbs back 15 - 12 = 3 m: dip min(8, 3) = 3 m; in the camera cone at samples 0 and 2, of which the steps
-    0 .. T-2 = 0, 1 count sample 0: half of them. Ranges 20, 8, 9 m: one fall but no rise and fall of 5 m."""
+    """Three samples: UAV at heights 20, 12, 15 m over a target at 0, 4, 6 m (heights above 20, 8, 9 m: least
+    8); speeds |(6, 8, 0)| = 10, |(5, 0, 0)| = 5, |(0, 3, 4)| = 5 m/s (largest 10); it descends 20 - 12 = 8 m
+    and climbs back 15 - 12 = 3 m: dip min(8, 3) = 3 m; the target only climbs (no descent); in the camera
+    cone at samples 0 and 2, of which the steps 0 .. T-2 = 0, 1 count sample 0: half of them. Ranges 20, 8,
+    9 m: one fall but no rise and fall of 5 m."""
     t = np.array([0.0, 1.0, 2.0])
     x_a = np.array([[0.0, 0.0, 20.0], [0.0, 0.0, 12.0], [0.0, 0.0, 15.0]])
     v_a = np.array([[6.0, 8.0, 0.0], [5.0, 0.0, 0.0], [0.0, 3.0, 4.0]])
     x_q = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 4.0], [0.0, 0.0, 6.0]])
     m = pursuit_stats(t, x_a, v_a, x_q, np.array([True, False, True]))
     assert m == pytest.approx({"speed_max": 10.0, "frac_in_fov": 0.5, "height_above_min": 8.0, "alt_dip": 3.0,
-                               "dist_undulations": 0.0})
+                               "target_descent": 0.0, "dist_undulations": 0.0})
+    # a target that climbs to 6 m, then sinks to 4 m and 5 m, has descended 2 m below its peak
+    sinking = x_q[[0, 2, 1, 1]] + np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    assert pursuit_stats(np.arange(4.0), x_a[[0, 1, 2, 2]], v_a[[0, 1, 2, 2]], sinking,
+                         np.ones(4, bool))["target_descent"] == pytest.approx(2.0)
     # a UAV that only climbs has no dip
     climb = x_a[[1, 2, 0]]  # 12, 15, 20 m
     assert pursuit_stats(t, climb, v_a, x_q, np.ones(3, bool))["alt_dip"] == 0.0
