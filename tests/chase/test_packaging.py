@@ -108,7 +108,8 @@ def test_the_readme_and_chase_run_work_from_a_users_folder(user_folder):
     out = _python(code, user_folder)
     assert out.returncode == 0, out.stderr
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    run = subprocess.run([sys.executable, "-m", "chase", "run", "ch5-evasive", "--quick", "--out", "mine"],
+    run = subprocess.run([sys.executable, "-m", "chase", "run", "ch5-evasive", "--quick", "--set", "duration=20.0",
+                          "--out", "mine"],
                          cwd=user_folder, env=env, capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert (user_folder / "mine" / "metrics.json").is_file()

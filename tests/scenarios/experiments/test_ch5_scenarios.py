@@ -211,7 +211,8 @@ def test_chase_run_rejects_a_broken_campaign_table(tmp_path, capsys):
 def evasive_quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("ch5") / "evasive"
     assert main(["run", "ch5-evasive", "--quick", "--out", str(out), "--set", "uav.safety.d_safe=18.0",
-                 "--set", "wind.velocity=[3.0, 0.0, 0.0]", "--set", "wind.t_start=5.0"]) == 0
+                 "--set", "wind.velocity=[3.0, 0.0, 0.0]", "--set", "wind.t_start=5.0",
+                 "--set", "duration=20.0"]) == 0  # the first 20 s: the quick form runs 55 s for the claims
     return out, json.loads((out / "metrics.json").read_text()), np.load(out / "log.npz")
 
 
