@@ -64,7 +64,6 @@ def test_a_bad_claim_is_an_error_of_its_file(table, match):
         parse_claims([table])
 
 
-@pytest.mark.xfail(strict=True, reason="the claims of the bundled experiments are being written")
 def test_every_thesis_experiment_states_its_claims():
     """Every bundled scenario of a thesis experiment says what it reproduces, and its claims load."""
     for name, description in scenario_names():
