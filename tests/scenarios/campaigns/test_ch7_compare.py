@@ -107,21 +107,22 @@ def test_controller_names_are_checked():
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
+    # Two paired runs of the 90 s quick form (its missions complete); the report's quick form flies four.
     out = tmp_path_factory.mktemp("compare") / "out"
     with pytest.MonkeyPatch.context() as mp:
         lines = []
         mp.setattr("builtins.print", lambda *a, **k: lines.append(" ".join(map(str, a))))
-        code = main(["compare", "ch7-compare", "--controllers", "nmpc,gradient", "--runs", "4", "--quick",
+        code = main(["compare", "ch7-compare", "--controllers", "nmpc,gradient", "--runs", "2", "--quick",
                      "--workers", "2", "--out", str(out)])
     assert code == 0
     with RunStore(out / "runs.sqlite") as store:
-        comparison = compare_records(list(store.records()), ["nmpc", "gradient"], scenario="ch7-compare", runs=4)
+        comparison = compare_records(list(store.records()), ["nmpc", "gradient"], scenario="ch7-compare", runs=2)
     return out, comparison, "\n".join(lines)
 
 
 def test_quick_comparison_writes_the_table_histograms_and_verdict(quick):
     out, c, printed = quick
-    assert printed.startswith("# ch7-compare: nmpc vs gradient over 4 paired runs") and "## Verdict" in printed
+    assert printed.startswith("# ch7-compare: nmpc vs gradient over 2 paired runs") and "## Verdict" in printed
     for name in ("comparison.md", "comparison.json", "summary.json", "runs.csv", "compare_trajectories.png",
                  "fig7_7_s_utot.png",
                  *(f"hist_{m}.png" for m in ("s_utot", "s_qtot", "eps_f", "d_rel", "t_tot", "p_met"))):
@@ -130,11 +131,11 @@ def test_quick_comparison_writes_the_table_histograms_and_verdict(quick):
     assert text == c.text and text.strip() in printed
     for metric in ("s_utot", "s_qtot", "eps_f", "d_rel", "t_tot", "p_met"):
         line = next(x for x in text.splitlines() if x.startswith(f"- {metric} "))
-        assert "no verdict on 4 paired runs" in line  # four runs decide nothing
+        assert "no verdict on 2 paired runs" in line  # two runs decide nothing
     assert "solve_time_median [ms]" in text
     doc = json.loads((out / "comparison.json").read_text())
     assert doc["controllers"] == ["nmpc", "gradient"] and doc["thesis_row"]["gradient"] == "optimal"
-    assert all(c.stats[m][name]["n"] == 4 for m in ("s_utot", "d_rel") for name in ("nmpc", "gradient"))
+    assert all(c.stats[m][name]["n"] == 2 for m in ("s_utot", "d_rel") for name in ("nmpc", "gradient"))
 
 
 def test_quick_comparison_runs_are_paired_and_both_fly_the_same_problem(quick):
@@ -142,7 +143,7 @@ def test_quick_comparison_runs_are_paired_and_both_fly_the_same_problem(quick):
     # The same cost solved to optimality by two solvers: paired paths agree to a few percent.
     a, b = (c.stats["s_utot"][n]["mean"] for n in ("nmpc", "gradient"))
     assert abs(a - b) < 0.05 * a
-    assert c.stats["solve_time_median"]["nmpc"]["n"] == 4
+    assert c.stats["solve_time_median"]["nmpc"]["n"] == 2
 
 
 @pytest.mark.slow

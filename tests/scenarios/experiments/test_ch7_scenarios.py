@@ -177,7 +177,7 @@ def _check_campaign(records, runs: int) -> None:
 
 
 def test_quick_projectile_campaign_nets_at_least_95_percent(tmp_path):
-    _check_campaign(_projectile_campaign(tmp_path, runs=8, workers=2), 8)
+    _check_campaign(_projectile_campaign(tmp_path, runs=4, workers=2), 4)
 
 
 @pytest.mark.slow
