@@ -1,20 +1,18 @@
-"""The claims of the chapter 5 experiments (thesis 5.5-5.8): stated, judged alike by the quick and full runs.
+"""The claims of the chapter 5 experiments (thesis 5.5-5.8): stated, and Table 5.1's resolved.
 
-The closed loops' full runs take 5-15 s of CPU each, so the quick-against-full comparison is marked slow;
-the report (`chase report --quick`) judges the quick forms. ch5-adaptive's claims read its campaign's
-``table_5_1.json``: a fast test checks that they resolve in a table built from hand-made run records.
+The quick-against-full comparison of the closed loops is with the other chapters' (test_experiment_claims, slow);
+ch5-adaptive's claims read its campaign's ``table_5_1.json``: a fast test checks that they resolve in a table
+built from hand-made run records.
 """
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from chase.scenarios.analysis.extensions import run_metrics
 from chase.scenarios.campaigns.store import RunRecord
 from chase.scenarios.campaigns.table_5_1 import table_5_1
-from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.claims import judge
-from chase.scenarios.config.scenario import load_claims, load_scenario
+from chase.scenarios.config.scenario import load_claims
 
 CH5_RUNS = ("ch5-helix", "ch5-diamond", "ch5-climb", "ch5-zmanoeuvre", "ch5-evasive")
 FIGURES = {"trajectories", "states", "distance", "manoeuvre", "altitude", "ch5_tracking"}
@@ -50,18 +48,3 @@ def test_table_5_1_claims_resolve_in_the_campaign_table():
     # the heuristic's score equals the original's: t = 0, p_thesis 0.5, not below it
     assert verdicts["comparisons.heuristic.score.p_thesis"] == "not reproduced"
     assert np.isclose(table["comparisons"]["heuristic"]["score"]["p_thesis"], 0.5)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("name", CH5_RUNS)
-def test_the_quick_form_judges_every_claim_as_the_full_run(name):
-    claims = load_claims(name)
-    verdicts = {}
-    for quick in (True, False):
-        scenario = load_scenario(name, quick=quick)
-        metrics = run_metrics(scenario, run_scenario(scenario))
-        verdicts[quick] = [judge(c, metrics) for c in claims]
-    assert [j.verdict for j in verdicts[True]] == [j.verdict for j in verdicts[False]]
-    for j in verdicts[False]:
-        assert j.verdict != "not comparable", j.claim.metric
-        assert j.verdict == "reproduced" or j.claim.reason, f"{j.claim.metric}: a verdict but no measured reason"

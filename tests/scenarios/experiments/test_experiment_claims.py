@@ -1,4 +1,4 @@
-"""The claims of the chapter 3-4, 6 and 7 experiments (thesis 3.5, 4.4, 6.5-6.6, 7.6): stated, and judged alike
+"""The claims of the chapter 3-7 experiments (thesis 3.5, 4.4, 5.8, 6.5-6.6, 7.6): stated, and judged alike
 by the quick and full runs.
 
 The full runs take 6-40 s of CPU each (about 2 min together for chapters 3-4, 1.5 min for chapter 6), so the
@@ -18,6 +18,8 @@ from chase.scenarios.config.scenario import load_claims, load_scenario
 
 CH3_4 = ("ch3-constraints", "ch3-straight", "ch3-zigzag", "ch3-evasive-3d", "ch4-fpa-options", "ch4-image-size",
          "ch4-below", "ch4-above")
+CH5_RUNS = ("ch5-helix", "ch5-diamond", "ch5-climb", "ch5-zmanoeuvre", "ch5-evasive")
+"""The chapter 5 closed loops (ch5-adaptive's claims are on its campaign's Table 5.1)."""
 CH7 = ("ch7-countermeasure", "ch7-projectile", "ch7-compare")
 FIGURES = {"trajectories", "states", "distance", "manoeuvre", "engagements", "altitude", "image_size"}
 """The figures a chapter 3-4 run writes (chase.scenarios.analysis.plots, .ch3_4.plots)."""
@@ -51,7 +53,7 @@ def test_every_chapter_7_experiment_states_its_claims(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", CH3_4 + CH6 + ("ch7-countermeasure", "ch7-projectile"))
+@pytest.mark.parametrize("name", CH3_4 + CH5_RUNS + CH6 + ("ch7-countermeasure", "ch7-projectile"))
 def test_the_quick_form_judges_every_claim_as_the_full_run(name):
     claims = [c for c in load_claims(name) if not c.campaign]
     verdicts = {}
