@@ -37,6 +37,8 @@ def parse_value(key: str, text: str) -> Any:
         raise ValueError(f"--set {key}: the value must be on one line")
     try:
         return tomllib.loads(f"x = {text}")["x"]
+    except RecursionError:
+        raise ValueError(f"--set {key}: arrays or tables nested too deeply") from None
     except tomllib.TOMLDecodeError:
         if _BARE_WORD.fullmatch(text):
             return text
