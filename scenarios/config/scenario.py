@@ -186,7 +186,7 @@ def _component(table_name: str, entries: Mapping[str, registry.Entry]) -> Callab
         kind = table.get("type")
         if kind is None:
             raise ValueError(f"{join(path, 'type')}: required key missing (known: {', '.join(sorted(entries))})")
-        if kind not in entries:
+        if not isinstance(kind, str) or kind not in entries:  # a list or table is not hashable
             known = ", ".join(sorted(entries))
             raise ValueError(f"{join(path, 'type')}: unknown {table_name} {kind!r} (known: {known})")
         params = build(entries[kind].params, {k: v for k, v in table.items() if k != "type"}, path, ignore={"type"})

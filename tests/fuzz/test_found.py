@@ -11,6 +11,10 @@ FOUND = [
      "nested too deeply"),
     (["run", "demo-pursuit", "--set", "uav.g=" + "[" * 3000 + "1" + "]" * 3000], "--set uav.g: arrays or tables "
      "nested too deeply"),
+    # a component's type that is an array or table was looked up in the registry: TypeError, unhashable type
+    (["run", "ch3-constraints", "--set", "uav.controller.type=[]"], "controller.type: unknown controller []"),
+    (["run", "demo-pursuit", "--set", "target.behaviour.type={a = 1}"], "target.behaviour.type: unknown behaviour"),
+    (["run", "ch5-adaptive", "--set", "uav.adaptive.type=[1]"], "uav.adaptive.type: unknown adaptive [1]"),
 ]
 
 
