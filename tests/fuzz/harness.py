@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import json
 import math
 import os
 import re
@@ -134,6 +135,88 @@ class Deep:
 
 def deep(value: Any, depth: int, as_table: bool) -> Deep:
     return Deep(value, depth, as_table)
+
+
+# --- mutations of a parsed document (a scenario table or a JSON input) -------------------------------------
+
+def paths(node: Any, prefix: tuple = ()) -> list[tuple]:
+    """Every key path of a parsed document (keys and array indices), depth first."""
+    out = [prefix] if prefix else []
+    if isinstance(node, dict):
+        for k, v in node.items():
+            out += paths(v, (*prefix, k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            out += paths(v, (*prefix, i))
+    return out
+
+
+def _parent(table: Any, path: tuple) -> tuple[Any, Any] | None:
+    node = table
+    for part in path[:-1]:
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            return None
+    if isinstance(node, dict) and path[-1] in node or isinstance(node, list) and isinstance(path[-1], int) \
+            and path[-1] < len(node):
+        return node, path[-1]
+    return None
+
+
+@st.composite
+def mutation(draw, paths: list[tuple], values: st.SearchStrategy[Any] | None = None):
+    """One edit of a document: drop a key, replace a value (by ``values``), scale its numbers, nest it deeply,
+    add an unknown key, or make its ``uav`` / ``target`` an array of 0-3 copies."""
+    path = draw(st.sampled_from(paths))
+    kind = draw(st.sampled_from(["drop", "replace", "replace", "scale", "nest", "unknown", "agents"]))
+    if kind == "replace":
+        return kind, path, draw(values if values is not None else hostile_values())
+    if kind == "scale":
+        return kind, path, draw(st.sampled_from(FACTORS))
+    if kind == "nest":
+        return kind, path, (draw(st.sampled_from([1, 3, 200, 3000])), draw(st.booleans()))
+    if kind == "unknown":
+        return kind, path, draw(st.text(min_size=1, max_size=10))
+    return kind, path, draw(st.integers(0, 3))
+
+
+def mutate(table: dict[str, Any], kind: str, path: tuple, arg: Any) -> None:
+    """Apply one :func:`mutation` in place (a path that an earlier edit removed is skipped)."""
+    if kind == "agents":  # 0-3 copies of the first agent, same names and all
+        key = "uav" if arg % 2 else "target"
+        first = table.get(key)
+        first = first[0] if isinstance(first, list) and first else first
+        table[key] = [first] * arg if arg else []
+        return
+    found = _parent(table, path)
+    if found is None:
+        return
+    node, last = found
+    if kind == "drop":
+        del node[last]
+    elif kind == "replace":
+        node[last] = arg
+    elif kind == "scale":
+        node[last] = scale(node[last], arg)
+    elif kind == "nest":
+        node[last] = deep(node[last], *arg)
+    elif kind == "unknown" and isinstance(node[last], dict):
+        node[last][arg] = 1
+
+
+def json_text(value: Any) -> str:
+    """JSON of ``value`` with :class:`Deep` nesting written without recursion (NaN and Infinity as Python writes
+    them: not JSON, which the reader must refuse)."""
+    if isinstance(value, Deep):
+        inner = json_text(value.value)
+        return ('{"a": ' * value.depth + inner + "}" * value.depth) if value.as_table else \
+            ("[" * value.depth + inner + "]" * value.depth)
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{json.dumps(str(k))}: {json_text(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, list):
+        return "[" + ", ".join(json_text(v) for v in value) + "]"
+    return json.dumps(value)
 
 
 # --- one call against the contract ------------------------------------------------------------------------------
