@@ -1,6 +1,6 @@
 """``python -m chase``: the ``chase`` command line."""
 import sys
 
-from chase.scenarios.cli.main import main
+from chase.cli import main
 
 sys.exit(main())

@@ -34,7 +34,7 @@ def test_the_first_two_commands_are_the_main_job_and_the_tests():
     assert first == venv + "pip install -e . && chase report --quick --out report"
     assert second == venv + 'pip install -e ".[test]" && pytest'
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-    assert project["scripts"]["chase"] == "chase.scenarios.cli.main:main"
+    assert project["scripts"]["chase"] == "chase.cli:main"
     extras = {re.split(r"[<>=]", d)[0] for d in project["optional-dependencies"]["test"]}
     assert {"pytest", "nbclient", "ipykernel", "dask[distributed]"} <= extras  # every import of the suite
     assert _parses(shlex.split(first.rsplit("&& ", 1)[1])[1:])

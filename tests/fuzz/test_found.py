@@ -1,6 +1,12 @@
 """The cases the fuzz properties found, kept as plain examples (each was a traceback or a broken contract)."""
 from __future__ import annotations
 
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import pytest
 
 from tests.fuzz.harness import call, sandbox
@@ -24,3 +30,18 @@ def test_found_case_exits_2_with_one_line(tmp_path, capfd, argv, message):
         out = folder / "out"
         code, _, err = call(None, [*argv, "--out", str(out)], folder, capfd, out=out)
     assert code == 2 and message in err, err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("script", ["python -m chase", "chase"])
+def test_a_signal_while_the_command_line_imports_is_an_interrupt(tmp_path, sig, script):
+    """Found by the fault tests: a Ctrl-C in the first second or two (NumPy, CasADi, matplotlib importing) was a
+    KeyboardInterrupt traceback and exit -2, SIGTERM a silent -15."""
+    argv = [sys.executable, "-m", "chase"] if script != "chase" else [str(Path(sys.executable).with_name("chase"))]
+    proc = subprocess.Popen([*argv, "list"], cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    time.sleep(0.4)  # well inside the imports (about 1.5 s of them)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + sig and err == f"chase: interrupted ({sig.name}); no output written\n", err
+    assert list(tmp_path.iterdir()) == []
