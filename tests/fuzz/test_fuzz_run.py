@@ -169,7 +169,7 @@ def _check_table(doc: tuple[str, bytes], tmp_path, capfd) -> None:
              capfd, out=out, inputs=("s.toml",))
 
 
-DEFAULT_T, SLOW_T = profile(40)
+DEFAULT_T, SLOW_T = profile(100)
 
 
 @DEFAULT_T

@@ -56,7 +56,7 @@ def _check(case: tuple[str, bytes, bool], tmp_path, capfd) -> None:
             assert {"u", "success", "solver"} <= set(answer) or {"u", "success"} <= set(answer), answer
 
 
-DEFAULT, SLOW = profile(60)
+DEFAULT, SLOW = profile(90)
 
 
 @DEFAULT
