@@ -151,14 +151,14 @@ def check_run(folder: Path, sig: signal.Signals, delay: float) -> None:
 
 def check_campaign(folder: Path, workers: int, sig: signal.Signals, rng: random.Random, reference: dict,
                    resume: bool = True) -> bool:
-    """Signal one campaign at a random moment (0.3-3 s after its start, or up to 1 s after its k-th commit),
+    """Signal one campaign at a random moment (0.3-4 s after its start, or up to 1 s after its k-th commit),
     check what it left, resume it if asked; True when it has all its runs."""
     db = folder / "mc" / "runs.sqlite"
     before = _committed(db)
     proc = _start(_mc(workers), folder)
     commits = rng.randrange(before, max(before + 1, len(reference) - 1))
-    code, err, sent = _signal_after_commits(proc, sig, db, commits, rng.uniform(0.0, 1.0) if commits else
-                                            rng.uniform(0.3, 3.0))
+    code, err, sent = _signal_after_commits(proc, sig, db, commits, rng.uniform(0.0, 1.0) if commits > before
+                                            else rng.uniform(0.3, 4.0))
     _after(proc, sig, code, err, sent, folder, {"mc"})
     committed = _rows(db) if db.exists() else {}
     for key, row in committed.items():
