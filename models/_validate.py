@@ -92,6 +92,28 @@ def count(name: str, value: object, lo: int, hi: int = MAX_COUNT) -> int:
     return int(value)
 
 
+MAX_STEP = 100.0
+"""s: the longest prediction step of a problem (the thesis' are 0.1-2 s); past it a one-step prediction says
+nothing and the samplers' bisections run for minutes."""
+MAX_POSITION = 1e7
+"""m: the largest position coordinate of a problem's state (ten times the Earth's radius over 6)."""
+MAX_SPEED = 1e4
+"""m/s: the largest velocity component of a problem's state."""
+
+
+def step(name: str, value: float) -> float:
+    """Require a prediction step in ``(0, MAX_STEP]`` s."""
+    return in_range(name, value, 0.0, MAX_STEP, open_lo=True)
+
+
+def state(name: str, value: ArrayLike, size: int | tuple[int, ...], limit: float) -> np.ndarray:
+    """A finite vector whose every entry lies in ``[-limit, limit]``."""
+    arr = vector(name, value, size)
+    if np.any(np.abs(arr) > limit):
+        raise ValueError(f"{name}: every entry must lie in [-{limit:g}, {limit:g}], got {arr.tolist()}")
+    return arr
+
+
 def stages(name: str, value: object) -> int:
     """Require a horizon length in ``[1, MAX_STAGES]``."""
     return count(name, value, 1, MAX_STAGES)

@@ -65,7 +65,7 @@ class AltitudeParams:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "N", val.stages("N", self.N))
-        object.__setattr__(self, "dt", val.positive("dt", self.dt))
+        object.__setattr__(self, "dt", val.step("dt", self.dt))
         object.__setattr__(self, "uz", val.interval("uz", self.uz, contains_zero=True))
         sigma = val.in_range("sigma_max", self.sigma_max, 0.0, math.pi / 2, open_lo=True)
         if sigma >= math.pi / 2:

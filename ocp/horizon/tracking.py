@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from chase.models._validate import nonnegative, positive, stages, vector
+from chase.models._validate import nonnegative, positive, stages, step, vector
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,7 @@ class TrackingProblem:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "N", stages("N", self.N))
-        object.__setattr__(self, "dt", positive("dt", self.dt))
+        object.__setattr__(self, "dt", step("dt", self.dt))
         u_min, u_max = _box("u_min", self.u_min), _box("u_max", self.u_max)
         for i, (lo, hi) in enumerate(zip(u_min, u_max)):
             if lo > hi:

@@ -53,7 +53,7 @@ class EvaderParams:
     backend: Backend | str = "ipopt"
 
     def __post_init__(self) -> None:
-        val.positive("dt", self.dt)
+        val.step("dt", self.dt)
         val.positive("v_amax", self.v_amax)
         if self.target is None:
             object.__setattr__(self, "target", evader_target(self))

@@ -61,7 +61,7 @@ class TrackerParams:
     backend: Backend | str = "ipopt"
 
     def __post_init__(self) -> None:
-        val.positive("dt", self.dt)
+        val.step("dt", self.dt)
         val.positive("v_gmax", self.v_gmax)
         if self.target_model not in TARGET_MODELS:
             raise ValueError(f"target_model: must be one of {', '.join(TARGET_MODELS)}, got {self.target_model!r}")

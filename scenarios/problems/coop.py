@@ -35,6 +35,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from chase.models import _validate as val
 from chase.models.params import FixedWingParams
 from chase.ocp.cooperative.params import CooperativeParams
 from chase.ocp.nlp.solution import Solution
@@ -49,6 +50,10 @@ class StateInput:
 
     pos: tuple[float, float, float]
     vel: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        val.state("pos", self.pos, 3, val.MAX_POSITION)
+        val.state("vel", self.vel, 3, val.MAX_SPEED)
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from chase.models import _validate as val
 from chase.models.params import FixedWingParams, GroundTargetParams
 from chase.ocp.altitude.params import AltitudeParams
 from chase.ocp.minmax.evader import EvaderParams
@@ -128,6 +129,11 @@ def vector(path: str, value: Any, sizes: tuple[int, ...]) -> np.ndarray:
     return np.array([number(f"{path}[{i}]", v) for i, v in enumerate(value)])
 
 
+def bounded(path: str, value: np.ndarray, kind: str) -> np.ndarray:
+    """A state vector (``kind`` ``"pos"``, m, or ``"vel"``, m/s) within the problems' bounds."""
+    return val.state(path, value, value.size, val.MAX_POSITION if kind == "pos" else val.MAX_SPEED)
+
+
 def _pair(path: str, value: Any) -> tuple[float, float]:
     lo, hi = vector(path, value, (2,))
     return float(lo), float(hi)
@@ -164,7 +170,7 @@ def _engagement(doc: dict[str, Any], sizes: tuple[int, ...]) -> Engagement:
     vectors = []
     for who in ("uav", "target"):
         table = _table(doc, who, set(), {"pos", "vel"})
-        vectors += [vector(f"{who}.{k}", table[k], sizes) for k in ("pos", "vel")]
+        vectors += [bounded(f"{who}.{k}", vector(f"{who}.{k}", table[k], sizes), k) for k in ("pos", "vel")]
     dims = {v.size for v in vectors}
     if len(dims) > 1:
         raise ValueError(f"uav, target: pos and vel must all have the same length, got {[v.size for v in vectors]}")

@@ -27,7 +27,7 @@ import numpy as np
 
 from chase.ocp.horizon.nmpc import NMPCParams
 from chase.ocp.nlp.solution import Solution
-from chase.scenarios.problems.inputs import number, vector
+from chase.scenarios.problems.inputs import bounded, number, vector
 from chase.solvers.nmpc_osqp import make_nmpc
 
 TOP_KEYS = ("uav", "target", "params", "backend")
@@ -52,7 +52,7 @@ def nmpc_problem(doc: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, NMPCPara
     states = {}
     for who in ("uav", "target"):
         table = _object(who, doc[who], ("pos", "vel"), ("pos", "vel"))
-        states[who] = [vector(f"{who}.{k}", table[k], (3,)) for k in ("pos", "vel")]
+        states[who] = [bounded(f"{who}.{k}", vector(f"{who}.{k}", table[k], (3,)), k) for k in ("pos", "vel")]
     given = _object("params", doc.get("params", {}), PARAM_KEYS)
     kwargs: dict[str, Any] = {}
     for key, value in given.items():

@@ -94,7 +94,7 @@ def test_gradient_backend_solves_the_same_problem_as_ipopt():
     ({"params": {"N": 2.5}}, r"^params.N: must be an integer >= 1, got 2.5$"),
     ({"params": {"N": 1000000}}, r"^params.N: must be an integer <= 1000, got 1000000$"),
     ({"params": {"N": 2**63}}, r"^params.N: must be an integer <= 1000, got 9223372036854775808$"),
-    ({"params": {"dt": 0}}, r"^params.dt: must be > 0, got 0.0$"),
+    ({"params": {"dt": 0}}, r"^params.dt: must be in \(0, 100\], got 0.0$"),
     ({"params": {"w_pos": -1}}, r"^params.w_pos: must be >= 0, got -1.0$"),
     ({"params": {"u_min": [1, 0, 0], "u_max": [0, 0, 0]}}, r"^params.u_min\[0\]: must be <= u_max\[0\], got 1 > 0$"),
     ({"params": {"u_min": [1, 0]}}, r"^params.u_min: must be an array of 3 numbers, got \[1, 0\]$"),
@@ -124,4 +124,4 @@ def test_chase_solve_nmpc_bad_input_exits_2(tmp_path, capsys):
     path.write_text(json.dumps({**DOC, "params": {"dt": -0.1}}))
     assert main(["solve", "nmpc", "--input", str(path)]) == 2
     captured = capsys.readouterr()
-    assert captured.out == "" and captured.err == "chase: error: params.dt: must be > 0, got -0.1\n"
+    assert captured.out == "" and captured.err == "chase: error: params.dt: must be in (0, 100], got -0.1\n"
