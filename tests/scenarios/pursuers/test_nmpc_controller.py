@@ -161,8 +161,8 @@ def test_no_target_left_coasts():
 
 @pytest.mark.parametrize("override, message", [
     ("uav.controller.N=0", r"^uav.controller.N: must be an integer >= 1, got 0$"),
-    ("uav.controller.dt=0.0", r"^uav.controller.dt: must be > 0, got 0.0$"),
-    ("uav.controller.dt=-0.1", r"^uav.controller.dt: must be > 0, got -0.1$"),
+    ("uav.controller.dt=0.0", r"^uav.controller.dt: must be in \(0, 100\], got 0.0$"),
+    ("uav.controller.dt=-0.1", r"^uav.controller.dt: must be in \(0, 100\], got -0.1$"),
     ("uav.controller.w_pos=-1.0", r"^uav.controller.w_pos: must be >= 0, got -1.0$"),
     ("uav.controller.w_u=-0.1", r"^uav.controller.w_u: must be >= 0, got -0.1$"),
     ("uav.controller.w_final=-10.0", r"^uav.controller.w_final: must be >= 0, got -10.0$"),
