@@ -13,6 +13,7 @@ import pytest
 import tomllib
 
 from chase.scenarios.cli.main import build_parser
+from chase.scenarios.config import registry
 from tests.support import ROOT
 
 README = (ROOT / "README.md").read_text()
@@ -57,6 +58,8 @@ def _example(index: int):
 @pytest.mark.parametrize("index", [_example(i) for i in range(len(PYTHON))])
 def test_python_example_runs(index, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
+    for table in (registry.CONTROLLERS, registry.BEHAVIOURS):  # an example's chase.register is undone after it
+        monkeypatch.setattr(table, "_entries", dict(table._entries))
     code = compile(PYTHON[index], f"README.md example {index + 1}", "exec", dont_inherit=True)
     exec(code, {"__name__": "__readme__"})
     assert capsys.readouterr().out.strip()  # every example prints its result
