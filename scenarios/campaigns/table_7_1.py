@@ -294,8 +294,12 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
     for metric, better in metrics:
         row = [_label(metric), *[_cell(stats[metric][c], metric) for c in controllers]]
         row += [_number(THESIS[t].get(metric)) if metric in THESIS[t] else "" for t in thesis_rows]
-        winners = {v["winner"] for v in verdicts if v["metric"] == metric and v["winner"] is not None}
-        row.append(", ".join(sorted(winners)) if winners else "no clear difference")
+        mine = [v for v in verdicts if v["metric"] == metric]
+        winners = {v["winner"] for v in mine if v["winner"] is not None}
+        if mine and all(v["n"] < MIN_PAIRS for v in mine):
+            row.append(f"no verdict (under {MIN_PAIRS} pairs)")
+        else:
+            row.append(", ".join(sorted(winners)) if winners else "no clear difference")
         if metric in THESIS["nmpc"]:
             t_better = max(THESIS, key=lambda t: THESIS[t][metric] * (1 if better == "higher" else -1))
             row.append(t_better)

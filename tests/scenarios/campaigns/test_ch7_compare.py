@@ -57,6 +57,8 @@ def test_no_verdict_on_fewer_than_ten_pairs():
     assert v["n"] == 4 and v["standard_error"] == 0.0 and v["winner"] is None  # a clear difference, too few runs
     text = compare_records(recs, ["nmpc", "gradient"], scenario="x", runs=4).text
     assert "- s_utot (lower is better): no verdict on 4 paired runs (it takes 10)" in text
+    row = next(line for line in text.splitlines() if line.startswith("| s_utot"))
+    assert row.split(" | ")[-2] == "no verdict (under 10 pairs)"  # the table's "better" column says so too
 
 
 def test_table_sets_the_thesis_beside_ours_and_says_who_did_better(rng):
