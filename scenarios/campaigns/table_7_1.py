@@ -296,7 +296,7 @@ def compare_records(records: Sequence[RunRecord], controllers: Sequence[str], *,
         row += [_number(THESIS[t].get(metric)) if metric in THESIS[t] else "" for t in thesis_rows]
         mine = [v for v in verdicts if v["metric"] == metric]
         winners = {v["winner"] for v in mine if v["winner"] is not None}
-        if mine and all(v["n"] < MIN_PAIRS for v in mine):
+        if mine and all(int(v["n"]) < MIN_PAIRS for v in mine):
             row.append(f"no verdict (under {MIN_PAIRS} pairs)")
         else:
             row.append(", ".join(sorted(winners)) if winners else "no clear difference")

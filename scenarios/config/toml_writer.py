@@ -5,7 +5,6 @@ Handles what scenario tables hold: strings, booleans, integers, floats
 """
 from __future__ import annotations
 
-import json
 import math
 import re
 from typing import Any
@@ -13,11 +12,16 @@ from typing import Any
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 
 
+def _escape(c: str) -> str:
+    return f"\\u{ord(c):04x}" if ord(c) <= 0xFFFF else f"\\U{ord(c):08x}"
+
+
 def _key(key: str) -> str:
-    return key if _BARE_KEY.fullmatch(key) else json.dumps(key, ensure_ascii=False)
+    return key if _BARE_KEY.fullmatch(key) else literal(key)
 
 
-def _value(value: Any) -> str:
+def literal(value: Any) -> str:
+    """``value`` (TOML data: bool, int, float, str, list, dict) as one inline TOML literal."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
@@ -29,12 +33,13 @@ def _value(value: Any) -> str:
             return "inf" if value > 0 else "-inf"
         return repr(value)
     if isinstance(value, str):
-        # A JSON string is a valid TOML basic string (the same escapes).
-        return json.dumps(value, ensure_ascii=False)
+        # TOML's basic string: every character but the printable ones, '"' and '\\' escaped (a DEL or a control
+        # character left as it is makes the file unreadable).
+        return '"' + "".join(c if c.isprintable() and c not in '"\\' else _escape(c) for c in value) + '"'
     if isinstance(value, list):
-        return "[" + ", ".join(_value(v) for v in value) + "]"
+        return "[" + ", ".join(literal(v) for v in value) + "]"
     if isinstance(value, dict):
-        return "{" + ", ".join(f"{_key(k)} = {_value(v)}" for k, v in value.items()) + "}"
+        return "{" + ", ".join(f"{_key(k)} = {literal(v)}" for k, v in value.items()) + "}"
     raise TypeError(f"cannot write {type(value).__name__} {value!r} as TOML")
 
 
@@ -48,7 +53,7 @@ def _emit(lines: list[str], prefix: str, table: dict[str, Any]) -> None:
         if isinstance(value, dict) or _is_table_array(value):
             nested.append((key, value))
         else:
-            lines.append(f"{_key(key)} = {_value(value)}")
+            lines.append(f"{_key(key)} = {literal(value)}")
     for key, value in nested:
         name = f"{prefix}.{_key(key)}" if prefix else _key(key)
         for item in value if isinstance(value, list) else [value]:

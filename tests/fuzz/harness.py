@@ -27,6 +27,7 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
 from chase.scenarios.cli.main import main
+from chase.scenarios.config.toml_writer import literal
 
 COUNTS: dict[str, Counter] = {}
 """property -> Counter of outcomes ("exit 0", "exit 2"), printed at the end of the session (conftest)."""
@@ -67,26 +68,14 @@ HOSTILE_TOML = [
 
 
 def toml_literal(value: Any) -> str:
-    """``value`` (parsed TOML data) written as one inline TOML literal."""
+    """``value`` (parsed TOML data, or a :class:`Deep` nesting) written as one inline TOML literal."""
     if isinstance(value, Deep):
         return value.literal()
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + "".join(c if c.isprintable() and c not in '"\\' else f"\\u{ord(c):04x}" for c in value) + '"'
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(toml_literal(v) for v in value) + "]"
     if isinstance(value, dict):
-        return "{" + ", ".join(f"{toml_literal(str(k))} = {toml_literal(v)}" for k, v in value.items()) + "}"
-    raise TypeError(type(value))
+        return "{" + ", ".join(f"{literal(str(k))} = {toml_literal(v)}" for k, v in value.items()) + "}"
+    return literal(value)
 
 
 def toml_document(table: dict[str, Any]) -> str:

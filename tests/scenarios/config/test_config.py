@@ -190,3 +190,9 @@ def test_toml_writer_round_trips_awkward_values():
     assert math.isnan(tomllib.loads(dumps({"n": math.nan}))["n"])
     with pytest.raises(TypeError):
         dumps({"x": np.float64(1.0).tobytes()})
+
+
+@pytest.mark.parametrize("text", ["a\x7fb", "q\"\\\n\t", "\U0001f600\U000e0001", "\u2028x", ""])
+def test_a_written_string_reads_back_as_it_was(text):
+    """toml_writer escapes what TOML's basic strings forbid (DEL, control and non-printable characters)."""
+    assert tomllib.loads(dumps({"s": text, f"k{text}": 1})) == {"s": text, f"k{text}": 1}
