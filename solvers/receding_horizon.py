@@ -230,6 +230,9 @@ class RecedingHorizonDriver:
             interrupts.check()  # a stop request that the solve swallowed is not a failed solve
             reason = _unusable(sol)
         except Exception as exc:  # a controller bug must not end a user's run; it is counted
+            # Unless a stop request broke the solve: CasADi then returns without its results (a None where an
+            # array was due), and what the controller raised is the interrupt's doing, not a bug.
+            interrupts.check()
             if self.strict:
                 raise
             first = self._counts["exceptions"] == 0
@@ -263,6 +266,7 @@ class RecedingHorizonDriver:
                 if _unusable(ref) is None:
                     return "reference", ref.replace(status="fallback:reference")
             except Exception as exc:  # the reference is a fallback: its failure falls further
+                interrupts.check()  # (a reference solve broken by a stop request is the stop request)
                 if self.strict:
                     raise
                 log.debug("reference raised at t = %.3f s: %s", obs.t, exc)

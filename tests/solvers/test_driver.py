@@ -221,3 +221,24 @@ def test_observation_is_read_only():
     with pytest.raises(ValueError):
         o.team_pos[0, 0] = 1.0
     assert o.nearest_opponent() == 0
+
+
+class BrokenByInterrupt:
+    """A solve that a stop request ended without results: CasADi hands back a None, the controller trips on it."""
+
+    plan_dt = 0.5
+
+    def solve(self, o, time_limit=None):
+        try:
+            interrupts.request(signal.SIGINT)  # the handler, mid-solve; CasADi swallows what it raises
+        except interrupts.Interrupted:
+            pass
+        raise AttributeError("'NoneType' object has no attribute 'ravel'")
+
+
+@pytest.mark.parametrize("strict", [True, False], ids=["strict", "lenient"])
+def test_an_exception_of_a_solve_a_stop_request_broke_is_the_interrupt(strict):
+    d = RecedingHorizonDriver(BrokenByInterrupt(), HOLD, strict=strict)
+    with interrupts.handled(), pytest.raises(interrupts.Interrupted):
+        d.step(obs(0.0))
+    assert d.stats.exceptions == d.stats.failures == 0  # not counted as a controller bug or a failed solve
