@@ -324,13 +324,26 @@ def read_table(path: Path) -> dict[str, Any]:
 
 
 def check_work(scenario: Scenario) -> None:
-    """Refuse a run longer than its ``max_steps`` before anything is allocated (one line, with the estimate)."""
-    agents = len(scenario.uav) + len(scenario.target)
+    """Refuse a run longer than its ``max_steps`` before anything is allocated (one line, with the estimate).
+
+    The work counts every agent's integration steps: a plant step, or the ``ceil(dt_sim / inner_dt)``
+    inner steps a quadrotor target flies in it (a tiny ``inner_dt`` multiplies the run's cost).
+    """
     steps = scenario.duration / scenario.dt_sim  # a float: a hostile ratio may not fit an integer
-    if steps * agents > scenario.max_steps:
-        raise ValueError(f"duration: {scenario.duration:g} s at dt_sim = {scenario.dt_sim:g} s is {steps:.3g} plant "
-                         f"steps for {agents} agents ({steps * agents:.3g} agent-steps), over max_steps = "
-                         f"{scenario.max_steps:.3g}; shorten the run or raise max_steps (--set max_steps=N)")
+    inner = [scenario.dt_sim / t.params.inner_dt if hasattr(t.params, "inner_dt") else 1.0 for t in scenario.target]
+    per_step = len(scenario.uav) + sum(max(1.0, math.ceil(n - 1e-9)) for n in inner)
+    if steps * per_step <= scenario.max_steps:
+        return
+    worst = max(range(len(inner)), key=inner.__getitem__, default=None)
+    if worst is not None and inner[worst] > 1.0 and inner[worst] * steps > scenario.max_steps:
+        raise ValueError(f"target[{worst}].inner_dt: {scenario.target[worst].params.inner_dt:g} s is {inner[worst]:.3g} "
+                         f"inner steps per plant step of {scenario.dt_sim:g} s ({steps * per_step:.3g} agent-steps "
+                         f"in all), over max_steps = {scenario.max_steps:.3g}; lengthen inner_dt or raise max_steps "
+                         f"(--set max_steps=N)")
+    raise ValueError(f"duration: {scenario.duration:g} s at dt_sim = {scenario.dt_sim:g} s is {steps:.3g} plant "
+                     f"steps for {len(scenario.uav) + len(scenario.target)} agents ({steps * per_step:.3g} "
+                     f"agent-steps), over max_steps = {scenario.max_steps:.3g}; shorten the run or raise max_steps "
+                     f"(--set max_steps=N)")
 
 
 def load_scenario(source: str | Path, overrides: list[str] | tuple[str, ...] = (), *, seed: int | None = None,

@@ -141,6 +141,7 @@ def _bad_file(tmp_path: Path) -> Path:
     (["run", DEMO, "--set", "duration=1e308"], "duration: 1e+308 s at dt_sim = 0.02 s is inf plant steps"),
     (["run", DEMO, "--set", "duration=2e5"], "(2e+07 agent-steps), over max_steps = 2e+06; shorten the run or raise"),
     (["run", DEMO, "--set", "dt_sim=1e-300"], "over max_steps"),
+    (["run", "ch5-helix", "--set", "target.inner_dt=1e-9"], "target[0].inner_dt: 1e-09 s is 1e+08 inner steps per"),
     (["run", DEMO, "--set", "uav.driver.reference='cooperative'"], "the cooperative controller needs a [team] table"),
     (["run", DEMO, "--set", "sensing.position_noise=1e308"], "sensing.position_noise: must be in [0, 1e+06]"),
     (["run", "DEEP"], "arrays or tables nested too deeply"),
