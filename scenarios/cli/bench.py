@@ -32,7 +32,6 @@ import copy
 import json
 import os
 import platform
-import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -52,6 +51,7 @@ from chase.ocp.nlp.backend import Backend
 from chase.scenarios.campaigns.executors import run_tasks
 from chase.scenarios.campaigns.runner import execute_task, plan_tasks
 from chase.scenarios.campaigns.task import run_engine
+from chase.scenarios.cli.errors import fail
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.campaign import CampaignSpec
 from chase.scenarios.config.scenario import load_scenario, resolve_path, scenario_from_table, scenario_names
@@ -395,8 +395,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         if out.is_dir() or not os.access(out.parent, os.W_OK):
             raise PermissionError(13, "not a writable file path")
     except OSError as exc:
-        print(f"chase: error: cannot write {out}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+        return fail(f"cannot write {out}: {exc.strerror or exc}")
     result = run_bench(quick=args.quick)
     print(format_table(result))
     print(json.dumps(result["checks"], indent=1))

@@ -15,6 +15,7 @@ from typing import Any
 from chase.scenarios.campaigns.compare import check_compare_out, compare, comparison_table, write_comparison
 from chase.scenarios.campaigns.runner import CampaignError
 from chase.scenarios.campaigns.table_7_1 import is_mission_scenario, run_comparison
+from chase.scenarios.cli.errors import fail as _fail
 from chase.scenarios.config.scenario import load_scenario
 from chase.scenarios.sim.engine import SimulationError
 
@@ -41,11 +42,6 @@ def add_compare_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="a [mission] scenario: worker processes of its paired campaign (default: the CPU count)")
     p.set_defaults(func=cmd_compare)
     return p
-
-
-def _fail(message: str) -> int:
-    print(f"chase: error: {message}", file=sys.stderr)
-    return 2
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -102,11 +98,9 @@ def cmd_mission_compare(args: argparse.Namespace) -> int:
             executor=getattr(args, "executor", "local"), scheduler=getattr(args, "scheduler", None),
             workers=getattr(args, "workers", None) or os.cpu_count() or 1, resume=getattr(args, "resume", False))
     except (ValueError, CampaignError) as exc:
-        print(f"chase: error: {str(exc).splitlines()[0]}", file=sys.stderr)
-        return 2
+        return _fail(str(exc))
     except OSError as exc:
-        print(f"chase: error: cannot read {exc.filename or args.name}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+        return _fail(f"cannot read {exc.filename or args.name}: {exc.strerror or exc}")
     print(comparison.text, end="")
     print(f"wrote {out}")
     return 0

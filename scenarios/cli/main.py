@@ -22,6 +22,8 @@ from chase.scenarios.analysis.metrics import unit
 from chase.scenarios.analysis.output import check_out, write_run
 from chase.scenarios.cli.bench import add_bench_parser
 from chase.scenarios.cli.compare import add_compare_parser
+from chase.scenarios.cli.errors import fail as _fail
+from chase.scenarios.cli.errors import shorten
 from chase.scenarios.cli.mc import add_mc_parser
 from chase.scenarios.cli.solve import add_solve_parser
 from chase.scenarios.config.build import run_scenario
@@ -45,12 +47,7 @@ class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error message (the usage is one ``--help`` away)."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
-
-
-def _fail(message: str) -> int:
-    print(f"chase: error: {message}", file=sys.stderr)
-    return 2
+        self.exit(2, f"{self.prog}: error: {shorten(message)} (see {self.prog} --help)\n")
 
 
 def _user_error(exc: BaseException) -> str:

@@ -19,6 +19,7 @@ from chase.scenarios.campaigns.monte_carlo import plan_campaign, run_plan
 from chase.scenarios.campaigns.runner import CampaignError
 from chase.scenarios.campaigns.summary import format_number
 from chase.scenarios.campaigns.task import MAIN_METRICS
+from chase.scenarios.cli.errors import fail
 
 
 def add_mc_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -69,9 +70,7 @@ def _print_summary(summary: dict[str, Any], out: Path, metrics: tuple[str, ...])
 
 
 def _fail(exc: BaseException) -> int:
-    lines = str(exc).splitlines()
-    print(f"chase: error: {lines[0] if lines else type(exc).__name__}", file=sys.stderr)
-    return 2
+    return fail(str(exc) or type(exc).__name__)
 
 
 def cmd_mc(args: argparse.Namespace) -> int:

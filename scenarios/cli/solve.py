@@ -7,11 +7,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
 from chase.scenarios.analysis.ch3_4.contour import plot_cost_contours
+from chase.scenarios.cli.errors import fail as _fail
 from chase.scenarios.problems.inputs import parse_problem, read_json
 from chase.scenarios.problems.solve import answer, prepare, problem_names
 
@@ -34,11 +34,6 @@ def add_solve_parser(subparsers: Any) -> argparse.ArgumentParser:
                    "control plane with the limits and both optima (thesis Fig. 3.6)")
     p.set_defaults(func=cmd_solve)
     return p
-
-
-def _fail(message: str) -> int:
-    print(f"chase: error: {message}", file=sys.stderr)
-    return 2
 
 
 def cmd_solve(args: argparse.Namespace) -> int:

@@ -283,3 +283,21 @@ def test_name_may_be_a_path(tmp_path, capsys):
                     .replace('name = "demo-pursuit"', 'name = "copy"'))
     assert main(["run", str(path), "--quick", "--out", str(tmp_path / "o")]) == 0
     assert "copy: duration" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", DEMO, "--set", "uav.r_min='" + "x" * 5000 + "'"],
+    ["run", DEMO, "--set", "uav." + "k" * 5000 + "=1"],
+    ["run", "n" * 5000],
+    ["fly" * 2000],
+])
+def test_an_error_line_shows_a_huge_value_by_its_ends(tmp_path, capsys, monkeypatch, argv):
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.splitlines()) == 1
+    assert len(err) < 400 and "characters) \u2026" in err, err
+    assert list(tmp_path.iterdir()) == []
