@@ -65,6 +65,17 @@ def _writable_ancestor(path: Path) -> Path:
     return path
 
 
+def check_writable(folder: Path) -> None:
+    """Create and remove a file in ``folder``; ``OSError`` if that fails.
+
+    A real attempt, not ``os.access``: for root that says yes everywhere, also on a read-only
+    file system or in ``/proc``.
+    """
+    fd, name = tempfile.mkstemp(prefix=".chase-probe.", dir=folder)
+    os.close(fd)
+    os.unlink(name)
+
+
 def check_out(out: Path, kind: str = "run") -> None:
     """Refuse an output folder that chase may not write (``ValueError``, one line naming it).
 
@@ -89,8 +100,12 @@ def check_out(out: Path, kind: str = "run") -> None:
             if doc["kind"] != kind:
                 raise ValueError(f"--out {out}: holds a chase {doc['kind']}, not a {kind}; choose another folder")
     parent = _writable_ancestor(out.parent)
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+    if not parent.is_dir():
         raise ValueError(f"--out {out}: cannot write into {parent}")
+    try:
+        check_writable(parent)
+    except OSError as exc:
+        raise ValueError(f"--out {out}: cannot write into {parent} ({exc.strerror or exc})") from None
 
 
 @contextmanager

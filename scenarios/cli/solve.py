@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
 from typing import Any
 
 from chase.scenarios.analysis.ch3_4.contour import plot_cost_contours
+from chase.scenarios.analysis.output import check_writable
 from chase.scenarios.cli.errors import fail as _fail
 from chase.scenarios.problems.inputs import parse_problem, read_json
 from chase.scenarios.problems.solve import answer, prepare, problem_names
@@ -47,8 +47,11 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 raise ValueError(f"--plot {args.plot}: the folder does not exist")
             if plot.is_dir():
                 raise ValueError(f"--plot {args.plot}: is a folder; name the PNG file to write")
-            if not os.access(plot.parent, os.W_OK):
-                raise ValueError(f"--plot {args.plot}: cannot write into {plot.parent}")
+            try:
+                check_writable(plot.parent)
+            except OSError as exc:
+                raise ValueError(f"--plot {args.plot}: cannot write into {plot.parent} ({exc.strerror or exc})") \
+                    from None
         doc = read_json(args.input)
         header, solve = prepare(args.problem, doc)
         inp = parse_problem(args.problem, doc) if args.plot is not None else None
@@ -60,7 +63,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
     # parse_problem gives a minmax or evader input both players' problems, which the plot draws.
     if inp is not None and inp.tracker is not None and inp.evader is not None:
         s = inp.state
-        plot_cost_contours(s.uav_pos, s.uav_vel, s.target_pos, s.target_vel, inp.tracker, inp.evader,
-                           solver=inp.solver, path=args.plot)
+        try:
+            plot_cost_contours(s.uav_pos, s.uav_vel, s.target_pos, s.target_vel, inp.tracker, inp.evader,
+                               solver=inp.solver, path=args.plot)
+        except OSError as exc:  # the folder changed since the check
+            return _fail(f"--plot {args.plot}: cannot write: {exc.strerror or exc}")
     print(json.dumps(answer(header, sol), allow_nan=False))
     return 0

@@ -336,7 +336,8 @@ def check_work(scenario: Scenario) -> None:
         return
     worst = max(range(len(inner)), key=inner.__getitem__, default=None)
     if worst is not None and inner[worst] > 1.0 and inner[worst] * steps > scenario.max_steps:
-        raise ValueError(f"target[{worst}].inner_dt: {scenario.target[worst].params.inner_dt:g} s is {inner[worst]:.3g} "
+        inner_dt = scenario.target[worst].params.inner_dt
+        raise ValueError(f"target[{worst}].inner_dt: {inner_dt:g} s is {inner[worst]:.3g} "
                          f"inner steps per plant step of {scenario.dt_sim:g} s ({steps * per_step:.3g} agent-steps "
                          f"in all), over max_steps = {scenario.max_steps:.3g}; lengthen inner_dt or raise max_steps "
                          f"(--set max_steps=N)")

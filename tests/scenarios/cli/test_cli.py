@@ -18,6 +18,7 @@ from chase.scenarios.analysis import output
 from chase.scenarios.cli.main import main
 from chase.scenarios.config.scenario import load_scenario, scenario_from_table
 from chase.scenarios.config.toml_writer import dumps
+from tests.scenarios.problems.test_solve_cli import MINMAX as MINMAX_INPUT
 from tests.support import ROOT
 from tests.support.doubles import register
 
@@ -301,3 +302,15 @@ def test_an_error_line_shows_a_huge_value_by_its_ends(tmp_path, capsys, monkeypa
     assert code == 2 and len(err.splitlines()) == 1
     assert len(err) < 400 and "characters) \u2026" in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs a /proc file system")
+@pytest.mark.parametrize("argv", [["run", DEMO, "--out", "/proc/chase-out"],
+                                  ["solve", "minmax", "--input", "IN", "--plot", "/proc/chase.png"]])
+def test_an_output_place_nothing_can_be_created_in_is_refused_before_the_work(tmp_path, capsys, argv):
+    """/proc refuses new files to root too, for whom os.access says yes: the check must try."""
+    (tmp_path / "in.json").write_text(json.dumps(MINMAX_INPUT))
+    argv = [str(tmp_path / "in.json") if a == "IN" else a for a in argv]
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.splitlines()) == 1 and "cannot write into /proc" in err, err
