@@ -7,6 +7,10 @@ happened. The handlers that :func:`handled` installs also *record* the request, 
 raises it again at the next safe point: right after a controller's solve (before the driver
 counts anything) and at every step of the closed loop. So one Ctrl-C stops a run within one
 solve, the interrupted solve is not counted, and nothing the run computed is kept.
+
+Inside :func:`deferred` (the driver's solves) the first request is only recorded: the solve ends
+as it would have, a few milliseconds later, and CasADi has nothing to swallow or to print; a
+second request raises at once, for a solve that would not end.
 """
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ from types import FrameType
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 _requested: list[int] = []  # the signal of the pending request, if any
+_deferring: list[bool] = []  # one entry per open deferred() block
 
 
 class Interrupted(KeyboardInterrupt):
@@ -32,9 +37,12 @@ class Interrupted(KeyboardInterrupt):
 
 
 def request(signum: int, frame: FrameType | None = None) -> None:
-    """The signal handler: record the request, then interrupt whatever Python code is running."""
+    """The signal handler: record the request, then interrupt whatever Python code is running
+    (in a :func:`deferred` block, only from the second request on)."""
     if not _requested:
         _requested.append(signum)
+        if _deferring:
+            return
     raise Interrupted(signum)
 
 
@@ -47,6 +55,20 @@ def check() -> None:
     """Raise :class:`Interrupted` if a stop was requested (after a solve that may have swallowed it)."""
     if _requested:
         raise Interrupted(_requested[0])
+
+
+@contextmanager
+def deferred() -> Iterator[None]:
+    """Within the block a first stop request is recorded, not raised; :func:`check` after it raises it.
+
+    For a compiled solve: CasADi would turn the ``KeyboardInterrupt`` into a failed solve and print
+    a ``KeyboardInterruptException`` warning on the user's terminal.
+    """
+    _deferring.append(True)
+    try:
+        yield
+    finally:
+        _deferring.pop()
 
 
 @contextmanager

@@ -226,7 +226,8 @@ class RecedingHorizonDriver:
         self._counts["solves"] += 1
         start = time.process_time()
         try:
-            sol = self.controller.solve(obs, self.cpu_time_cap)
+            with interrupts.deferred():
+                sol = self.controller.solve(obs, self.cpu_time_cap)
             interrupts.check()  # a stop request that the solve swallowed is not a failed solve
             reason = _unusable(sol)
         except Exception as exc:  # a controller bug must not end a user's run; it is counted
@@ -262,7 +263,8 @@ class RecedingHorizonDriver:
             return "previous_plan", shifted
         if self.reference is not None:
             try:
-                ref = self.reference(obs)
+                with interrupts.deferred():
+                    ref = self.reference(obs)
                 if _unusable(ref) is None:
                     return "reference", ref.replace(status="fallback:reference")
             except Exception as exc:  # the reference is a fallback: its failure falls further

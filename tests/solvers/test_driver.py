@@ -242,3 +242,31 @@ def test_an_exception_of_a_solve_a_stop_request_broke_is_the_interrupt(strict):
     with interrupts.handled(), pytest.raises(interrupts.Interrupted):
         d.step(obs(0.0))
     assert d.stats.exceptions == d.stats.failures == 0  # not counted as a controller bug or a failed solve
+
+
+def test_a_stop_request_waits_for_the_solve_and_a_second_one_does_not():
+    """The first Ctrl-C lets the solve end (CasADi has nothing to swallow and print); a second one raises in it."""
+    class Solve:
+        plan_dt = 1.0
+        raised: list[int] = []
+
+        def __init__(self, requests: int):
+            self.requests = requests
+
+        def solve(self, o, time_limit=None):
+            for k in range(self.requests):
+                try:
+                    interrupts.request(signal.SIGINT)
+                except interrupts.Interrupted:
+                    self.raised.append(k)
+                    raise
+            return solution()
+
+    first = Solve(1)
+    with interrupts.handled(), pytest.raises(interrupts.Interrupted):
+        RecedingHorizonDriver(first, HOLD, strict=False).step(obs(0.0))
+    assert first.raised == []  # the solve ran to its end; the driver raised after it
+    second = Solve(2)
+    with interrupts.handled(), pytest.raises(interrupts.Interrupted):
+        RecedingHorizonDriver(second, HOLD, strict=False).step(obs(0.0))
+    assert second.raised == [1]

@@ -55,7 +55,8 @@ def test_an_interrupted_run_stops_at_once_and_writes_nothing(tmp_path, sig):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + sig, err[-2000:]
     assert time.monotonic() - sent < 5.0  # one solve, not the rest of the run
-    assert err.strip().splitlines()[-1] == f"chase: interrupted ({sig.name}); no output written"
+    # one line: no KeyboardInterruptException warning of CasADi's before it (the solve was let finish)
+    assert err.strip().splitlines() == [f"chase: interrupted ({sig.name}); no output written"], err[-2000:]
     assert list(tmp_path.iterdir()) == []  # no folder, no hidden temporary one
 
 
