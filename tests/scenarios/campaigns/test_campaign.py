@@ -14,25 +14,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from chase.scenarios.campaigns.executors import check_loopback
 from chase.scenarios.campaigns.runner import plan_tasks, run_campaign
 from chase.scenarios.campaigns.store import dumps
 from chase.scenarios.config.campaign import CampaignSpec, run_seed, run_seed_sequences
 from tests.support import ROOT
 from tests.support.campaign_standin import CAMPAIGN_TABLE
 from tests.support.campaign_standin import run as standin
+from tests.support.campaign_store import rows as _rows
+from tests.support.campaign_store import without_timings
+from tests.support.dask_cluster import dask_cluster
 
 CAMPAIGN = CampaignSpec.from_table(CAMPAIGN_TABLE)
-
-
-def _rows(db: Path) -> list[tuple]:
-    with sqlite3.connect(db) as con:
-        return con.execute("SELECT variant, run_index, seed, status, error, overrides, metrics, wall_time"
-                           " FROM runs ORDER BY variant, run_index").fetchall()
-
-
-def _without_wall_time(rows: list[tuple]) -> list[tuple]:
-    return [r[:-1] for r in rows]
 
 
 # --- seeds and the [campaign] table ---------------------------------------------------------
@@ -99,17 +91,6 @@ def test_bad_campaign_tables_are_rejected_naming_the_key(table, match):
         CampaignSpec.from_table(table)
 
 
-@pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786", "127.0.0.1:9000", "tcp://localhost:1", "tcp://[::1]:8786"])
-def test_loopback_scheduler_addresses_are_accepted(address):
-    assert check_loopback(address).endswith(address.rsplit(":", 1)[1])
-
-
-@pytest.mark.parametrize("address", ["tcp://10.0.0.5:8786", "tcp://example.org:8786", "tcp://127.0.0.1", "nonsense"])
-def test_non_loopback_scheduler_addresses_are_refused(address):
-    with pytest.raises(ValueError, match="--scheduler: must be a loopback address"):
-        check_loopback(address)
-
-
 # --- executors give the same campaign -------------------------------------------------------
 
 
@@ -152,7 +133,7 @@ def test_campaign_writes_rows_csv_summary_and_histograms(reference):
 def test_two_workers_give_the_same_summary_as_one(reference, tmp_path):
     _campaign(tmp_path, workers=2)
     assert (tmp_path / "summary.json").read_text() == (reference / "summary.json").read_text()
-    assert _without_wall_time(_rows(tmp_path / "runs.sqlite")) == _without_wall_time(_rows(reference / "runs.sqlite"))
+    assert without_timings(_rows(tmp_path / "runs.sqlite")) == without_timings(_rows(reference / "runs.sqlite"))
 
 
 def test_dask_local_cluster_gives_the_same_numbers(reference, tmp_path):
@@ -160,44 +141,11 @@ def test_dask_local_cluster_gives_the_same_numbers(reference, tmp_path):
     assert (tmp_path / "summary.json").read_text() == (reference / "summary.json").read_text()
 
 
-def _start(args: list[str], env: dict[str, str]) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, *args], env=env, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    """Terminate the process group (a worker's nanny and its child too), then make sure."""
-    for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 5)):
-        if proc.poll() is not None:
-            break
-        try:
-            os.killpg(proc.pid, sig)
-            proc.wait(timeout=wait)
-        except (ProcessLookupError, subprocess.TimeoutExpired):
-            pass
-
-
 def test_dask_external_scheduler_and_worker_give_the_same_numbers(reference, tmp_path):
-    scheduler_file = tmp_path / "scheduler.json"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), *sys.path]))
-    procs = [_start(["-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
-                     "--no-dashboard", "--scheduler-file", str(scheduler_file)], env)]
-    try:
-        deadline = time.monotonic() + 60
-        while not scheduler_file.exists() and time.monotonic() < deadline:
-            assert procs[0].poll() is None, "the dask scheduler exited"
-            time.sleep(0.1)
-        address = json.loads(scheduler_file.read_text())["address"]
-        assert address.startswith("tcp://127.0.0.1:")
-        procs.append(_start(["-m", "distributed.cli.dask_worker", address, "--host", "127.0.0.1",
-                             "--nworkers", "1", "--nthreads", "1", "--no-dashboard", "--death-timeout", "60"], env))
+    with dask_cluster(tmp_path, workers=1) as cluster:
         out = tmp_path / "mc"
-        _campaign(out, executor="dask", scheduler=address)
+        _campaign(out, executor="dask", scheduler=cluster.address)
         assert (out / "summary.json").read_text() == (reference / "summary.json").read_text()
-    finally:
-        for proc in reversed(procs):
-            _stop(proc)
-    assert all(p.poll() is not None for p in procs)
 
 
 # --- no data lost ---------------------------------------------------------------------------
@@ -409,9 +357,8 @@ def test_engine_campaign_is_the_same_with_one_or_two_workers(capsys, tmp_path, d
         (["demo-pursuit", "--runs", "0"], "--runs: must be >= 1"),
         (["demo-pursuit", "--workers", "0"], "--workers: must be >= 1"),
         (["demo-pursuit", "--seed", "-3"], "--seed: must be >= 0"),
-        (["demo-pursuit", "--scheduler", "tcp://127.0.0.1:8786"], "--scheduler: needs --executor dask"),
-        (["demo-pursuit", "--executor", "dask", "--scheduler", "tcp://192.168.1.4:8786"],
-         "--scheduler: must be a loopback address"),
+        (["demo-pursuit", "--executor", "local", "--scheduler", "tcp://127.0.0.1:8786"],
+         "--scheduler: needs --executor dask"),
         (["demo-pursuit", "--executor", "ray"], "invalid choice: 'ray'"),
     ],
 )

@@ -1,0 +1,28 @@
+"""Reading a campaign's ``runs.sqlite`` the way the executor-independence tests compare campaigns."""
+from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
+
+from chase.scenarios.campaigns.summary import is_timing
+
+
+def rows(db: Path) -> list[tuple]:
+    """Every stored run, ordered by (variant, run index); the wall time is the last column."""
+    with sqlite3.connect(db) as con:
+        return con.execute("SELECT variant, run_index, seed, status, error, overrides, metrics, wall_time"
+                           " FROM runs ORDER BY variant, run_index").fetchall()
+
+
+def without_timings(stored: list[tuple]) -> list[tuple]:
+    """The rows without what depends on the machine and the executor: the wall time and the timing metrics.
+
+    The timing metrics (``solve_time_*``, ...) are those the campaign summary itself keeps apart
+    (:func:`chase.scenarios.campaigns.summary.is_timing`); every other metric must be equal exactly.
+    """
+    out = []
+    for *columns, metrics, _wall_time in stored:
+        kept = {k: v for k, v in json.loads(metrics).items() if not is_timing(k)}
+        out.append((*columns, kept))
+    return out
