@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from chase.scenarios.campaigns.executors import run_tasks
+from chase.scenarios.campaigns.executors import check_executor, run_tasks
 from chase.scenarios.campaigns.store import CampaignError, RunRecord, RunStore, dumps
 from chase.scenarios.campaigns.summary import write_report
 from chase.scenarios.config.campaign import CampaignSpec, Override, run_seed, run_seed_sequences, sample_overrides
@@ -75,9 +75,19 @@ def execute_task(task: RunTask) -> RunRecord:
                      time.perf_counter() - start)
 
 
-def _lost(task: RunTask, exc: BaseException) -> RunRecord:
-    return RunRecord(task.variant, task.index, task.seed, "failed", f"{type(exc).__name__}: {exc}",
-                     task.overrides, {}, 0.0)
+class RunsLost(RuntimeError):
+    """Runs the executor lost (Dask ``KilledWorker``): not stored, so ``--resume`` runs them.
+
+    A lost run says nothing about the closed loop (its workers died: out of memory, a killed
+    node), so it is not stored as failed, which would make it part of the statistics and hide
+    it from ``--resume``. The campaign finishes the other runs first.
+    """
+
+    def __init__(self, lost: list[tuple[str, int, str]], store: Path) -> None:
+        self.lost, self.store = lost, store
+        variant, index, error = lost[0]
+        super().__init__(f"{len(lost)} run(s) lost by the executor, e.g. {variant}/{index} ({error}); the finished "
+                         f"runs are in {store}, --resume runs the lost ones")
 
 
 def plan_tasks(runner: Runner, scenario: str, spec: CampaignSpec, *, runs: int, seed: int, quick: bool,
@@ -124,6 +134,14 @@ def _open_store(out: Path, identity: dict[str, Any], resume: bool) -> RunStore:
     return store
 
 
+def _remove_empty_store(out: Path, fresh_out: bool) -> None:
+    """Delete the run-less store this call created (and its folder, if this call created that too)."""
+    for suffix in ("", "-wal", "-shm", "-journal"):
+        (out / f"runs.sqlite{suffix}").unlink(missing_ok=True)
+    if fresh_out and out.is_dir() and not any(out.iterdir()):
+        out.rmdir()
+
+
 def run_campaign(
     scenario: str,
     spec: CampaignSpec,
@@ -167,25 +185,52 @@ def run_campaign(
         Metrics to plot when the spec names none.
     unit : callable
         Unit of a metric, for the histogram axes.
+
+    Raises
+    ------
+    ValueError
+        A bad executor or scheduler address, or Dask asked for without ``distributed``: before
+        anything is written. :class:`CampaignError` for the folder and its store.
+    RunsLost
+        The executor lost runs (their workers died); every other run is stored, ``resume``
+        completes the campaign.
     """
     runs = spec.runs if runs is None else runs
     seed = spec.seed if seed is None else seed
+    scheduler = check_executor(executor, scheduler)  # before the store exists: a bad choice writes nothing
     identity = _identity(runner, scenario, spec, seed, quick)
-    with _open_store(out, identity, resume) as store:
-        tasks = plan_tasks(runner, scenario, spec, runs=runs, seed=seed, quick=quick, skip=store.done())
-        total = runs * len(spec.variants)
-        log.info("campaign %s: %d of %d runs to do in %s", scenario, len(tasks), total, out)
-        show = sys.stderr.isatty() if progress is None else progress
-        with tqdm(total=total, initial=total - len(tasks), disable=not show, unit="run",
-                  desc=f"mc {scenario}", file=sys.stderr) as bar:
-            for task, outcome in run_tasks(execute_task, tasks, executor=executor, workers=workers,
-                                           scheduler=scheduler):
-                record = outcome if isinstance(outcome, RunRecord) else _lost(task, outcome)
-                store.add(record)
-                if record.status == "failed":
-                    log.info("run %s/%d failed: %s", record.variant, record.index, record.error)
-                bar.update()
-        records = list(store.records())
+    # A campaign that stops before its first run (a scheduler that does not answer, Ctrl-C) leaves no store
+    # behind: an empty one would make the same command ask for --resume.
+    fresh_out, fresh_store = not out.exists(), not (out / "runs.sqlite").exists()
+    stored = 0
+    try:
+        with _open_store(out, identity, resume) as store:
+            tasks = plan_tasks(runner, scenario, spec, runs=runs, seed=seed, quick=quick, skip=store.done())
+            total = runs * len(spec.variants)
+            log.info("campaign %s: %d of %d runs to do in %s", scenario, len(tasks), total, out)
+            show = sys.stderr.isatty() if progress is None else progress
+            lost: list[tuple[str, int, str]] = []
+            with tqdm(total=total, initial=total - len(tasks), disable=not show, unit="run",
+                      desc=f"mc {scenario}", file=sys.stderr) as bar:
+                for task, outcome in run_tasks(execute_task, tasks, executor=executor, workers=workers,
+                                               scheduler=scheduler):
+                    if not isinstance(outcome, RunRecord):
+                        # KilledWorker's text is a paragraph with a link; its first sentence says what happened
+                        text = (str(outcome).splitlines() or [""])[0].split(". ")[0]
+                        lost.append((task.variant, task.index, f"{type(outcome).__name__}: {text}"))
+                        continue
+                    store.add(outcome)
+                    stored += 1
+                    if outcome.status == "failed":
+                        log.info("run %s/%d failed: %s", outcome.variant, outcome.index, outcome.error)
+                    bar.update()
+            if lost:
+                raise RunsLost(lost, store.path)
+            records = list(store.records())
+    except BaseException:
+        if fresh_store and stored == 0:
+            _remove_empty_store(out, fresh_out)
+        raise
     failed = sum(r.status == "failed" for r in records if r.index < runs)
     if failed:
         log.warning("%d of %d runs failed; their errors are in %s", failed, total, out / "runs.csv")
