@@ -18,8 +18,6 @@ from pathlib import Path
 
 from tests.support import ROOT
 
-DASK = [sys.executable, "-m", "dask"]  # the `dask` command of this environment
-
 
 def env(extra: Mapping[str, str] = ()) -> dict[str, str]:
     """This environment, with the repository importable (the campaign stand-in lives in tests/)."""

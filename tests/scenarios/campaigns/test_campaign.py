@@ -358,7 +358,15 @@ def test_engine_campaign_is_the_same_with_one_or_two_workers(capsys, tmp_path, d
         (["demo-pursuit", "--workers", "0"], "--workers: must be >= 1"),
         (["demo-pursuit", "--seed", "-3"], "--seed: must be >= 0"),
         (["demo-pursuit", "--executor", "local", "--scheduler", "tcp://127.0.0.1:8786"],
-         "--scheduler: needs --executor dask"),
+         "--scheduler: needs --executor dask (or no --executor), got --executor local"),
+        (["demo-pursuit", "--executor", "dask", "--scheduler", "tcp://:8786"], "--scheduler: must be SCHEME://HOST:PORT"),
+        (["demo-pursuit", "--executor", "dask", "--scheduler", "foo://x:1"], "unknown scheme 'foo' in 'foo://x:1'"),
+        (["demo-pursuit", "--executor", "dask", "--scheduler", "tcp://host:notaport"], "no port (an integer 1-65535)"),
+        (["demo-pursuit", "--executor", "dask", "--scheduler", ""], "--scheduler: must be SCHEME://HOST:PORT"),
+        (["demo-pursuit", "--scheduler", "tcp://127.0.0.1:8786", "--scheduler-file", "s.json"],
+         "argument --scheduler-file: not allowed with argument --scheduler"),
+        (["demo-pursuit", "--scheduler-file", "no-such-folder/scheduler.json"],
+         "--scheduler-file no-such-folder/scheduler.json: cannot read it: No such file or directory"),
         (["demo-pursuit", "--executor", "ray"], "invalid choice: 'ray'"),
     ],
 )
@@ -366,6 +374,24 @@ def test_bad_command_lines_exit_2_with_one_line(capsys, tmp_path, argv, message)
     code, _, err = _chase(capsys, "mc", *argv, "--out", str(tmp_path / "mc"))
     assert code == 2
     assert len(err.strip().splitlines()) == 1 and message in err
+    assert not (tmp_path / "mc").exists()
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("{not json", "not a Dask scheduler file (JSON with an \"address\"): Expecting property name"),
+        ('{"type": "Scheduler"}', 'not a Dask scheduler file (JSON with an "address" string)'),
+        ('["tcp://127.0.0.1:8786"]', 'not a Dask scheduler file (JSON with an "address" string)'),
+        ('{"address": "tcp://127.0.0.1"}', "scheduler.json: must be SCHEME://HOST:PORT with SCHEME one of"),
+    ],
+)
+def test_bad_scheduler_files_exit_2_with_one_line(capsys, tmp_path, content, message):
+    path = tmp_path / "scheduler.json"
+    path.write_text(content)
+    code, _, err = _chase(capsys, "mc", "demo-pursuit", "--scheduler-file", str(path), "--out", str(tmp_path / "mc"))
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert err.startswith(f"chase: error: --scheduler-file {path}") and message in err, err
     assert not (tmp_path / "mc").exists()
 
 

@@ -8,6 +8,7 @@ run of this machine stores (the wall time aside), each run once.
 from __future__ import annotations
 
 import signal
+import socket
 import sqlite3
 import subprocess
 import sys
@@ -17,6 +18,10 @@ from pathlib import Path
 import pytest
 
 from chase.scenarios.campaigns.executors import check_scheduler_address
+from chase.scenarios.campaigns.runner import run_campaign
+from chase.scenarios.config.campaign import CampaignSpec
+from tests.support.campaign_standin import CAMPAIGN_TABLE
+from tests.support.campaign_standin import run as standin
 from tests.support.campaign_store import rows, without_timings
 from tests.support.dask_cluster import dask_cluster, stop
 
@@ -88,7 +93,8 @@ WITHOUT_DISTRIBUTED = ("import sys; sys.modules['distributed'] = None; from chas
                        "sys.exit(main())")
 
 
-@pytest.mark.parametrize("where", [[], ["--scheduler", "tcp://192.0.2.1:8786"]])
+# With a scheduler of another host: the check comes before any connection is tried.
+@pytest.mark.parametrize("where", [pytest.param([], marks=pytest.mark.slow), ["--scheduler", "tcp://192.0.2.1:8786"]])
 def test_dask_without_distributed_is_one_line_exit_2_and_writes_nothing(tmp_path, where):
     out = tmp_path / "mc"
     proc = subprocess.run([sys.executable, "-c", WITHOUT_DISTRIBUTED, "mc", "demo-pursuit", "--runs", "1",
@@ -104,7 +110,7 @@ def test_dask_without_distributed_is_one_line_exit_2_and_writes_nothing(tmp_path
 # --- Dask's logging follows -v ----------------------------------------------------------------
 
 
-@pytest.mark.parametrize("verbose", [False, True])
+@pytest.mark.parametrize("verbose", [False, pytest.param(True, marks=pytest.mark.slow)])
 def test_local_cluster_is_quiet_unless_verbose(tmp_path, verbose):
     proc = _chase(*(["-v"] if verbose else []), "mc", "demo-pursuit", "--runs", "1", "--quick", "--executor",
                   "dask", "--workers", "1", "--out", str(tmp_path / "mc"), cwd=tmp_path)
@@ -153,28 +159,17 @@ def demo_reference(tmp_path_factory, demo_file) -> list[tuple]:
     return stored
 
 
-def test_campaign_on_an_external_scheduler_equals_a_local_run(tmp_path, demo_file, demo_reference):
-    with dask_cluster(tmp_path, workers=2) as cluster:
-        # --scheduler alone implies --executor dask
-        proc = _chase("mc", str(demo_file), "--quick", "--scheduler", cluster.address,
-                      "--out", "mc", cwd=tmp_path)
-        assert proc.returncode == 0, proc.stderr
-        assert "INFO" not in proc.stderr
-    stored = rows(tmp_path / "mc" / "runs.sqlite")
-    assert without_timings(stored) == without_timings(demo_reference)
-    assert _keys(stored) == [("base", i) for i in range(4)]
-    assert {"dist_area", "dist_min", "control_effort"} <= without_timings(stored)[0][-1].keys()  # not vacuous
-
-
-def test_a_task_the_scheduler_gives_up_on_is_reported_and_resume_completes_it(tmp_path, demo_file, demo_reference):
+def test_a_run_the_scheduler_gives_up_on_is_reported_and_resume_completes_the_campaign(
+        tmp_path, demo_file, demo_reference):
     # allowed-failures 0: the task running on a killed worker is not retried but lost (KilledWorker), as after
     # the default three retries on a cluster whose nodes keep dying under it.
     db = tmp_path / "mc" / "runs.sqlite"
     with dask_cluster(tmp_path, workers=2,
                       scheduler_env={"DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"}) as cluster:
-        argv = ["mc", str(demo_file), "--quick", "--scheduler-file", str(cluster.scheduler_file), "--out", "mc"]
-        proc = subprocess.Popen([sys.executable, "-m", "chase", *argv], cwd=tmp_path, text=True,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        # --scheduler alone implies --executor dask
+        argv = ["mc", str(demo_file), "--quick", "--out", "mc"]
+        proc = subprocess.Popen([sys.executable, "-m", "chase", *argv, "--scheduler", cluster.address],
+                                cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         try:
             assert _wait_for_rows(db, 1, proc) >= 1, proc.stderr.read() if proc.poll() is not None else ""
             assert proc.poll() is None, "the campaign ended before a worker could be killed"
@@ -184,16 +179,34 @@ def test_a_task_the_scheduler_gives_up_on_is_reported_and_resume_completes_it(tm
             if proc.poll() is None:
                 proc.kill()
         assert proc.returncode == 1, err
-        assert len(err.strip().splitlines()) == 1, err
+        assert err.startswith("chase: ") and len(err.strip().splitlines()) == 1, err
         assert "run(s) lost by the executor" in err and "KilledWorker" in err and "--resume runs the lost ones" in err
         before = rows(db)
         assert 1 <= len(before) < 4 and len(set(_keys(before))) == len(before)
         assert not (tmp_path / "mc" / "summary.json").exists()
-        resumed = _chase(*argv, "--resume", cwd=tmp_path)
+        # the same scheduler through the file it wrote
+        resumed = _chase(*argv, "--resume", "--scheduler-file", str(cluster.scheduler_file), cwd=tmp_path)
         assert resumed.returncode == 0, resumed.stderr
+        assert "INFO" not in resumed.stderr and resumed.stdout.startswith("base: 4 ok, 0 failed")
     after = rows(db)
-    assert set(before) <= set(after)
+    assert set(before) <= set(after)  # the rows stored before the loss are kept as they were
+    assert _keys(after) == [("base", i) for i in range(4)]
     assert without_timings(after) == without_timings(demo_reference)
+    assert {"dist_area", "dist_min", "control_effort"} <= without_timings(after)[0][-1].keys()  # not vacuous
+
+
+def test_a_scheduler_that_does_not_answer_leaves_no_campaign_folder(tmp_path):
+    import dask
+
+    with socket.socket() as s:  # a free port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "mc"
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}), \
+            pytest.raises(OSError, match=f"Timed out trying to connect to tcp://127.0.0.1:{port}"):
+        run_campaign("standin", CampaignSpec.from_table(CAMPAIGN_TABLE), standin, out, runs=2, executor="dask",
+                     scheduler=f"tcp://127.0.0.1:{port}")
+    assert not out.exists()  # an empty store would make the same command ask for --resume
 
 
 @pytest.mark.slow
