@@ -70,8 +70,8 @@ def test_relative_links_resolve(page):
     assert links and not broken
 
 
-PAGES = ["README.md", "docs/models.md", "docs/deviations.md", "docs/scenario-format.md", "scenarios/README.md",
-         "models/README.md", "benchmarks/README.md"]
+PAGES = ["README.md", "docs/models.md", "docs/deviations.md", "docs/scenario-format.md", "docs/distributed.md",
+         "scenarios/README.md", "models/README.md", "benchmarks/README.md"]
 ENTRY_POINT_GROUPS = {"chase.controllers", "chase.behaviours"}  # named in the docs, not modules
 
 
