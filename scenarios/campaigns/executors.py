@@ -18,6 +18,7 @@ import logging
 import multiprocessing
 import os
 import re
+import ssl
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -132,7 +133,29 @@ def check_executor(executor: str, scheduler: str | None = None) -> str | None:
         except ImportError as exc:
             raise ValueError(f"--executor dask: needs the distributed package, install the [dist] extra "
                              f"(pip install 'chase-uav[dist]'): {exc}") from None
-    return None if scheduler is None else check_scheduler_address(scheduler)
+    if scheduler is None:
+        return None
+    address = check_scheduler_address(scheduler)
+    if urlsplit(address).scheme in ("tls", "wss"):
+        _check_tls_config(address)
+    return address
+
+
+def _check_tls_config(address: str) -> None:
+    """A ``tls://`` scheduler needs Dask's client TLS settings; without them Dask fails inside its connect."""
+    import dask
+    from distributed.security import Security
+
+    if dask.config.get("distributed.client.security-loader", None):
+        return  # a loader of the user's supplies the credentials when the client connects
+    try:
+        context = Security().get_connection_args("client").get("ssl_context")
+    except (OSError, ValueError, ssl.SSLError) as exc:  # a configured file that is missing or not PEM
+        raise ValueError(f"--scheduler {address}: Dask's TLS configuration (distributed.comm.tls.*) does not "
+                         f"load: {exc}") from None
+    if context is None:
+        raise ValueError(f"--scheduler {address}: needs Dask's TLS configuration: distributed.comm.tls.ca-file, "
+                         f"distributed.comm.tls.client.cert and .key (see docs/distributed.md)")
 
 
 def run_tasks(

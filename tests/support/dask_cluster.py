@@ -53,14 +53,18 @@ class Cluster:
 
 
 @contextmanager
-def dask_cluster(folder: Path, workers: int, scheduler_env: Mapping[str, str] = ()) -> Iterator[Cluster]:
+def dask_cluster(folder: Path, workers: int, scheduler_env: Mapping[str, str] = (),
+                 tls: tuple[Path, Path] | None = None) -> Iterator[Cluster]:
     """A scheduler on a free port of 127.0.0.1 and ``workers`` single-threaded workers, all ended on exit.
 
-    ``scheduler_env`` adds variables to the scheduler's environment (``DASK_DISTRIBUTED__...`` settings).
+    ``scheduler_env`` adds variables to the scheduler's environment (``DASK_DISTRIBUTED__...`` settings);
+    ``tls`` is ``(certificate, key)`` of a self-signed certificate, its own CA: the cluster speaks ``tls://``.
     """
     scheduler_file = folder / "scheduler.json"
+    secure = [] if tls is None else ["--protocol", "tls", "--tls-ca-file", str(tls[0]), "--tls-cert", str(tls[0]),
+                                     "--tls-key", str(tls[1])]
     proc = start(["-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                  "--scheduler-file", str(scheduler_file)], env(scheduler_env))
+                  "--scheduler-file", str(scheduler_file), *secure], env(scheduler_env))
     cluster = Cluster("", scheduler_file, proc)
     try:
         deadline = time.monotonic() + 60
@@ -68,11 +72,11 @@ def dask_cluster(folder: Path, workers: int, scheduler_env: Mapping[str, str] = 
             assert proc.poll() is None, "the dask scheduler exited"
             time.sleep(0.1)
         cluster.address = json.loads(scheduler_file.read_text())["address"]
-        assert cluster.address.startswith("tcp://127.0.0.1:")
+        assert cluster.address.startswith(("tcp" if tls is None else "tls") + "://127.0.0.1:")
         for _ in range(workers):
             cluster.workers.append(start(["-m", "dask", "worker", cluster.address, "--host", "127.0.0.1",
                                           "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
-                                          "--death-timeout", "60"], env()))
+                                          "--death-timeout", "60", *secure[2:]], env()))
         yield cluster
     finally:
         for p in reversed([proc, *cluster.workers]):

@@ -365,6 +365,8 @@ def test_engine_campaign_is_the_same_with_one_or_two_workers(capsys, tmp_path, d
         (["demo-pursuit", "--executor", "dask", "--scheduler", ""], "--scheduler: must be SCHEME://HOST:PORT"),
         (["demo-pursuit", "--scheduler", "tcp://127.0.0.1:8786", "--scheduler-file", "s.json"],
          "argument --scheduler-file: not allowed with argument --scheduler"),
+        (["demo-pursuit", "--scheduler", "tls://scheduler.example.org:8786"],
+         "--scheduler tls://scheduler.example.org:8786: needs Dask's TLS configuration: distributed.comm.tls.ca-file"),
         (["demo-pursuit", "--scheduler-file", "no-such-folder/scheduler.json"],
          "--scheduler-file no-such-folder/scheduler.json: cannot read it: No such file or directory"),
         (["demo-pursuit", "--executor", "ray"], "invalid choice: 'ray'"),

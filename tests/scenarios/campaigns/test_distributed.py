@@ -7,6 +7,8 @@ run of this machine stores (the wall time aside), each run once.
 """
 from __future__ import annotations
 
+import os
+import shutil
 import signal
 import socket
 import sqlite3
@@ -207,6 +209,29 @@ def test_a_scheduler_that_does_not_answer_leaves_no_campaign_folder(tmp_path):
         run_campaign("standin", CampaignSpec.from_table(CAMPAIGN_TABLE), standin, out, runs=2, executor="dask",
                      scheduler=f"tcp://127.0.0.1:{port}")
     assert not out.exists()  # an empty store would make the same command ask for --resume
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl to make a certificate")
+def test_tls_scheduler_with_dasks_tls_config_equals_a_local_run(tmp_path, demo_file, demo_reference):
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(cert),
+                    "-days", "1", "-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1"],
+                   check=True, capture_output=True)
+    with dask_cluster(tmp_path, workers=1, tls=(cert, key)) as cluster:
+        argv = ["mc", str(demo_file), "--quick", "--scheduler", cluster.address]
+        # no TLS settings: refused before anything is written
+        refused = _chase(*argv, "--out", "plain", cwd=tmp_path)
+        assert refused.returncode == 2 and "needs Dask's TLS configuration" in refused.stderr, refused.stderr
+        assert not (tmp_path / "plain").exists()
+        # Dask's own configuration, here as environment variables, is all chase reads
+        secure = dict(os.environ, DASK_DISTRIBUTED__COMM__TLS__CA_FILE=str(cert),
+                      DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT=str(cert),
+                      DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY=str(key))
+        proc = subprocess.run([sys.executable, "-m", "chase", *argv, "--out", "tls"], cwd=tmp_path, env=secure,
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stderr
+    assert without_timings(rows(tmp_path / "tls" / "runs.sqlite")) == without_timings(demo_reference)
 
 
 @pytest.mark.slow
