@@ -146,6 +146,10 @@ def monte_carlo(scenario: str | Path, out: str | Path | None = None, *, runs: in
     beside it. Returns the summary: per variant, the ok and failed counts and each metric's
     statistics. A component added with :func:`register` is known to this process only: use
     ``workers=1`` for it, or install it as a plugin (entry point) for parallel workers.
+    ``executor="dask"`` runs on a ``LocalCluster``, or with ``scheduler="tcp://HOST:PORT"`` on a running
+    Dask cluster (``docs/distributed.md``); runs the cluster loses raise
+    :class:`chase.scenarios.campaigns.runner.RunsLost` once the others are stored, and ``resume=True``
+    completes them.
     """
     with interrupts.handled():
         summary, _ = campaign(scenario, out, runs=runs, seed=seed, workers=workers, executor=executor,

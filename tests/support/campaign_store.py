@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import json
 import sqlite3
+import subprocess
+import time
 from pathlib import Path
 
 from chase.scenarios.campaigns.summary import is_timing
@@ -26,3 +28,18 @@ def without_timings(stored: list[tuple]) -> list[tuple]:
         kept = {k: v for k, v in json.loads(metrics).items() if not is_timing(k)}
         out.append((*columns, kept))
     return out
+
+
+def wait_for_rows(db: Path, least: int, proc: subprocess.Popen, timeout: float) -> int:
+    """Poll the store of the running campaign ``proc`` until it holds ``least`` rows, ``proc`` ends or
+    ``timeout`` seconds pass; the count of rows then."""
+    deadline = time.monotonic() + timeout
+    count = 0
+    while count < least and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+        if db.exists():
+            try:
+                count = len(rows(db))
+            except sqlite3.OperationalError:  # the schema not created yet
+                count = 0
+    return count

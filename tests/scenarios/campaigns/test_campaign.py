@@ -5,10 +5,8 @@ import json
 import math
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +19,7 @@ from tests.support import ROOT
 from tests.support.campaign_standin import CAMPAIGN_TABLE
 from tests.support.campaign_standin import run as standin
 from tests.support.campaign_store import rows as _rows
-from tests.support.campaign_store import without_timings
+from tests.support.campaign_store import wait_for_rows, without_timings
 from tests.support.dask_cluster import dask_cluster
 
 CAMPAIGN = CampaignSpec.from_table(CAMPAIGN_TABLE)
@@ -158,15 +156,7 @@ def test_sigkill_then_resume_loses_nothing_and_duplicates_nothing(tmp_path):
            "--steps", "3000"]
     proc = subprocess.Popen(cmd, start_new_session=True, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     try:
-        deadline = time.monotonic() + 60
-        count = 0
-        while count < 6 and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.02)
-            if db.exists():
-                try:
-                    count = len(_rows(db))
-                except sqlite3.OperationalError:  # the schema not created yet
-                    count = 0
+        wait_for_rows(db, 6, proc, timeout=60)
         assert proc.poll() is None, f"the campaign ended before it could be killed: {proc.stderr.read()}"
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the campaign and its pool workers, mid-run

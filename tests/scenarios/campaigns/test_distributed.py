@@ -11,10 +11,8 @@ import os
 import shutil
 import signal
 import socket
-import sqlite3
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -24,7 +22,7 @@ from chase.scenarios.campaigns.runner import run_campaign
 from chase.scenarios.config.campaign import CampaignSpec
 from tests.support.campaign_standin import CAMPAIGN_TABLE
 from tests.support.campaign_standin import run as standin
-from tests.support.campaign_store import rows, without_timings
+from tests.support.campaign_store import rows, wait_for_rows, without_timings
 from tests.support.dask_cluster import dask_cluster, stop
 
 
@@ -36,20 +34,6 @@ def _chase(*argv: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedP
 
 def _keys(stored: list[tuple]) -> list[tuple[str, int]]:
     return [(r[0], r[1]) for r in stored]
-
-
-def _wait_for_rows(db: Path, least: int, proc: subprocess.Popen, timeout: float = 300) -> int:
-    """Poll the store of a running campaign until it holds ``least`` rows; their count."""
-    deadline = time.monotonic() + timeout
-    count = 0
-    while count < least and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.05)
-        if db.exists():
-            try:
-                count = len(rows(db))
-            except sqlite3.OperationalError:  # the schema not created yet
-                count = 0
-    return count
 
 
 # --- the address check, on the parser alone ---------------------------------------------------
@@ -173,7 +157,7 @@ def test_a_run_the_scheduler_gives_up_on_is_reported_and_resume_completes_the_ca
         proc = subprocess.Popen([sys.executable, "-m", "chase", *argv, "--scheduler", cluster.address],
                                 cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         try:
-            assert _wait_for_rows(db, 1, proc) >= 1, proc.stderr.read() if proc.poll() is not None else ""
+            assert wait_for_rows(db, 1, proc, timeout=300) >= 1, proc.stderr.read() if proc.poll() is not None else ""
             assert proc.poll() is None, "the campaign ended before a worker could be killed"
             stop(cluster.workers[0], first=signal.SIGKILL)
             _, err = proc.communicate(timeout=300)
@@ -246,7 +230,7 @@ def test_ch5_campaign_survives_a_killed_worker_and_equals_a_local_run(tmp_path):
                                  cluster.address, "--out", "dask"], cwd=tmp_path, text=True,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         try:
-            killed_at = _wait_for_rows(db, 1, proc)
+            killed_at = wait_for_rows(db, 1, proc, timeout=300)
             assert proc.poll() is None and 1 <= killed_at < 12, proc.stderr.read() if proc.poll() is not None else ""
             stop(cluster.workers[0], first=signal.SIGKILL)
             out, err = proc.communicate(timeout=900)
