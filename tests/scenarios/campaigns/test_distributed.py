@@ -183,6 +183,7 @@ def test_a_run_the_scheduler_gives_up_on_is_reported_and_resume_completes_the_ca
 
 def test_a_scheduler_that_does_not_answer_leaves_no_campaign_folder(tmp_path):
     import dask
+    import distributed  # noqa: F401  (its defaults join dask's config now, or leaving config.set drops them)
 
     with socket.socket() as s:  # a free port nothing listens on
         s.bind(("127.0.0.1", 0))
