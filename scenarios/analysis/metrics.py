@@ -12,32 +12,100 @@ the Monte Carlo histograms of Figs. 5.3-5.5) is the trapezoidal
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 
 from chase.scenarios.config.scenario import MetricParams
 from chase.scenarios.sim.engine import ClosedLoopResult
 
-UNITS = {
-    "duration_capped": "",  # a 0/1 flag (chase.scenarios.analysis.ch7.run_files), before "duration"
-    "dist_undulations": "",  # a count, before "dist"
-    "duration": "s", "dist_area": "m s", "dist": "m", "time": "s", "t_first": "s", "min_sep": "m",
-    "control_effort": "m^2/s^3", "path_length": "m", "solve_time": "s",
-    "thesis_energy": "J/kg", "wind_score": "s", "path_rms_error": "m", "path_max_error": "m",
-    "speed_max": "m/s", "height_above": "m", "alt_dip": "m", "target_descent": "m",
-    # chapter 3-4 (chase.scenarios.analysis.ch3_4.metrics)
-    "t_": "s", "level_off_time": "s", "horiz_dist_mean_ratio": "", "horiz_dist": "m", "heading_sweep": "rad",
-    "bank": "rad", "turn_rate": "rad/s", "turn_radius": "m", "fpa": "rad", "alt_err": "m", "track_gap": "m",
-    "target_lateral_ratio": "", "target_lateral": "m/s^2", "image_size_err": "", "image_size": "m",
+_UNITS_BY_UNIT: dict[str, tuple[str, ...]] = {
+    # Each base name (a ``uavN.`` or ``targetN.`` prefix stripped) where it is computed; "1" is dimensionless:
+    # counts, fractions, ratios, 0/1 flags, indices and text labels (termination, orders).
+    "s": (
+        # this module
+        "duration", "time_in_range", "t_first_in_range", "time_in_fov", "solve_time_median", "solve_time_p90",
+        "solve_time_max", "solve_time_total",
+        # ch3_4.metrics (the parametrised t_* names are in _UNIT_PATTERNS)
+        "t_enter_band", "t_level_off", "level_off_time", "t_first_sharp", "t_level_off_lead",
+        # ch5.metrics
+        "time_out_of_range", "wind_score", "wind_score_gust",
+        # ch6.metrics (update_time_*: one team update's CPU time; filter_time_*: the safety filter's)
+        "t_acquired", "update_time_mean", "update_time_median", "update_time_p90", "filter_time_median",
+        "filter_time_p90", "t_alt_band_first", "t_all_in_fov_first", "breakaway_t_assign", "breakaway_t_arrive",
+        "breakaway_t_intercept",
+        # ch7.run_files
+        "t_tot", "t_neutralised", "t_mission",
+    ),
+    "m": (
+        "dist_mean", "dist_median", "dist_std", "dist_min", "dist_max", "dist_p90", "dist_final", "path_length",
+        "min_sep_uav_uav", "min_sep_uav_target",
+        "turn_radius_min", "horiz_dist_mean", "alt_err_final", "alt_err_max_after_entry", "alt_err_at_level_off",
+        "track_gap_before_sharp", "track_gap_max",
+        # image size x_sw f_c / height (4.18): m m / m
+        "image_size_initial", "image_size_final", "image_size_des",
+        "height_above_min", "alt_dip", "target_descent", "path_rms_error", "path_max_error",
+        "min_sep_uav_target_kept", "cluster_diameter_mean", "breakaway_min_dist",
+        "s_utot", "s_qtot", "d_rel", "facility_dist_min", "net_hit_range_max", "net_miss_distance_min",
+        "net_miss_distance_mean", "net_miss_distance_max",
+        "net_miss_distances",  # comma-separated text of distances in m
+    ),
+    "m s": ("dist_area",),  # trapezoidal integral of the distance over time
+    "m^2": ("cluster_area_mean",),
+    "m/s": ("speed_max",),
+    "m/s^2": ("filter_change_max", "filter_slack_max", "uav_acc_norm_max"),
+    "m^2/s^3": ("control_effort",),  # sum |u_k|^2 dt
+    "rad": ("bank_max", "fpa_max"),
+    "rad/s": ("turn_rate_max",),
+    "J/kg": ("thesis_energy", "thesis_energy_mean"),  # (5.30)-(5.34), work per unit mass
+    "1/s": ("p_met",),  # (7.20e) s_utot / (eps_f t_tot d_rel)
+    "1": (
+        "termination", "steps", "events_capture", "events_neutralised", "events_collision", "events_leave_arena",
+        "frac_in_range", "solver_solves", "solver_failures", "failures_unsuccessful", "failures_exceptions",
+        "failures_nonfinite", "failures_timeouts", "fallback_previous_plan", "fallback_reference",
+        "fallback_safe_hold", "fallbacks",
+        "turn_reversals", "band_kept", "image_size_err_final", "horiz_dist_mean_ratio",
+        "thesis_score", "frac_in_fov", "dist_undulations", "safety_activations", "adaptive_updates",
+        "frac_tracked", "frac_tracked_min", "filter_frac_changed", "filter_frac_separating", "frac_alt_in_band",
+        "frac_alt_in_band_min", "frac_all_in_fov", "frac_all_in_fov_after_acq", "frac_all_in_fov_after_climb",
+        "alt_cost_median", "alt_cost_lens_order", "alt_cost_lens_share", "breakaway_detected", "breakaway_target",
+        "breakaway_uav", "breakaway_pursuer_nearest", "breakaway_intercepted", "breakaway_frac_cluster_in_view",
+        "eps_f", "mission_complete", "duration_capped", "targets_neutralised", "targets_reached_facility",
+        "selection_order", "neutralised_order", "neutralised_by", "neutralised_in_order", "net_launches",
+        "net_hits", "net_misses", "net_success_rate",
+    ),
 }
+UNITS: dict[str, str] = {name: u for u, names in _UNITS_BY_UNIT.items() for name in names}
+"""Metric base name -> SI unit, the one table every output's units come from (``"1"``: dimensionless)."""
+
+# Names that carry a parameter of their computation (chapter 3-4: the approach radius in m, the settle
+# tolerance in m or percent): the value is in the unit of the family, whatever the parameter.
+_UNIT_PATTERNS: tuple[tuple[re.Pattern[str], str], ...] = (
+    (re.compile(r"(t_first_horiz|t_settle|t_reach|t_image_settle)_[0-9.]+(m|pct)?"), "s"),
+    (re.compile(r"horiz_dist_(max|mean)_after_[0-9.]+"), "m"),
+    (re.compile(r"heading_sweep_after_[0-9.]+"), "rad"),
+    (re.compile(r"target_lateral_(near|far)_[0-9.]+"), "m/s^2"),
+    (re.compile(r"target_lateral_ratio_[0-9.]+"), "1"),
+)
+_PREFIX = re.compile(r"^(uav|target)\d+\.")
 
 
-def unit(name: str) -> str:
-    """The unit of metric ``name`` ('' for counts and ratios); the first matching prefix of ``UNITS`` wins."""
-    base = name.split(".")[-1]
-    if base.startswith("frac"):
-        return ""
-    return next((u for prefix, u in UNITS.items() if base.startswith(prefix)), "")
+def unit(name: str) -> str | None:
+    """The SI unit of metric ``name`` from :data:`UNITS` (``"1"``: dimensionless); ``None`` for a metric chase
+    does not define (a plug-in layer's counter, a test's runner).
+
+    A ``uavN.`` or ``targetN.`` prefix is the agent, not the quantity: the unit is its base name's.
+    """
+    base = _PREFIX.sub("", name)
+    if base in UNITS:
+        return UNITS[base]
+    return next((u for pattern, u in _UNIT_PATTERNS if pattern.fullmatch(base)), None)
+
+
+def label_unit(name: str) -> str:
+    """:func:`unit` for an axis label or a table column: blank for a dimensionless or undefined metric."""
+    u = unit(name)
+    return "" if u in (None, "1") else u
 
 
 def tracking_distance(result: ClosedLoopResult) -> np.ndarray:

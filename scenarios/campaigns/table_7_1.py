@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from chase.scenarios.analysis.metrics import unit
+from chase.scenarios.analysis.metrics import label_unit, unit
 from chase.scenarios.analysis.plots import TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure
 from chase.scenarios.campaigns.runner import run_campaign
 from chase.scenarios.campaigns.store import RunRecord, RunStore
@@ -88,13 +88,6 @@ EXTRA_METRICS = (("mission_complete", "higher"), ("duration_capped", "lower"),
 """Further rows: the outcome (a completed mission, a run stopped at its duration cap), the neutralisation
 times, the solver statistics (``solve_time_total``: a run's CPU time in all its solves, the thesis' "computation
 time")."""
-
-UNITS = {"s_utot": "m", "s_qtot": "m", "d_rel": "m", "t_tot": "s", "p_met": "1/s", "t_neutralised": "s"}
-
-
-def _unit(metric: str) -> str:
-    return UNITS.get(metric.split(".")[-1]) or unit(metric)
-
 
 def controller_variants(names: Sequence[str]) -> tuple[tuple[str, tuple[Override, ...]], ...]:
     """The campaign variants of the named controllers (``ValueError`` naming an unknown or repeated one)."""
@@ -175,13 +168,13 @@ def _cell(stats: Mapping[str, Any], metric: str = "") -> str:
 
 
 def _label(metric: str) -> str:
-    u = "ms" if metric in MS else _unit(metric)
+    u = "ms" if metric in MS else label_unit(metric)
     return f"{metric} [{u}]" if u else metric
 
 
 def _sentence(v: Mapping[str, Any], means: Mapping[str, float | None], a: str, b: str) -> str:
     metric = v["metric"]
-    u = f" {_unit(metric)}" if _unit(metric) else ""
+    u = f" {label_unit(metric)}" if label_unit(metric) else ""
     what = f"{'higher' if v['better'] == 'higher' else 'lower'} is better"
     shown = ", ".join(f"{c} {_number(means[c])}{u if means[c] is not None else ''}" for c in (a, b))
     if v["n"] < MIN_PAIRS:
@@ -432,7 +425,7 @@ def is_mission_scenario(source: str) -> bool:
 
 def run_comparison(source: str, controllers: Sequence[str], out: Path, *, runs: int | None = None,
                    seed: int | None = None, executor: str = "local", workers: int = 1, scheduler: str | None = None,
-                   resume: bool = False, quick: bool = False, progress: bool | None = None,
+                   resume: bool = False, quick: bool = False, progress: bool = False,
                    overrides: Sequence[str] = ()) -> Comparison:
     """Run the paired campaign of ``controllers`` on scenario ``source`` and write the comparison.
 
@@ -466,7 +459,7 @@ def run_comparison(source: str, controllers: Sequence[str], out: Path, *, runs: 
     check_variants(source, spec, seed, quick)
     out = Path(out)
     run_campaign(source, spec, run_engine, out, runs=runs, seed=seed, executor=executor, workers=workers,
-                 scheduler=scheduler, resume=resume, quick=quick, progress=progress, unit=_unit)
+                 scheduler=scheduler, resume=resume, quick=quick, progress=progress, unit=unit)
     with RunStore(out / "runs.sqlite") as store:
         records = [r for r in store.records() if r.index < (spec.runs if runs is None else runs)]
     comparison = compare_records(records, [name for name, _ in variants], scenario=Path(source).stem,

@@ -23,11 +23,10 @@ from urllib.parse import quote
 
 import tomllib
 
-from chase.scenarios.analysis.metrics import unit as engine_unit
+from chase.scenarios.analysis.metrics import label_unit
 from chase.scenarios.campaigns.summary import format_number
 from chase.scenarios.campaigns.table_5_1 import THESIS as TABLE_5_1
 from chase.scenarios.campaigns.table_7_1 import THESIS as TABLE_7_1
-from chase.scenarios.campaigns.table_7_1 import UNITS as MISSION_UNITS
 from chase.scenarios.campaigns.task import MAIN_METRICS
 from chase.scenarios.config.claims import VERDICTS, Claim, Judgement, judge
 from chase.scenarios.report.html import slug
@@ -134,11 +133,6 @@ class Entry:
     claims: tuple[Claim, ...] = ()
 
 
-def unit(metric: str) -> str:
-    """The unit of a metric: the engine's, else the chapter 7 mission's (7.20)."""
-    return engine_unit(metric) or MISSION_UNITS.get(metric.split(".")[-1], "")
-
-
 def _section_key(section: str) -> tuple[int, ...]:
     return tuple(int(x) for x in re.findall(r"\d+", section.split("-")[0])) if section else (10**6,)
 
@@ -212,7 +206,7 @@ def metric_rows(metrics: Mapping[str, Any], uav_names: Sequence[str]) -> tuple[l
     columns = sorted(columns, key=lambda c: (c != "all", int(c[3:]) if c != "all" else 0))
     names = {f"uav{i}": n for i, n in enumerate(uav_names)}
     head = ["metric", "unit", *[names.get(c, c) for c in columns]]
-    return head, [[name, unit(name), *[values.get(c, "") for c in columns]] for name, values in rows.items()]
+    return head, [[name, label_unit(name), *[values.get(c, "") for c in columns]] for name, values in rows.items()]
 
 
 def solver_line(metrics: Mapping[str, Any]) -> str:
@@ -271,7 +265,7 @@ def _claim_metric(claim: Claim) -> str:
 
 def _claim_unit(claim: Claim) -> str:
     """The unit of a claim's value: its metric's, none for a ratio of two means (``ratio_to_nmpc.<c>.s_utot``)."""
-    return "" if any(p.startswith("ratio") for p in claim.metric.split(".")) else unit(_claim_metric(claim))
+    return "" if any(p.startswith("ratio") for p in claim.metric.split(".")) else label_unit(_claim_metric(claim))
 
 
 def _value(j: Judgement) -> str:
@@ -344,7 +338,7 @@ def campaign_table(summary: Mapping[str, Any], timing: Mapping[str, Any] | None,
     rows: list[list[Any]] = [["runs ok / failed", "",
                               *[f"{summary['variants'][v]['ok']} / {summary['variants'][v]['failed']}"
                                 for v in variants]]]
-    rows += [[m, unit(m), *[_mean_cell(stats[v].get(m)) for v in variants]] for m in (*metrics, *CAMPAIGN_SOLVER)
+    rows += [[m, label_unit(m), *[_mean_cell(stats[v].get(m)) for v in variants]] for m in (*metrics, *CAMPAIGN_SOLVER)
              if any(stats[v].get(m) for v in variants)]
     for key, label in (("solve_time_median", "solve_time_median (of a run)"),
                        ("solve_time_p90", "solve_time_p90 (of a run)"), ("wall_time", "wall time of a run")):

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from chase.scenarios.analysis.metrics import compute_metrics, in_field_of_view, tracking_distance, unit
+from chase.scenarios.analysis.metrics import compute_metrics, in_field_of_view, label_unit, tracking_distance, unit
 from chase.scenarios.analysis.output import json_ready
 from chase.scenarios.config.scenario import MetricParams
 from chase.scenarios.sim.engine import ClosedLoopResult
@@ -107,7 +107,7 @@ def test_solve_time_total_sums_every_solve_and_skips_the_samples_without_one():
     times[[0, 5, 9], 0] = [0.010, 0.002, 0.0005]  # three solves: 12.5 ms in all
     m = compute_metrics(flyover(solve_times=times), MetricParams())
     assert m["solve_time_total"] == pytest.approx(0.0125)
-    assert unit("solve_time_total") == "s" and unit("duration_capped") == "" and unit("duration") == "s"
+    assert unit("solve_time_total") == "s" and unit("duration_capped") == "1" and unit("duration") == "s"
     assert "solve_time_total" not in compute_metrics(flyover(), MetricParams())  # no solve, no total
 
 
@@ -129,13 +129,18 @@ def test_metrics_are_strict_json_and_have_units():
     text = json.dumps(json_ready(m), allow_nan=False)
     assert json.loads(text)["t_first_in_range"] == "nan"
     assert all(isinstance(v, (int, float, str)) for v in m.values())
-    assert unit("dist_area") == "m s" and unit("uav1.dist_mean") == "m" and unit("frac_in_range") == ""
-    assert unit("solve_time_p90") == "s" and unit("solver_failures") == ""
+    assert all(unit(k) is not None for k in m)  # every metric of the engine's has a unit
+    assert unit("dist_area") == "m s" and unit("uav1.dist_mean") == "m" and unit("frac_in_range") == "1"
+    assert unit("solve_time_p90") == "s" and unit("solver_failures") == "1" and unit("target0.path_length") == "m"
     assert unit("uav1.t_enter_band") == "s" and unit("turn_rate_max") == "rad/s" and unit("horiz_dist_mean") == "m"
-    assert unit("image_size_err_final") == "" and unit("image_size_final") == "m" and unit("target_lateral_near_300")
+    assert unit("image_size_err_final") == "1" and unit("image_size_final") == "m"
+    assert unit("target_lateral_near_300") == "m/s^2" and unit("uav0.t_settle_2m") == "s"
     # chapter 5's pursuit metrics: the undulation count is not a distance
-    assert unit("dist_undulations") == "" and unit("speed_max") == "m/s" and unit("height_above_min") == "m"
-    assert unit("alt_dip") == "m" and unit("target_descent") == "m" and unit("frac_in_fov") == ""
+    assert unit("dist_undulations") == "1" and unit("speed_max") == "m/s" and unit("height_above_min") == "m"
+    assert unit("alt_dip") == "m" and unit("target_descent") == "m" and unit("frac_in_fov") == "1"
+    # a name chase does not define has none (null in the files), and a label no unit
+    assert unit("no_such_metric") is None and label_unit("no_such_metric") == "" and label_unit("steps") == ""
+    assert label_unit("uav2.dist_mean") == "m"
 
 
 @pytest.mark.parametrize("kwargs, message", [
