@@ -24,6 +24,7 @@ import numpy as np
 
 from chase import __version__
 from chase.scenarios.analysis.extensions import extra_plots
+from chase.scenarios.analysis.metrics import unit
 from chase.scenarios.analysis.plots import save_plots
 from chase.scenarios.config.scenario import Scenario, scenario_table
 from chase.scenarios.config.toml_writer import dumps
@@ -131,9 +132,16 @@ def json_ready(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def write_run(out: Path, scenario: Scenario, result: ClosedLoopResult, metrics: dict[str, Any]) -> list[Path]:
-    """Write metrics, log, resolved scenario and plots into ``out``; returns the files written."""
+    """Write metrics, their units, log, resolved scenario and plots into ``out``; returns the files written.
+
+    ``metrics.json`` maps each metric to its value, ``units.json`` each to its SI unit (``"1"``: dimensionless);
+    ``log.npz`` holds :meth:`ClosedLoopResult.arrays`, its frame and units included.
+    """
     with staged_folder(Path(out), "run") as tmp:
         (tmp / "metrics.json").write_text(json.dumps(json_ready(metrics), indent=2, allow_nan=False) + "\n")
+        # beside metrics.json, so that it stays a flat name -> value map; null: a metric chase does not define
+        units = {name: unit(name) for name in metrics}
+        (tmp / "units.json").write_text(json.dumps(units, indent=2) + "\n")
         # allow_pickle given by name (its default), so mypy does not match the arrays against it
         np.savez_compressed(tmp / "log.npz", allow_pickle=True, **result.arrays())
         header = f"Resolved configuration of a chase run of {scenario.name!r}; `chase run` accepts this file."

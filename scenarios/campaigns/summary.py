@@ -212,22 +212,26 @@ def plot_histogram(path: Path, records: Sequence[RunRecord], *, metric: str, var
 
 def write_report(out: Path, records: Sequence[RunRecord], *, variants: Sequence[str], identity: dict[str, Any],
                  runs: int, histograms: Sequence[str], preferred: Sequence[str] = (),
-                 unit: Callable[[str], str] = lambda metric: "") -> dict[str, Any]:
+                 unit: Callable[[str], str | None] = lambda metric: None) -> dict[str, Any]:
     """Write ``runs.csv``, ``summary.json``, ``timing.json`` and the histograms into ``out``.
 
     Returns the summary. ``histograms`` empty: :func:`default_histograms` with ``preferred``.
+    ``unit(metric)`` is a metric's SI unit (``"1"``: dimensionless; ``None``: not known), for the
+    ``units`` map of ``summary.json`` (every metric it summarises) and the histograms' axes.
     """
     order = {v: i for i, v in enumerate(variants)}
     records = sorted((r for r in records if r.variant in order and r.index < runs),
                      key=lambda r: (order[r.variant], r.index))
     write_csv(out / "runs.csv", records)
     summary = summarise(records, variants=variants, identity=identity, runs=runs)
+    summary["units"] = {m: unit(m) for m in metric_names(records) if not is_timing(m)}
     write_json(out / "summary.json", summary)
     write_json(out / "timing.json", summarise_timing(records, variants=variants))
     for metric in histograms or default_histograms(records, preferred):
+        u = unit(metric)
         drawn = plot_histogram(out / _file_name(metric), records, metric=metric, variants=variants,
                                title=f"{Path(identity['scenario']).stem}: {metric} over {runs} runs",
-                               unit=unit(metric))
+                               unit="" if u in (None, "1") else u)
         if not drawn:
             log.warning("histogram of %r skipped: no run has a finite value of it", metric)
     return summary

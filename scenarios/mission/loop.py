@@ -85,6 +85,12 @@ class MissionLog:
             "mission_event_scores": scores,
         }
 
+    def units(self) -> dict[str, str]:
+        """The SI unit of each of :meth:`arrays` (``"1"``: indices, flags, labels, the dimensionless scores)."""
+        return {"tracked": "1", "neutralised": "1", "projectile_pos": "m", "shot": "1", "facility": "m",
+                "mission_event_t": "s", "mission_event_kind": "1", "mission_event_target": "1",
+                "mission_event_detail": "1", "mission_event_distance": "m", "mission_event_scores": "1"}
+
 
 class MissionSupervisor(LoopExtension):
     """Runs a :class:`~chase.scenarios.mission.Mission` for one UAV inside the closed loop.

@@ -38,6 +38,19 @@ from chase.solvers.receding_horizon import SOURCES, DriverStats, RecedingHorizon
 
 logger = logging.getLogger(__name__)  # (run() keeps its arrays in `log`)
 
+FRAME = ("ENU: x east, y north, z up, m, from the world origin that the scenario's positions (pos) are given in; "
+         "t in s from the start of the run")
+"""The frame of every position, velocity and acceleration of a run, as ``log.npz`` names it."""
+
+ARRAY_UNITS = {
+    "t": "s", "uav_pos": "m", "uav_vel": "m/s", "uav_acc": "m/s^2", "uav_cmd": "m/s^2", "target_pos": "m",
+    "target_vel": "m/s", "target_acc": "m/s^2", "target_est_pos": "m", "target_est_vel": "m/s",
+    "target_active": "1", "control_update": "1", "solve_time": "s", "success": "1", "source": "1",
+    "uav_names": "1", "target_names": "1", "termination": "1", "dt_sim": "s", "dt_ctrl": "s", "sources": "1",
+    "event_t": "s", "event_step": "1", "event_kind": "1", "event_agents": "1", "event_detail": "1",
+}
+"""SI unit of each array :meth:`ClosedLoopResult.arrays` holds of its own (``"1"``: flags, indices, labels)."""
+
 class SimulationError(RuntimeError):
     """The simulation cannot continue (a non-finite state); one line naming agent and step."""
 
@@ -133,7 +146,11 @@ class ClosedLoopResult:
     layer_counts: tuple[dict[str, int], ...] = ()
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The log as plain arrays (no objects), for ``numpy.savez`` without pickling."""
+        """The log as plain arrays (no objects), for ``numpy.savez`` without pickling.
+
+        Besides the data: ``frame`` (:data:`FRAME`, a 0-d string array) and ``units``, an ``(N, 2)``
+        string array of ``(array name, SI unit)`` rows for every other array (``dict(log["units"])``).
+        """
         out = {f.name: getattr(self, f.name) for f in fields(self) if isinstance(getattr(self, f.name), np.ndarray)}
         out.update(
             uav_names=np.array(self.uav_names, dtype=str),
@@ -148,8 +165,12 @@ class ClosedLoopResult:
             event_agents=np.array([",".join(e.agents) for e in self.events], dtype=str),
             event_detail=np.array([e.detail for e in self.events], dtype=str),
         )
+        units = dict(ARRAY_UNITS)
         for log in self.extensions.values():
             out.update(log.arrays())
+            units.update(log.units())
+        out["frame"] = np.array(FRAME)
+        out["units"] = np.array([[name, units[name]] for name in out if name != "frame"], dtype=str).reshape(-1, 2)
         return out
 
 

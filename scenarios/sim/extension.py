@@ -14,7 +14,8 @@ at five fixed points of each sample, in the order the extensions were given:
    drift, thesis 5.7.3); a target out of the run is moved only by
    :meth:`~LoopExtension.inactive_target_step` (a neutralised target falls);
 5. at the end, :meth:`~LoopExtension.log` returns what the extension recorded, an object with
-   ``arrays() -> dict[str, numpy.ndarray]``; the result keeps it under :attr:`LoopExtension.key`
+   ``arrays() -> dict[str, numpy.ndarray]`` and ``units() -> dict[str, str]`` (the SI unit of each
+   array, ``"1"`` when dimensionless); the result keeps it under :attr:`LoopExtension.key`
    (``ClosedLoopResult.extensions``) and ``log.npz`` gains its arrays.
 
 Every hook has a do-nothing default, so an extension overrides only what it needs.

@@ -39,6 +39,10 @@ class WindLog:
         """``wind`` for ``log.npz``."""
         return {"wind": self.velocity}
 
+    def units(self) -> dict[str, str]:
+        """The unit of each of :meth:`arrays`."""
+        return {"wind": "m/s"}
+
 
 class WindField(LoopExtension):
     """The per-step wind of one run, precomputed; in the closed loop, each UAV drifts by ``w_k dt`` after its step.

@@ -104,6 +104,14 @@ class WatchOrbit:
     trackers: tuple[int, ...]
 
 
+_TEAM_UNITS = {
+    "u_des": "m/s^2", "filter_change": "m/s^2", "filter_slack": "m/s^2", "filter_active": "1", "filter_time": "s",
+    "pursuer": "1", "pursued": "1", "alt_cost": "1", "alt_cost_x": "1", "cluster_centre": "m",
+    "cluster_perimeter": "m", "cluster_area": "m^2", "cluster_diameter": "m", "focal_lengths": "m",
+    "fov_half_angles": "rad", "band": "m", "facility": "m", "arrive_radius": "m", "intercept_radius": "m",
+}
+
+
 @dataclass(frozen=True)
 class TeamLog:
     """What the team layer recorded, ``T`` samples (NaN or -1 where nothing was decided).
@@ -164,6 +172,11 @@ class TeamLog:
     def arrays(self) -> dict[str, np.ndarray]:
         """Every field as ``team_<name>``, for ``log.npz``."""
         return {f"team_{f.name}": getattr(self, f.name) for f in fields(self)}
+
+    def units(self) -> dict[str, str]:
+        """The SI unit of each of :meth:`arrays`, as the attributes above give them (``"1"``: counts, indices and
+        the dimensionless costs ``J_h``, ``J_x``)."""
+        return {f"team_{name}": u for name, u in _TEAM_UNITS.items()}
 
 
 class TeamCoordinator(LoopExtension):
