@@ -30,7 +30,7 @@ from chase.scenarios.config.campaign import CampaignSpec, Override, run_seed, ru
 
 log = logging.getLogger(__name__)
 
-Metrics = Mapping[str, float | str]
+Metrics = Mapping[str, int | float | str]
 Runner = Callable[[str, tuple[Override, ...], int, bool], Metrics]
 """``runner(scenario, overrides, seed, quick) -> metrics``: one closed loop; raises on a bad run."""
 
@@ -48,12 +48,14 @@ class RunTask:
     quick: bool
 
 
-def _metric_value(name: str, value: Any) -> float | str | None:
+def _metric_value(name: str, value: Any) -> int | float | str | None:
+    """A metric as stored: integers (and 0/1 flags) stay integers, so ``runs.csv`` writes ``200``, not ``200.0``;
+    a non-finite number is ``None`` (an empty cell)."""
     if isinstance(value, str):
         return value
-    if isinstance(value, (bool, np.bool_)):
-        return float(value)
-    if isinstance(value, (int, float, np.integer, np.floating)):
+    if isinstance(value, (bool, np.bool_, int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
         x = float(value)
         return x if math.isfinite(x) else None
     raise TypeError(f"metric {name!r}: must be a number or a string, got {type(value).__name__}")
@@ -139,7 +141,7 @@ def run_campaign(
     quick: bool = False,
     progress: bool | None = None,
     preferred_histograms: tuple[str, ...] = (),
-    unit: Callable[[str], str] = lambda metric: "",
+    unit: Callable[[str], str | None] = lambda metric: None,
 ) -> dict[str, Any]:
     """Run (or resume) a campaign and write its files; return the summary.
 
@@ -166,7 +168,8 @@ def run_campaign(
     preferred_histograms : tuple of str
         Metrics to plot when the spec names none.
     unit : callable
-        Unit of a metric, for the histogram axes.
+        ``unit(metric)``, its SI unit (``"1"``: dimensionless, ``None``: not known), for the ``units`` map of
+        ``summary.json`` and the histogram axes.
     """
     runs = spec.runs if runs is None else runs
     seed = spec.seed if seed is None else seed

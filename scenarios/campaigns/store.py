@@ -83,7 +83,7 @@ class RunRecord:
     status: str
     error: str | None
     overrides: tuple[tuple[str, Any], ...]
-    metrics: dict[str, float | str | None]
+    metrics: dict[str, int | float | str | None]
     wall_time: float
 
 

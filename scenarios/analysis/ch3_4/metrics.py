@@ -112,7 +112,7 @@ def turn_stats(vel: np.ndarray, acc: np.ndarray, deadband: float = TURN_DEADBAND
     radius = s[turning] ** 2 / np.abs(a_n[turning])
     side = np.sign(a_n[np.abs(a_n) >= deadband])
     return {"turn_radius_min": float(radius.min()) if radius.size else math.nan,
-            "turn_reversals": float(np.count_nonzero(side[1:] != side[:-1]))}
+            "turn_reversals": int(np.count_nonzero(side[1:] != side[:-1]))}
 
 
 def horizontal_distance(result: ClosedLoopResult, i: int) -> np.ndarray:
@@ -176,10 +176,10 @@ def band_stats(t: np.ndarray, z: np.ndarray, z_d: np.ndarray, h: float) -> dict[
     out = {"alt_err_final": float(err[-1]), f"t_settle_{ALTITUDE_SETTLE:g}m": settle_time(t, err <= ALTITUDE_SETTLE)}
     if inside.size:
         k = int(inside[0])
-        out.update(t_enter_band=float(t[k]), band_kept=float(np.all(err[k:] <= h)),
+        out.update(t_enter_band=float(t[k]), band_kept=int(np.all(err[k:] <= h)),
                    alt_err_max_after_entry=float(err[k:].max()))
     else:
-        out.update(t_enter_band=math.nan, band_kept=0.0, alt_err_max_after_entry=math.nan)
+        out.update(t_enter_band=math.nan, band_kept=0, alt_err_max_after_entry=math.nan)
     return out
 
 

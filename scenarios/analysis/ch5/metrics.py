@@ -126,7 +126,7 @@ def pursuit_stats(t: np.ndarray, x_a: np.ndarray, v_a: np.ndarray, x_q: np.ndarr
             "height_above_min": float((z - x_q[:, 2]).min()),
             "alt_dip": max(min(float(z[0]) - low, float(z[-1]) - low), 0.0),
             "target_descent": float((np.maximum.accumulate(x_q[:, 2]) - x_q[:, 2]).max()),
-            "dist_undulations": float(undulations(np.linalg.norm(x_a - x_q, axis=1)))}
+            "dist_undulations": int(undulations(np.linalg.norm(x_a - x_q, axis=1)))}
 
 
 def path_errors(scenario: Any, result: ClosedLoopResult, j: int) -> dict[str, float]:

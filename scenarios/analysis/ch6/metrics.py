@@ -171,7 +171,7 @@ def _breakaway(result: ClosedLoopResult, members: np.ndarray) -> dict[str, float
     team = result.extensions["team"]
     assigned = np.flatnonzero(team.pursued >= 0)
     if assigned.size == 0:
-        return {"breakaway_detected": 0.0, "breakaway_intercepted": 0.0}
+        return {"breakaway_detected": 0, "breakaway_intercepted": 0}
     k0 = int(assigned[0])
     b, a = int(team.pursued[k0]), int(team.pursuer[k0])
     to_facility = np.linalg.norm(result.target_pos[:, b] - team.facility, axis=1)
@@ -182,12 +182,12 @@ def _breakaway(result: ClosedLoopResult, members: np.ndarray) -> dict[str, float
     others = np.array([i for i in range(len(result.uav_names)) if i != a], dtype=int)
     seen = _all_seen(in_camera_view(result)[k0:k1 + 1], members[k0:k1 + 1], others)
     return {
-        "breakaway_detected": 1.0, "breakaway_target": float(b), "breakaway_uav": float(a),
+        "breakaway_detected": 1, "breakaway_target": b, "breakaway_uav": a,
         "breakaway_t_assign": float(result.t[k0]),
-        "breakaway_pursuer_nearest": float(nearest_uav(result.uav_pos[k0], result.target_pos[k0, b]) == a),
+        "breakaway_pursuer_nearest": int(nearest_uav(result.uav_pos[k0], result.target_pos[k0, b]) == a),
         "breakaway_t_arrive": float(result.t[k1]) if arrived.size else math.nan,
         "breakaway_min_dist": float(gap.min()),
-        "breakaway_intercepted": float(close.size > 0),
+        "breakaway_intercepted": int(close.size > 0),
         "breakaway_t_intercept": float(result.t[k0 + close[0]]) if close.size else math.nan,
         "breakaway_frac_cluster_in_view": float(np.mean(seen)),
     }

@@ -80,9 +80,9 @@ def shots(result: ClosedLoopResult) -> list[tuple[int, int, float, str]]:
     return out
 
 
-def in_index_order(order: list[int], n_q: int) -> float:
-    """1.0 when ``order`` (the neutralised targets' indices, in time) is ``0, 1, ..., n_q - 1``, else 0.0."""
-    return float(n_q > 0 and list(order) == list(range(n_q)))
+def in_index_order(order: list[int], n_q: int) -> int:
+    """1 when ``order`` (the neutralised targets' indices, in time) is ``0, 1, ..., n_q - 1``, else 0 (a flag)."""
+    return int(n_q > 0 and list(order) == list(range(n_q)))
 
 
 def _sample(result: ClosedLoopResult, t: float) -> int:
@@ -110,8 +110,8 @@ def mission_summary(result: ClosedLoopResult) -> dict[str, float | str]:
     complete = [e.t for e in events if e.kind == COMPLETE]
     n_q = len(result.target_names)
     out.update(
-        mission_complete=float(len(neutralised) == n_q),
-        duration_capped=float(result.termination == "duration"),
+        mission_complete=int(len(neutralised) == n_q),
+        duration_capped=int(result.termination == "duration"),
         targets_neutralised=len(neutralised),
         targets_reached_facility=sum(e.kind == REACHED_FACILITY for e in events),
         t_mission=complete[0] - float(result.t[0]) if complete else math.nan,
