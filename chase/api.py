@@ -26,6 +26,7 @@ from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.scenario import Scenario, load_scenario, scenario_names
 from chase.scenarios.problems.solve import prepare, problem_names
 from chase.scenarios.sim.engine import ClosedLoopResult
+from chase.scenarios.sim.progress import time_bar
 from chase.solvers import interrupts
 
 KINDS = {"controller": registry.CONTROLLERS, "behaviour": registry.BEHAVIOURS}
@@ -97,7 +98,7 @@ class Run:
     metrics: dict[str, Any] = field(repr=False)
 
     def write(self, folder: str | Path) -> list[Path]:
-        """Write ``chase run``'s folder: ``metrics.json``, ``log.npz``, ``scenario.toml`` and the figures."""
+        """Write ``chase run``'s folder: ``metrics.json``, ``units.json``, ``log.npz``, ``scenario.toml``, figures."""
         return write_run(Path(folder), self.scenario, self.result, self.metrics)
 
     def figures(self, folder: str | Path) -> list[Path]:
@@ -109,7 +110,7 @@ class Run:
 
 
 def run(scenario: Scenario | str | Path, overrides: Sequence[str] = (), *, seed: int | None = None,
-        quick: bool = False) -> Run:
+        quick: bool = False, progress: bool = False) -> Run:
     """Fly a scenario's closed loop and compute its metrics, as ``chase run`` does (nothing is written).
 
     Parameters
@@ -120,6 +121,8 @@ def run(scenario: Scenario | str | Path, overrides: Sequence[str] = (), *, seed:
         ``"dotted.key=value"`` changes, as ``chase run --set`` (a name or file only).
     seed, quick
         As :func:`load_scenario` (a name or file only).
+    progress : bool
+        A progress bar of the simulated time on stderr (off by default).
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario, list(overrides), seed=seed, quick=quick)
@@ -127,7 +130,8 @@ def run(scenario: Scenario | str | Path, overrides: Sequence[str] = (), *, seed:
         raise ValueError("run: overrides, seed and quick apply to a scenario name or file; "
                          "change a loaded Scenario with load_scenario or dataclasses.replace")
     with interrupts.handled():  # a Ctrl-C inside a CasADi solve stops the run instead of failing the solve
-        result = run_scenario(scenario)
+        with time_bar(f"run {scenario.name}", progress) as bar:
+            result = run_scenario(scenario, bar)
     return Run(scenario, result, run_metrics(scenario, result))
 
 
@@ -138,24 +142,25 @@ def list_scenarios() -> dict[str, str]:
 
 def monte_carlo(scenario: str | Path, out: str | Path | None = None, *, runs: int | None = None,
                 seed: int | None = None, workers: int = 1, executor: str = "local", scheduler: str | None = None,
-                resume: bool = False, quick: bool = False) -> dict[str, Any]:
+                resume: bool = False, quick: bool = False, progress: bool = False) -> dict[str, Any]:
     """Run the Monte Carlo campaign of a scenario's ``[campaign]`` table, as ``chase mc`` does.
 
     The runs are committed to ``out/runs.sqlite`` as they finish (``resume=True`` continues a
     campaign); the summary, ``runs.csv``, the histograms and the chapter's tables are written
     beside it. Returns the summary: per variant, the ok and failed counts and each metric's
     statistics. A component added with :func:`register` is known to this process only: use
-    ``workers=1`` for it, or install it as a plugin (entry point) for parallel workers.
+    ``workers=1`` for it, or install it as a plugin (entry point) for parallel workers. ``progress=True``
+    draws a bar of the runs on stderr.
     """
     with interrupts.handled():
         summary, _ = campaign(scenario, out, runs=runs, seed=seed, workers=workers, executor=executor,
-                              scheduler=scheduler, resume=resume, quick=quick)
+                              scheduler=scheduler, resume=resume, quick=quick, progress=progress)
     return summary
 
 
 def compare(scenario: str | Path, controllers: Sequence[str], out: str | Path | None = None, *, runs: int | None = None,
             seed: int | None = None, quick: bool = False, overrides: Sequence[str] = (), workers: int = 1,
-            resume: bool = False) -> Any:
+            resume: bool = False, progress: bool = False) -> Any:
     """Compare controllers on one scenario, as ``chase compare`` does.
 
     On a chapter 7 mission scenario this is Table 7.1: one paired campaign, run ``i`` of every
@@ -165,19 +170,20 @@ def compare(scenario: str | Path, controllers: Sequence[str], out: str | Path | 
     verdicts). On any other scenario, two names (tracker backends ``opti``/``sampling`` or
     controller types) are flown ``runs`` times each and returned as a
     :class:`~chase.scenarios.campaigns.compare.Comparison`, written to ``out`` when given.
+    ``progress=True`` draws a bar on stderr: of the campaign's runs, or of the simulated time flown.
     """
     name = str(scenario)
     if is_mission_scenario(name):
         folder = Path(out) if out is not None else Path("out") / f"{Path(name).stem}-compare"
         with interrupts.handled():
             return run_comparison(name, list(controllers), folder, runs=runs, seed=seed, quick=quick,
-                                  overrides=tuple(overrides), workers=workers, resume=resume)
+                                  overrides=tuple(overrides), workers=workers, resume=resume, progress=progress)
     names = tuple(controllers)
     if len(names) != 2:
         raise ValueError(f"controllers: a comparison outside a mission takes two names, got {list(names)}")
-    with interrupts.handled():
+    with interrupts.handled(), time_bar(f"compare {Path(name).stem}", progress) as bar:
         result = pairwise.compare(name, (names[0], names[1]), runs=runs or 1, seed=seed, quick=quick,
-                                  overrides=tuple(overrides))
+                                  overrides=tuple(overrides), progress=bar)
     if out is not None:
         pairwise.write_comparison(Path(out), result, load_scenario(name, list(overrides), seed=seed, quick=quick).name)
     return result

@@ -38,6 +38,7 @@ from chase.scenarios.config.scenario import Scenario, read_table, resolve_path, 
 from chase.scenarios.pursuers.cooperative import CooperativePursuer
 from chase.scenarios.pursuers.minmax import MinMaxPursuer, build_tracker
 from chase.scenarios.pursuers.params import BACKENDS
+from chase.scenarios.sim.engine import ClosedLoop, ClosedLoopResult, ProgressCallback
 from chase.solvers.observation import Observation
 
 BACKEND_CONTROLLERS = frozenset({"minmax", "cooperative"})
@@ -196,9 +197,27 @@ class Comparison:
     summary: dict[str, float]
 
 
+class _Flown:
+    """The closed loops of a comparison, run in turn, with one ``progress`` over all of them (s)."""
+
+    def __init__(self, progress: ProgressCallback | None, total: float) -> None:
+        self.progress, self.total, self.done = progress, total, 0.0
+
+    def run(self, loop: ClosedLoop) -> ClosedLoopResult:
+        if self.progress is None:
+            return loop.run()
+        done, progress, total = self.done, self.progress, self.total
+        result = loop.run(lambda t, _: progress(done + t, total))
+        self.done += loop.n_steps * loop.dt_sim  # a run that stopped early skips the rest of its share
+        return result
+
+
 def compare(source: str, names: tuple[str, str], *, runs: int = 1, seed: int | None = None, quick: bool = False,
-            overrides: tuple[str, ...] = ()) -> Comparison:
+            overrides: tuple[str, ...] = (), progress: ProgressCallback | None = None) -> Comparison:
     """Run the scenario ``source`` with controllers ``A`` and ``B`` (see the module docstring).
+
+    ``progress(t, total)``, when given, is called after every plant step of every closed loop with the
+    simulated time flown so far over all of them and their total (s): one bar for the whole comparison.
 
     Raises
     ------
@@ -215,16 +234,19 @@ def compare(source: str, names: tuple[str, str], *, runs: int = 1, seed: int | N
     base = scenario_from_table(table, list(overrides), seed=seed, quick=quick)
     scenarios = {n: scenario_from_table(table, [*overrides, *controller_overrides(n, base)], seed=seed, quick=quick)
                  for n in names}
+    shadowed = all(n in BACKENDS for n in names)
+    flown = _Flown(progress, runs * sum(scenarios[n].duration for n in names)
+                   + (scenarios[names[0]].duration if shadowed else 0.0))
     metrics = {}
     for name in names:
         per_run = []
         for r in range(runs):
             scenario = dataclasses.replace(scenarios[name], seed=scenarios[name].seed + r)
-            result = build_loop(scenario).run()
+            result = flown.run(build_loop(scenario))
             per_run.append(run_metrics(scenario, result))
         metrics[name] = _mean_metrics(per_run)
     records: list[StepRecord] = []
-    if all(n in BACKENDS for n in names):
+    if shadowed:
         # A run of its own: the shadow's solves would otherwise count in A's solve-time metrics.
         loop = build_loop(scenarios[names[0]])
         for i, pursuer in enumerate(loop.pursuers):
@@ -236,7 +258,7 @@ def compare(source: str, names: tuple[str, str], *, runs: int = 1, seed: int | N
             else:  # a safety or adaptive layer: the shadow would not see the tracker's own problem
                 raise ValueError(f"--controllers: a shadow solve needs the bare tracker, UAV {i}'s is wrapped in "
                                  f"{type(primary).__name__}")
-        loop.run()
+        flown.run(loop)
     return Comparison(names, metrics, runs, records, step_summary(records))
 
 

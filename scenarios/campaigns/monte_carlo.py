@@ -44,7 +44,7 @@ def plan_campaign(name: str | Path, *, seed: int | None = None, quick: bool = Fa
 
 def monte_carlo(name: str | Path, out: str | Path | None = None, *, runs: int | None = None, seed: int | None = None,
                 workers: int = 1, executor: str = "local", scheduler: str | None = None, resume: bool = False,
-                quick: bool = False) -> tuple[dict[str, Any], list[Path]]:
+                quick: bool = False, progress: bool = False) -> tuple[dict[str, Any], list[Path]]:
     """Run the Monte Carlo campaign of scenario ``name`` into ``out`` (default ``out/mc-NAME``).
 
     Parameters
@@ -64,6 +64,8 @@ def monte_carlo(name: str | Path, out: str | Path | None = None, *, runs: int | 
         Continue the campaign stored in ``out``.
     quick : bool
         Shortened closed loops.
+    progress : bool
+        A progress bar of the runs on stderr (off by default).
 
     Returns
     -------
@@ -73,15 +75,15 @@ def monte_carlo(name: str | Path, out: str | Path | None = None, *, runs: int | 
         The chapter reports written (Table 5.1, the break-away acceptance), if any.
     """
     return run_plan(plan_campaign(name, seed=seed, quick=quick), out, runs=runs, workers=workers, executor=executor,
-                    scheduler=scheduler, resume=resume)
+                    scheduler=scheduler, resume=resume, progress=progress)
 
 
 def run_plan(plan: CampaignPlan, out: str | Path | None = None, *, runs: int | None = None, workers: int = 1,
-             executor: str = "local", scheduler: str | None = None,
-             resume: bool = False) -> tuple[dict[str, Any], list[Path]]:
+             executor: str = "local", scheduler: str | None = None, resume: bool = False,
+             progress: bool = False) -> tuple[dict[str, Any], list[Path]]:
     """:func:`monte_carlo` of a campaign already planned (:func:`plan_campaign`)."""
     folder = Path(out) if out is not None else plan.default_out
     summary = run_campaign(plan.source, plan.spec, run_engine, folder, runs=runs, seed=plan.seed, executor=executor,
                            workers=workers, scheduler=scheduler, resume=resume, quick=plan.quick,
-                           preferred_histograms=MAIN_METRICS, unit=unit)
+                           progress=progress, preferred_histograms=MAIN_METRICS, unit=unit)
     return summary, campaign_reports(folder, summary)

@@ -139,7 +139,7 @@ def run_campaign(
     scheduler: str | None = None,
     resume: bool = False,
     quick: bool = False,
-    progress: bool | None = None,
+    progress: bool = False,
     preferred_histograms: tuple[str, ...] = (),
     unit: Callable[[str], str | None] = lambda metric: None,
 ) -> dict[str, Any]:
@@ -163,8 +163,9 @@ def run_campaign(
         Continue the campaign stored in ``out``: (variant, index) pairs already stored are skipped.
     quick : bool
         Shortened closed loops (``--quick``).
-    progress : bool, optional
-        Show a progress bar; default: when stderr is a terminal.
+    progress : bool
+        Show a progress bar of the runs on stderr (off by default: ``chase mc`` and ``chase compare`` turn it on
+        for a terminal or ``--progress``).
     preferred_histograms : tuple of str
         Metrics to plot when the spec names none.
     unit : callable
@@ -178,8 +179,7 @@ def run_campaign(
         tasks = plan_tasks(runner, scenario, spec, runs=runs, seed=seed, quick=quick, skip=store.done())
         total = runs * len(spec.variants)
         log.info("campaign %s: %d of %d runs to do in %s", scenario, len(tasks), total, out)
-        show = sys.stderr.isatty() if progress is None else progress
-        with tqdm(total=total, initial=total - len(tasks), disable=not show, unit="run",
+        with tqdm(total=total, initial=total - len(tasks), disable=not progress, unit="run",
                   desc=f"mc {scenario}", file=sys.stderr) as bar:
             for task, outcome in run_tasks(execute_task, tasks, executor=executor, workers=workers,
                                            scheduler=scheduler):

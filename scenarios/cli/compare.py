@@ -17,6 +17,7 @@ from chase.scenarios.campaigns.runner import CampaignError
 from chase.scenarios.campaigns.table_7_1 import is_mission_scenario, run_comparison
 from chase.scenarios.config.scenario import load_scenario
 from chase.scenarios.sim.engine import SimulationError
+from chase.scenarios.sim.progress import time_bar
 
 
 def add_compare_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -63,8 +64,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         scenario = load_scenario(args.name, list(args.set), seed=args.seed, quick=args.quick)
         out = Path(args.out) if args.out is not None else Path("out") / f"{scenario.name}-compare"
         check_compare_out(out)
-        result = compare(args.name, names, runs=args.runs, seed=args.seed, quick=args.quick,
-                         overrides=tuple(args.set))
+        with time_bar(f"compare {scenario.name}", args.progress) as bar:
+            result = compare(args.name, names, runs=args.runs, seed=args.seed, quick=args.quick,
+                             overrides=tuple(args.set), progress=bar)
     except OSError as exc:
         return _fail(f"cannot read {exc.filename or args.name}: {exc.strerror or exc}")
     except ValueError as exc:
@@ -89,7 +91,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_mission_compare(args: argparse.Namespace) -> int:
     """``chase compare`` on a mission scenario: the paired campaign and Table 7.1 (0 done, 2 a user mistake).
 
-    Reads ``name``, ``controllers`` (comma-separated), ``runs``, ``out``, ``seed``, ``quick``, ``set`` and,
+    Reads ``name``, ``controllers`` (comma-separated), ``runs``, ``out``, ``seed``, ``quick``, ``set``,
+    ``progress`` and,
     when the parser has them, ``workers``, ``executor``, ``scheduler`` and ``resume``.
     """
     names = [n.strip() for n in args.controllers.split(",")]
@@ -100,7 +103,8 @@ def cmd_mission_compare(args: argparse.Namespace) -> int:
         comparison = run_comparison(
             args.name, names, out, runs=args.runs, seed=args.seed, quick=args.quick, overrides=tuple(args.set),
             executor=getattr(args, "executor", "local"), scheduler=getattr(args, "scheduler", None),
-            workers=getattr(args, "workers", None) or os.cpu_count() or 1, resume=getattr(args, "resume", False))
+            workers=getattr(args, "workers", None) or os.cpu_count() or 1, resume=getattr(args, "resume", False),
+            progress=args.progress)
     except (ValueError, CampaignError) as exc:
         print(f"chase: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2

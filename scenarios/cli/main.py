@@ -18,17 +18,19 @@ from typing import NoReturn
 
 from chase import __version__
 from chase.scenarios.analysis.extensions import run_metrics
-from chase.scenarios.analysis.metrics import unit
+from chase.scenarios.analysis.metrics import label_unit
 from chase.scenarios.analysis.output import check_out, write_run
 from chase.scenarios.cli.bench import add_bench_parser
 from chase.scenarios.cli.compare import add_compare_parser
 from chase.scenarios.cli.mc import add_mc_parser
+from chase.scenarios.cli.progress import add_progress_options, resolve
 from chase.scenarios.cli.solve import add_solve_parser
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.claims import judge
 from chase.scenarios.config.scenario import load_claims, load_scenario, scenario_names
 from chase.scenarios.report.build import add_report_parser
 from chase.scenarios.sim.engine import SimulationError
+from chase.scenarios.sim.progress import time_bar
 from chase.solvers import interrupts
 
 SUMMARY = (
@@ -68,7 +70,7 @@ def summary_table(metrics: dict) -> str:
     lines = [f"{'metric':<20} {'value':>12}  unit", f"{'-' * 20} {'-' * 12}  ----"]
     for key, value in rows:
         text = f"{value:.4g}" if isinstance(value, float) else str(value)
-        lines.append(f"{key:<20} {text:>12}  {unit(key)}")
+        lines.append(f"{key:<20} {text:>12}  {label_unit(key)}")
     return "\n".join(lines)
 
 
@@ -86,7 +88,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     except (ValueError, KeyError, OSError) as exc:
         return _fail(_user_error(exc))
     try:
-        result = run_scenario(scenario)
+        with time_bar(f"run {scenario.name}", args.progress) as bar:
+            result = run_scenario(scenario, bar)
     except SimulationError as exc:
         print(f"chase: simulation stopped: {exc}", file=sys.stderr)
         return 1
@@ -122,8 +125,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run one scenario in closed loop",
                        description="Run a closed loop of pursuers against targets, print a summary table and "
-                       "write DIR/metrics.json, DIR/log.npz, DIR/scenario.toml (the resolved configuration) "
-                       "and DIR/*.png. The folder appears only when complete.")
+                       "write DIR/metrics.json, DIR/units.json (each metric's SI unit), DIR/log.npz (with its frame "
+                       "and units), DIR/scenario.toml (the resolved configuration) and DIR/*.png. The folder "
+                       "appears only when complete.")
     p.add_argument("name", metavar="NAME", help="a scenario name from `chase list`, or a path to a .toml file")
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/NAME); an existing one is replaced "
                    "only if it holds a previous run")
@@ -135,18 +139,21 @@ def build_parser() -> argparse.ArgumentParser:
                    "VALUE is a TOML literal (a bare word is a string, `none` clears an optional key); "
                    "uav[1].KEY addresses one entry, uav.KEY all of them; repeatable")
     p.set_defaults(func=_cmd_run)
+    add_progress_options(p)
 
-    add_mc_parser(sub)
+    # The commands a person waits on (run above, mc, compare, report) take --progress / --quiet, one definition.
+    add_progress_options(add_mc_parser(sub))
     add_solve_parser(sub)
-    add_compare_parser(sub)
+    add_progress_options(add_compare_parser(sub))
     add_bench_parser(sub)
-    add_report_parser(sub)
+    add_progress_options(add_report_parser(sub))
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``chase`` console script; returns the exit status."""
     args = build_parser().parse_args(argv)
+    resolve(args)
     logging.basicConfig(level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")
     try:

@@ -84,7 +84,7 @@ def cmd_mc(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else plan.default_out
     try:
         summary, reports = run_plan(plan, out, runs=args.runs, workers=args.workers, executor=args.executor,
-                                    scheduler=args.scheduler, resume=args.resume)
+                                    scheduler=args.scheduler, resume=args.resume, progress=args.progress)
     except (CampaignError, OSError) as exc:
         return _fail(exc)
     except BrokenProcessPool as exc:

@@ -16,7 +16,7 @@ import numpy as np
 from chase.scenarios.config import registry
 from chase.scenarios.config.scenario import Scenario, TargetSpec, UavSpec
 from chase.scenarios.mission.loop import MissionSupervisor
-from chase.scenarios.sim.engine import ClosedLoop, ClosedLoopResult, Evader, Pursuer
+from chase.scenarios.sim.engine import ClosedLoop, ClosedLoopResult, Evader, ProgressCallback, Pursuer
 from chase.scenarios.sim.events import EventMonitor
 from chase.scenarios.sim.extension import LoopExtension
 from chase.scenarios.sim.sensing import TargetSensor
@@ -92,6 +92,6 @@ def build_loop(scenario: Scenario) -> ClosedLoop:
                       dt_sim=scenario.dt_sim, sensor=sensor, monitor=monitor, extensions=extensions)
 
 
-def run_scenario(scenario: Scenario) -> ClosedLoopResult:
-    """Build and run ``scenario``."""
-    return build_loop(scenario).run()
+def run_scenario(scenario: Scenario, progress: ProgressCallback | None = None) -> ClosedLoopResult:
+    """Build and run ``scenario``; ``progress(t, duration)`` (s) after every plant step when given."""
+    return build_loop(scenario).run(progress)

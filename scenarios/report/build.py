@@ -130,7 +130,7 @@ class Report:
 
 
 def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = False, runs: int | None = None,
-                 jobs: int | None = None, progress: bool | None = None) -> Report:
+                 jobs: int | None = None, progress: bool = False) -> Report:
     """Run every job and write the report folder ``out`` (see the module docstring).
 
     Parameters
@@ -145,8 +145,9 @@ def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = F
         Runs per campaign variant (default :data:`FULL_RUNS`, or :data:`QUICK_RUNS` with ``quick``).
     jobs : int, optional
         Closed loops at a time and workers per campaign (default: the CPU count).
-    progress : bool, optional
-        Show the progress bar; default when stderr is a terminal.
+    progress : bool
+        Show the progress bar on stderr (off by default; ``chase report`` turns it on for a terminal or
+        ``--progress``).
 
     Raises
     ------
@@ -178,7 +179,7 @@ def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = F
     started = datetime.datetime.now().astimezone()
     clock = time.perf_counter()
     with staged_folder(out, "report") as tmp:
-        runner = JobRunner(tmp, jobs, sys.stderr.isatty() if progress is None else progress)
+        runner = JobRunner(tmp, jobs, progress)
         results = runner.run_all(run_jobs, campaign_jobs)
         wall = time.perf_counter() - clock
         command = " ".join(["chase report", *(["--quick"] if quick else []), f"--runs {runs}",
@@ -220,7 +221,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     """Run ``chase report``: 0 when every job succeeded, 1 when some failed (the report is written), 2 a mistake."""
     sources = [s.strip() for s in args.only.split(",") if s.strip()] if args.only else None
     try:
-        report = write_report(Path(args.out), sources, quick=args.quick, runs=args.runs, jobs=args.jobs)
+        report = write_report(Path(args.out), sources, quick=args.quick, runs=args.runs, jobs=args.jobs,
+                              progress=args.progress)
     except (ValueError, OSError) as exc:
         print(f"chase: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2

@@ -21,7 +21,7 @@ What a chapter adds to every step (a team's safety filter, a mission, the wind) 
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -50,6 +50,9 @@ ARRAY_UNITS = {
     "event_t": "s", "event_step": "1", "event_kind": "1", "event_agents": "1", "event_detail": "1",
 }
 """SI unit of each array :meth:`ClosedLoopResult.arrays` holds of its own (``"1"``: flags, indices, labels)."""
+
+ProgressCallback = Callable[[float, float], None]
+"""``progress(t, duration)``: the simulated time reached and the run's length, s (``chase run``'s bar)."""
 
 class SimulationError(RuntimeError):
     """The simulation cannot continue (a non-finite state); one line naming agent and step."""
@@ -234,8 +237,14 @@ class ClosedLoop:
         vel = np.array([a.velocity for a in agents], dtype=float).reshape(-1, 3)
         return pos, vel
 
-    def run(self) -> ClosedLoopResult:
+    def run(self, progress: ProgressCallback | None = None) -> ClosedLoopResult:
         """Simulate until the duration ends or a stop condition holds.
+
+        Parameters
+        ----------
+        progress : callable, optional
+            ``progress(t, duration)`` after every plant step (simulated time, s); none by default
+            (the library shows no bar of its own: ``chase run`` passes one).
 
         Raises
         ------
@@ -304,6 +313,8 @@ class ClosedLoop:
                                       self._states(uavs)[0], self._states(targets)[0])
             stop = self._sample(k + 1, t + self.dt_sim, uavs, targets, stop)
             termination = stop or termination
+            if progress is not None:
+                progress(t + self.dt_sim, self.n_steps * self.dt_sim)
         T = k + 1
         arrays = log.truncated(T)
         # The sample after the last step has no command of its own: carry the one in force.
