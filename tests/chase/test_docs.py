@@ -62,7 +62,7 @@ def test_deviations_are_referenced(page):
     assert "deviations.md" in (ROOT / page).read_text()
 
 
-@pytest.mark.parametrize("page", ["docs/models.md", "docs/scenario-format.md"])
+@pytest.mark.parametrize("page", ["docs/models.md", "docs/scenario-format.md", "docs/outputs.md"])
 def test_relative_links_resolve(page):
     path = ROOT / page
     links = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", path.read_text())
@@ -70,8 +70,8 @@ def test_relative_links_resolve(page):
     assert links and not broken
 
 
-PAGES = ["README.md", "docs/models.md", "docs/deviations.md", "docs/scenario-format.md", "scenarios/README.md",
-         "models/README.md", "benchmarks/README.md"]
+PAGES = ["README.md", "docs/models.md", "docs/deviations.md", "docs/scenario-format.md", "docs/outputs.md",
+         "scenarios/README.md", "models/README.md", "benchmarks/README.md"]
 ENTRY_POINT_GROUPS = {"chase.controllers", "chase.behaviours"}  # named in the docs, not modules
 
 
