@@ -32,9 +32,12 @@ class TimeBar:
     def __call__(self, t: float, duration: float) -> None:
         """Simulated time ``t`` of ``duration`` (s) reached."""
         if self._bar is None:
+            # off a terminal (a log, --progress) a line a second is enough; on one tqdm's 0.1 s
             self._bar = tqdm(total=duration, desc=self.desc, unit="s", file=sys.stderr, dynamic_ncols=True,
+                             mininterval=0.1 if sys.stderr.isatty() else 1.0,
                              bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]")
-        self._bar.update(t - self._bar.n)  # tqdm redraws at most every 0.1 s, so a call per step is cheap
+        # k dt_sim summed in floats overshoots the duration by rounding, which tqdm would warn about
+        self._bar.update(min(t, duration) - self._bar.n)  # tqdm redraws at most every mininterval: cheap per step
 
     def __enter__(self) -> TimeBar:
         return self

@@ -9,6 +9,7 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+import warnings
 
 import pytest
 
@@ -16,6 +17,7 @@ from chase.scenarios.campaigns.compare import compare
 from chase.scenarios.cli.main import build_parser, main
 from chase.scenarios.config.build import build_loop
 from chase.scenarios.config.scenario import load_scenario
+from chase.scenarios.sim.progress import TimeBar
 
 DEMO = "demo-pursuit"
 SHORT = ["--quick", "--set", "duration=2"]  # 2 s of the demo: 20 solves, a bar all the same
@@ -33,6 +35,7 @@ def test_progress_draws_a_bar_off_a_terminal_and_quiet_or_the_default_none(tmp_p
     assert shown.returncode == 0, shown.stderr
     assert BAR.search(shown.stderr), shown.stderr
     assert "%|" not in shown.stdout  # the bar is on stderr only: stdout stays the summary
+    assert "Warning" not in shown.stderr
     for flags in (("--quiet",), ()):
         quiet = _run(tmp_path, *flags)
         assert quiet.returncode == 0, quiet.stderr
@@ -78,3 +81,12 @@ def test_a_comparison_reports_one_clock_over_all_its_loops(scenario, names, loop
     assert [d for _, d in calls] == pytest.approx([loops * 1.0] * len(calls))
     assert times[-1] == pytest.approx(loops * 1.0)
     assert all(b > a for a, b in zip(times, times[1:]))  # one clock, never going back
+
+
+def test_a_bar_past_its_end_by_rounding_stays_at_its_end(capsys):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # tqdm warns when its count passes its total
+        with TimeBar("run x") as bar:
+            bar(1.0, 2.0)
+            bar(2.0 + 1e-12, 2.0)  # 40 steps of 0.05 s summed in floats
+    assert "100%|" in capsys.readouterr().err
