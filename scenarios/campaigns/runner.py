@@ -30,7 +30,7 @@ from chase.scenarios.config.campaign import CampaignSpec, Override, run_seed, ru
 
 log = logging.getLogger(__name__)
 
-Metrics = Mapping[str, float | str]
+Metrics = Mapping[str, int | float | str]
 Runner = Callable[[str, tuple[Override, ...], int, bool], Metrics]
 """``runner(scenario, overrides, seed, quick) -> metrics``: one closed loop; raises on a bad run."""
 
@@ -48,12 +48,14 @@ class RunTask:
     quick: bool
 
 
-def _metric_value(name: str, value: Any) -> float | str | None:
+def _metric_value(name: str, value: Any) -> int | float | str | None:
+    """A metric as stored: integers (and 0/1 flags) stay integers, so ``runs.csv`` writes ``200``, not ``200.0``;
+    a non-finite number is ``None`` (an empty cell)."""
     if isinstance(value, str):
         return value
-    if isinstance(value, (bool, np.bool_)):
-        return float(value)
-    if isinstance(value, (int, float, np.integer, np.floating)):
+    if isinstance(value, (bool, np.bool_, int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
         x = float(value)
         return x if math.isfinite(x) else None
     raise TypeError(f"metric {name!r}: must be a number or a string, got {type(value).__name__}")
@@ -155,9 +157,9 @@ def run_campaign(
     scheduler: str | None = None,
     resume: bool = False,
     quick: bool = False,
-    progress: bool | None = None,
+    progress: bool = False,
     preferred_histograms: tuple[str, ...] = (),
-    unit: Callable[[str], str] = lambda metric: "",
+    unit: Callable[[str], str | None] = lambda metric: None,
 ) -> dict[str, Any]:
     """Run (or resume) a campaign and write its files; return the summary.
 
@@ -179,12 +181,14 @@ def run_campaign(
         Continue the campaign stored in ``out``: (variant, index) pairs already stored are skipped.
     quick : bool
         Shortened closed loops (``--quick``).
-    progress : bool, optional
-        Show a progress bar; default: when stderr is a terminal.
+    progress : bool
+        Show a progress bar of the runs on stderr (off by default: ``chase mc`` and ``chase compare`` turn it on
+        for a terminal or ``--progress``).
     preferred_histograms : tuple of str
         Metrics to plot when the spec names none.
     unit : callable
-        Unit of a metric, for the histogram axes.
+        ``unit(metric)``, its SI unit (``"1"``: dimensionless, ``None``: not known), for the ``units`` map of
+        ``summary.json`` and the histogram axes.
 
     Raises
     ------
@@ -208,9 +212,8 @@ def run_campaign(
             tasks = plan_tasks(runner, scenario, spec, runs=runs, seed=seed, quick=quick, skip=store.done())
             total = runs * len(spec.variants)
             log.info("campaign %s: %d of %d runs to do in %s", scenario, len(tasks), total, out)
-            show = sys.stderr.isatty() if progress is None else progress
             lost: list[tuple[str, int, str]] = []
-            with tqdm(total=total, initial=total - len(tasks), disable=not show, unit="run",
+            with tqdm(total=total, initial=total - len(tasks), disable=not progress, unit="run",
                       desc=f"mc {scenario}", file=sys.stderr) as bar:
                 for task, outcome in run_tasks(execute_task, tasks, executor=executor, workers=workers,
                                                scheduler=scheduler):

@@ -21,7 +21,7 @@ What a chapter adds to every step (a team's safety filter, a mission, the wind) 
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -37,6 +37,22 @@ from chase.solvers.observation import Observation
 from chase.solvers.receding_horizon import SOURCES, DriverStats, RecedingHorizonDriver
 
 logger = logging.getLogger(__name__)  # (run() keeps its arrays in `log`)
+
+FRAME = ("ENU: x east, y north, z up, m, from the world origin that the scenario's positions (pos) are given in; "
+         "t in s from the start of the run")
+"""The frame of every position, velocity and acceleration of a run, as ``log.npz`` names it."""
+
+ARRAY_UNITS = {
+    "t": "s", "uav_pos": "m", "uav_vel": "m/s", "uav_acc": "m/s^2", "uav_cmd": "m/s^2", "target_pos": "m",
+    "target_vel": "m/s", "target_acc": "m/s^2", "target_est_pos": "m", "target_est_vel": "m/s",
+    "target_active": "1", "control_update": "1", "solve_time": "s", "success": "1", "source": "1",
+    "uav_names": "1", "target_names": "1", "termination": "1", "dt_sim": "s", "dt_ctrl": "s", "sources": "1",
+    "event_t": "s", "event_step": "1", "event_kind": "1", "event_agents": "1", "event_detail": "1",
+}
+"""SI unit of each array :meth:`ClosedLoopResult.arrays` holds of its own (``"1"``: flags, indices, labels)."""
+
+ProgressCallback = Callable[[float, float], None]
+"""``progress(t, duration)``: the simulated time reached and the run's length, s (``chase run``'s bar)."""
 
 class SimulationError(RuntimeError):
     """The simulation cannot continue (a non-finite state); one line naming agent and step."""
@@ -133,7 +149,11 @@ class ClosedLoopResult:
     layer_counts: tuple[dict[str, int], ...] = ()
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The log as plain arrays (no objects), for ``numpy.savez`` without pickling."""
+        """The log as plain arrays (no objects), for ``numpy.savez`` without pickling.
+
+        Besides the data: ``frame`` (:data:`FRAME`, a 0-d string array) and ``units``, an ``(N, 2)``
+        string array of ``(array name, SI unit)`` rows for every other array (``dict(log["units"])``).
+        """
         out = {f.name: getattr(self, f.name) for f in fields(self) if isinstance(getattr(self, f.name), np.ndarray)}
         out.update(
             uav_names=np.array(self.uav_names, dtype=str),
@@ -148,8 +168,12 @@ class ClosedLoopResult:
             event_agents=np.array([",".join(e.agents) for e in self.events], dtype=str),
             event_detail=np.array([e.detail for e in self.events], dtype=str),
         )
+        units = dict(ARRAY_UNITS)
         for log in self.extensions.values():
             out.update(log.arrays())
+            units.update(log.units())
+        out["frame"] = np.array(FRAME)
+        out["units"] = np.array([[name, units[name]] for name in out if name != "frame"], dtype=str).reshape(-1, 2)
         return out
 
 
@@ -213,8 +237,14 @@ class ClosedLoop:
         vel = np.array([a.velocity for a in agents], dtype=float).reshape(-1, 3)
         return pos, vel
 
-    def run(self) -> ClosedLoopResult:
+    def run(self, progress: ProgressCallback | None = None) -> ClosedLoopResult:
         """Simulate until the duration ends or a stop condition holds.
+
+        Parameters
+        ----------
+        progress : callable, optional
+            ``progress(t, duration)`` after every plant step (simulated time, s); none by default
+            (the library shows no bar of its own: ``chase run`` passes one).
 
         Raises
         ------
@@ -283,6 +313,8 @@ class ClosedLoop:
                                       self._states(uavs)[0], self._states(targets)[0])
             stop = self._sample(k + 1, t + self.dt_sim, uavs, targets, stop)
             termination = stop or termination
+            if progress is not None:
+                progress(t + self.dt_sim, self.n_steps * self.dt_sim)
         T = k + 1
         arrays = log.truncated(T)
         # The sample after the last step has no command of its own: carry the one in force.
