@@ -86,7 +86,7 @@ class FixedWing:
         bounds : mapping, optional
             Overrides of the limits by name (``v_min``, ``v_max``, ``ux``, ``uy``,
             ``uz``, ``r_min``, ``bank_max``, ``turn_rate_max``, ``sigma_max``),
-            e.g. ``opti.parameter``s the adaptive layer changes between solves.
+            e.g. the ``opti.parameter`` values the adaptive layer changes between solves.
             Which constraints exist is fixed by ``params`` (``None`` = off).
 
         Returns

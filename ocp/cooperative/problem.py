@@ -1,11 +1,11 @@
 """Decentralised cooperative tracking of one target by ``N_u`` UAVs (thesis 6.3, 6.6.1).
 
-Each UAV ``i`` solves its own stage problem, built once:
+Each UAV ``i`` solves its own stage problem, built once::
 
-``min_u max_e  w1 J_tr(u, e) + w2 J_avd(u) + w3 J_alt(u)``    (6.3), ``w1 + w2 + w3 = 1`` (6.4)
-``s.t.  the UAV envelope (FixedWing.constraints, 6.6)``
-``      |p_n(u) - q_j| >= d_min_uav``  for every teammate ``j``
-``      |p_n(u) - g_1| >= d_min_target``
+    min_u max_e  w1 J_tr(u, e) + w2 J_avd(u) + w3 J_alt(u)    (6.3), w1 + w2 + w3 = 1 (6.4)
+    s.t.  the UAV envelope (FixedWing.constraints, 6.6)
+          |p_n(u) - q_j| >= d_min_uav  for every teammate j
+          |p_n(u) - g_1| >= d_min_target
 
 with the normalised terms of :mod:`chase.ocp.cooperative.costs`. 3-D split: ``J_tr`` is
 the planar min-max worst case (3.13)-(3.14) on the horizontal channel (the

@@ -58,7 +58,7 @@ class TrackingProblem:
     """Horizon, limits and default weights of the tracking OCP (thesis 7.3, eq. 7.10).
 
     Defaults are the canonical NMPC problem of the benchmarks (``benchmarks/README.md``; N = 20,
-    dt = 0.1 s, |u_i| <= 5 m/s^2, |v| <= 20 m/s, weights 1, 0.1, 10).
+    dt = 0.1 s, ``|u_i| <= 5`` m/s^2, ``|v| <= 20`` m/s, weights 1, 0.1, 10).
 
     Attributes
     ----------

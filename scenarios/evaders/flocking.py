@@ -1,13 +1,13 @@
 """Flocking evasion of a quadrotor swarm (thesis 6.4.3, eqs. 6.30-6.31, corrected).
 
 Each of the ``N_q`` targets is a point mass (6.30) whose desired acceleration
-is a sum of flocking terms, vectorised over the swarm:
+is a sum of flocking terms, vectorised over the swarm::
 
-``a_i = k_v (v_goal_i - v_i)``                                 goal (the facility), with damping
-``    + k_c (c - x_i)``                                        cohesion toward the centroid ``c``
-``    + k_s sum_j max(0, d_sep - |x_i - x_j|) n_ij``           separation between members
-``    + k_e max(0, 1 - |c - x_am| / r_threat) n_ca``           repulsion from the mean UAV position
-``    + k_r max(0, |x_i - c| - r_cluster) (c - x_i)/|c - x_i|`` stay inside the cluster radius
+    a_i = k_v (v_goal_i - v_i)                                 goal (the facility), with damping
+        + k_c (c - x_i)                                        cohesion toward the centroid c
+        + k_s sum_j max(0, d_sep - |x_i - x_j|) n_ij           separation between members
+        + k_e max(0, 1 - |c - x_am| / r_threat) n_ca           repulsion from the mean UAV position
+        + k_r max(0, |x_i - c| - r_cluster) (c - x_i)/|c - x_i| stay inside the cluster radius
 
 with ``n_ij`` the unit vector from ``x_j`` to ``x_i``, ``x_am`` the mean UAV
 position (the thesis' simplification), ``c`` the mean target position,
@@ -47,7 +47,7 @@ _EPS = 1e-9
 @dataclass(frozen=True)
 class SwarmParams:
     """Gains and radii of the flocking evasion; the thesis prints none, these keep a
-    7-quadrotor swarm of chapter 6.6.2 (speed <= 7 m/s, |a| <= 2-5 m/s^2) together."""
+    7-quadrotor swarm of chapter 6.6.2 (speed <= 7 m/s, ``|a| <= 2-5`` m/s^2) together."""
 
     k_v: float = 0.8  # 1/s, velocity-tracking (goal and damping) gain
     v_cruise: float = 4.0  # m/s, cruise speed toward the goal
