@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 from chase._lazy import lazy_attributes
 
+#: The version of chase (PEP 440), the one the distribution ``chase-uav`` carries.
 __version__ = "0.2.0"
 
 _EXPORTS = {
