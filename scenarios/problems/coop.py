@@ -1,59 +1,30 @@
 """``chase solve coop``: one UAV's cooperative-tracking problem of chapter 6 from JSON.
 
-Input (``params`` keys optional; defaults thesis 6.6.1 and :class:`chase.ocp.cooperative.problem.CooperativeParams`)::
-
-    {"uav": {"pos": [x, y, z], "vel": [vx, vy, vz]},
-     "target": {"pos": [..], "vel": [..]},
-     "teammates": [{"pos": [..], "vel": [..]}, ...],
-     "params": {"index": 0, "w1": 0.5, "w2": 0.3, "w3": 0.2, "dt": 2, "v_gmax": 5,
-                "d_min_uav": 6, "d_min_target": 10, "d_warn_target": 20, "k_a": 2, "a_ref": 5,
-                "k_spread": 1, "spread_phase": 0, "z_offset": 200, "z_d": null, "h_band": 20,
-                "lambda_a": 1e4, "lambda_v": 1,
-                "v_min": 5, "v_max": 20, "ux": [-5, 5], "uy": [-5, 5], "uz": [-2, 2], "r_min": 10,
-                "bank_max": 0.785, "turn_rate_max": null, "sigma_max": null, "n_sam": 1000},
-     "solver": "opti" | "sampling"}
-
-``teammates`` are the other UAVs' broadcast predictions at ``t + dt`` (their
-plans), ``N_u - 1`` of them (none: a lone UAV); ``index`` is this UAV's place
-in the team (its angular-spread goal, 6.14c). ``z_d`` (m) replaces
-``z_target + z_offset``. A limit given as ``null`` is off.
-
-Output: ``problem`` (``"coop"``), ``solver``, ``u`` (m/s^2), ``cost`` (the
-worst-case ``J_comb``, dimensionless), ``success``, ``status``,
-``iterations``, ``solve_time`` (s), ``theta`` (the worst-case target heading,
-rad), the terms ``J_tr, J_avd, J_alt, J_uu, J_ut, J_spread``, the predicted
-separations ``separation_uav`` (m, per teammate) and ``separation_target``
-(m), ``broadcast_pos``/``broadcast_vel`` (this UAV's plan for its teammates)
-and ``violation``. Every input error is a ``ValueError`` whose one line names
-the key path.
+The input is the field table :data:`COOP` (``chase solve --help``, ``docs/solve.md``): the
+states, ``teammates`` (the other UAVs' broadcast predictions at ``t + dt``, their plans;
+``N_u - 1`` of them, none for a lone UAV), ``params`` (every key optional; the defaults are
+:class:`CoopParamsInput`, thesis 6.6.1 and
+:class:`chase.ocp.cooperative.problem.CooperativeParams`) and ``solver``. ``index`` is this
+UAV's place in the team (its angular-spread goal, 6.14c); ``z_d`` (m) replaces ``z_target +
+z_offset``. A limit given as ``null`` is off. The output fields and their units are in
+``docs/solve.md``. Every input error is a ``ValueError`` whose one line names the key path.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 from chase.models import _validate as val
 from chase.models.params import FixedWingParams
 from chase.ocp.cooperative.params import CooperativeParams
 from chase.ocp.nlp.solution import Solution
-from chase.scenarios.config.schema import NONE_WORD, build
+from chase.scenarios.problems.fields import Field, Spec, check, dataclass_default, state_fields
 from chase.solvers.coop_sampling import build_cooperative
 from chase.solvers.params import SamplingParams
-
-
-@dataclass(frozen=True)
-class StateInput:
-    """A vehicle's state: position (m) and velocity (m/s), East-North-Up."""
-
-    pos: tuple[float, float, float]
-    vel: tuple[float, float, float]
-
-    def __post_init__(self) -> None:
-        val.state("pos", self.pos, 3, val.MAX_POSITION)
-        val.state("vel", self.vel, 3, val.MAX_SPEED)
 
 
 @dataclass(frozen=True)
@@ -91,26 +62,86 @@ class CoopParamsInput:
     n_edge: int | None = None  # sampling solver: samples per edge or arc
 
 
+_PI2 = math.pi / 2
+_META: dict[str, tuple[str, str, float | None, float | None, bool, bool]] = {
+    # name: (meaning, unit, lo, hi, open_lo, open_hi); the defaults are CoopParamsInput's
+    "index": ("this UAV's place in the team, below 1 + len(teammates) (6.14c)", "", 0, None, False, False),
+    "w1": ("the weight of J_tr; w1 + w2 + w3 = 1 (6.3, 6.4)", "", 0.0, 1.0, False, False),
+    "w2": ("the weight of J_avd", "", 0.0, 1.0, False, False),
+    "w3": ("the weight of J_alt", "", 0.0, 1.0, False, False),
+    "dt": ("the prediction interval", "s", 0.0, val.MAX_STEP, True, False),
+    "v_gmax": ("the target's assumed top speed", "m/s", 0.0, val.MAX_SPEED, True, False),
+    "d_min_uav": ("the hard UAV-UAV separation", "m", 0.0, None, True, False),
+    "d_min_target": ("the hard UAV-target separation", "m", 0.0, None, True, False),
+    "d_warn_target": ("where the UAV-target term starts to grow, > d_min_target", "m", 0.0, None, True, False),
+    "k_a": ("the avoidance gain of (6.10b)", "", 0.0, None, False, False),
+    "a_ref": ("the acceleration normalising J_uu", "m/s^2", 0.0, None, True, False),
+    "k_spread": ("the weight of the angular-spread term in J_avd", "", 0.0, None, False, False),
+    "spread_phase": ("the team's angular-spread offset", "rad", None, None, False, False),
+    "z_offset": ("the desired height above the target (6.16)", "m", -val.MAX_POSITION, val.MAX_POSITION, False,
+                 False),
+    "z_d": ("the desired altitude, absolute; null: z_target + z_offset", "m", -val.MAX_POSITION, val.MAX_POSITION,
+            False, False),
+    "h_band": ("the altitude error at which J_alt's first term is 1", "m", 0.0, None, True, False),
+    "lambda_a": ("the FPA term's weight of (6.16)", "m^2", 0.0, None, False, False),
+    "lambda_v": ("the vertical-speed weight of (6.16)", "s^2", 0.0, None, False, False),
+    "v_min": ("the UAV's lowest planar speed", "m/s", 0.0, val.MAX_SPEED, True, False),
+    "v_max": ("the UAV's highest planar speed", "m/s", 0.0, val.MAX_SPEED, True, False),
+    "ux": ("the UAV's tangential acceleration box", "m/s^2", None, None, False, False),
+    "uy": ("the UAV's normal acceleration box", "m/s^2", None, None, False, False),
+    "uz": ("the UAV's vertical acceleration box", "m/s^2", None, None, False, False),
+    "r_min": ("the UAV's minimum turn radius", "m", 0.0, None, True, False),
+    "bank_max": ("the UAV's bank-angle limit, folded into r_eff", "rad", 0.0, _PI2, True, True),
+    "turn_rate_max": ("the UAV's turn-rate limit", "rad/s", 0.0, None, True, False),
+    "sigma_max": ("the UAV's flight-path-angle limit", "rad", 0.0, _PI2, True, False),
+    "n_sam": ("sampling solver: interior samples", "", 1, None, False, False),
+    "n_edge": ("sampling solver: samples per edge or arc; null: n_sam // 10", "", 2, None, False, False),
+}
+
+
+def _param_fields() -> tuple[Field, ...]:
+    """The ``params`` rows: kind, default and nullability from :class:`CoopParamsInput`, the rest from ``_META``."""
+    hints = typing.get_type_hints(CoopParamsInput)
+    rows = []
+    for f in dataclasses.fields(CoopParamsInput):
+        doc, unit, lo, hi, open_lo, open_hi = _META[f.name]
+        kinds = {int: "integer", float: "number"}
+        inner = [a for a in typing.get_args(hints[f.name]) if a is not type(None)] or [hints[f.name]]
+        kind = kinds.get(inner[0], "box")
+        nullable = type(None) in typing.get_args(hints[f.name])
+        rows.append(Field(f"params.{f.name}", kind, doc, unit, dataclass_default(CoopParamsInput, f.name), lo=lo,
+                          hi=hi, open_lo=open_lo, open_hi=open_hi, nullable=nullable))
+    return tuple(rows)
+
+
+COOP = Spec("coop", "one UAV's cooperative-tracking problem of chapter 6, thesis 6.3-6.16", (
+    *state_fields((3,)),
+    Field("teammates", "states", "the other UAVs' predicted states at t + dt (their broadcast plans)", "m, m/s",
+          [], nullable=False),
+    *_param_fields(),
+    Field("solver", "choice", "opti: the Opti problem (IPOPT); sampling: the thesis' sampling method",
+          default="opti", choices=("opti", "sampling"), nullable=False)),
+    example={"uav": {"pos": [-200.0, 50.0, 190.0], "vel": [14.0, 3.0, 0.5]},
+             "target": {"pos": [0.0, 0.0, 0.0], "vel": [2.0, 1.0, 0.0]},
+             "teammates": [{"pos": [-150.0, 80.0, 200.0], "vel": [14.0, 0.0, 0.0]},
+                           {"pos": [-230.0, 20.0, 195.0], "vel": [14.0, 0.0, 0.0]}],
+             "params": {"index": 1, "w1": 0.5, "w2": 0.3, "w3": 0.2, "dt": 2.0, "v_gmax": 5.0},
+             "solver": "opti"},
+    null="switches an optional limit off (keys whose default is off); not allowed for the others")
+"""``chase solve coop``: the middle UAV of a thesis 6.6.1 team of three as its example."""
+
+
 @dataclass(frozen=True)
 class CoopInput:
-    """The whole input file."""
+    """A checked input: the states (m, m/s), the teammates' predictions, ``params`` and the solver."""
 
-    uav: StateInput
-    target: StateInput
-    teammates: tuple[StateInput, ...] = ()
-    params: CoopParamsInput = CoopParamsInput()
-    solver: Literal["opti", "sampling"] = "opti"
-
-
-def _nulls_as_none(value: Any) -> Any:
-    """JSON ``null`` as the schema's ``"none"`` (an optional key switched off)."""
-    if value is None:
-        return NONE_WORD
-    if isinstance(value, dict):
-        return {k: _nulls_as_none(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_nulls_as_none(v) for v in value]
-    return value
+    uav_pos: tuple[float, ...]
+    uav_vel: tuple[float, ...]
+    target_pos: tuple[float, ...]
+    target_vel: tuple[float, ...]
+    teammates: tuple[dict[str, list[float]], ...]
+    params: CoopParamsInput
+    solver: str
 
 
 _AIRFRAME = ("v_min", "v_max", "ux", "uy", "uz", "r_min", "bank_max", "turn_rate_max", "sigma_max")
@@ -119,8 +150,12 @@ _SAMPLING = ("n_sam", "n_edge")
 
 def coop_input(doc: Any) -> tuple[CoopInput, CooperativeParams]:
     """The validated input and the :class:`~chase.ocp.cooperative.problem.CooperativeParams` it describes."""
-    inp = build(CoopInput, _nulls_as_none(doc), "input" if not isinstance(doc, dict) else "")
-    prm = inp.params
+    check(COOP, doc)
+    given = {k: tuple(v) if isinstance(v, list) else v for k, v in (doc.get("params") or {}).items()}
+    prm = CoopParamsInput(**given)
+    states = (tuple(doc[who][k]) for who in ("uav", "target") for k in ("pos", "vel"))
+    inp = CoopInput(*states, teammates=tuple(doc.get("teammates") or ()), params=prm,
+                    solver=doc.get("solver") or "opti")
     n_uav = len(inp.teammates) + 1
     own = {k: v for k, v in dataclasses.asdict(prm).items() if k not in (*_AIRFRAME, *_SAMPLING, "z_d",
                                                                           "spread_phase")}
@@ -141,9 +176,9 @@ def prepare_coop(doc: Any) -> tuple[dict[str, str], Callable[[], Solution]]:
 
     def solve() -> Solution:
         tracker = build_cooperative(params, inp.solver, SamplingParams(n_sam=prm.n_sam, n_edge=prm.n_edge))
-        mates_pos = [m.pos for m in inp.teammates]
-        mates_vel = [m.vel for m in inp.teammates] if inp.teammates else None
-        return tracker.solve(inp.uav.pos, inp.uav.vel, inp.target.pos, inp.target.vel, mates_pos, mates_vel,
+        mates_pos = [m["pos"] for m in inp.teammates]
+        mates_vel = [m["vel"] for m in inp.teammates] if inp.teammates else None
+        return tracker.solve(inp.uav_pos, inp.uav_vel, inp.target_pos, inp.target_vel, mates_pos, mates_vel,
                              z_d=prm.z_d, spread_phase=prm.spread_phase)
 
     return {"problem": "coop", "solver": inp.solver}, solve

@@ -22,10 +22,12 @@ import numpy as np
 
 from chase.ocp.altitude.problem import ALTITUDE_LAYOUT, AltitudeOCP, altitude_stage_problem
 from chase.ocp.nlp.solution import Solution
-from chase.scenarios.problems.coop import prepare_coop
+from chase.scenarios.problems.coop import COOP, prepare_coop
+from chase.scenarios.problems.fields import Spec
 from chase.scenarios.problems.inputs import PROBLEMS as ENGAGEMENTS
+from chase.scenarios.problems.inputs import SPECS as ENGAGEMENT_SPECS
 from chase.scenarios.problems.inputs import ProblemInput, parse_problem
-from chase.scenarios.problems.nmpc import prepare_nmpc
+from chase.scenarios.problems.nmpc import NMPC, prepare_nmpc
 from chase.solvers.params import SamplingParams
 from chase.solvers.sampling import SamplingSolver, build_evader, build_tracker
 
@@ -74,6 +76,18 @@ PROBLEMS: dict[str, Callable[[Any], tuple[dict[str, str], Callable[[], Solution]
 """``name -> prepare(doc) -> (header, solve)``: ``prepare`` validates the JSON input (a one-line
 ``ValueError`` naming the key path), ``solve()`` builds and solves it and returns the
 :class:`~chase.ocp.nlp.solution.Solution`; ``header`` leads the answer. A chapter adds its problem here."""
+
+
+SPECS: dict[str, Spec] = {**ENGAGEMENT_SPECS, "nmpc": NMPC, "coop": COOP}
+"""``name -> Spec``: each problem's field table, the one source of its validation, ``--schema``, ``--example``,
+the help and ``docs/solve.md``."""
+
+
+def spec(problem: str) -> Spec:
+    """The field table of ``problem``."""
+    if problem not in SPECS:
+        raise ValueError(f"problem: unknown problem {problem!r} (known: {', '.join(SPECS)})")
+    return SPECS[problem]
 
 
 def problem_names() -> tuple[str, ...]:

@@ -62,7 +62,7 @@ def test_a_lone_uav_needs_no_teammates(tmp_path, capsys):
     ({"params": {"d_min_target": -10.0}}, "params.d_min_target: must be > 0"),
     ({"params": {"index": 3}}, "params.index: must be an integer in [0, 2]"),
     ({"params": {"gain": 1.0}}, "params.gain: unknown key"),
-    ({"uav": {"pos": [0.0, 0.0], "vel": [1.0, 0.0, 0.0]}}, "uav.pos: must be an array of 3 entries"),
+    ({"uav": {"pos": [0.0, 0.0], "vel": [1.0, 0.0, 0.0]}}, "uav.pos: must be an array of 3 numbers"),
     ({"solver": "gradient"}, "solver: must be one of 'opti', 'sampling'"),
 ])
 def test_bad_input_exits_2_with_one_line(change, words, tmp_path, capsys):

@@ -100,7 +100,7 @@ def test_gradient_backend_solves_the_same_problem_as_ipopt():
     ({"params": {"u_min": [1, 0]}}, r"^params.u_min: must be an array of 3 numbers, got \[1, 0\]$"),
     ({"params": {"v_max": "fast"}}, r'^params.v_max: must be a finite number, got "fast"$'),
     ({"params": {"horizon": 5}}, r"^params.horizon: unknown key \(allowed: N, dt"),
-    ({"backend": "knitro"}, r"^backend.name: must be one of ipopt, fatrop, sqpmethod"),
+    ({"backend": "knitro"}, r"^backend: must be one of 'ipopt', 'fatrop', 'sqpmethod'"),
     ({"uav": {"pos": [0, 0, 0]}}, r"^uav.vel: required key missing$"),
     ({"extra": 1}, r"^input.extra: unknown key"),
 ])
