@@ -80,7 +80,7 @@ _META: dict[str, tuple[str, str, float | None, float | None, bool, bool]] = {
     "spread_phase": ("the team's angular-spread offset", "rad", None, None, False, False),
     "z_offset": ("the desired height above the target (6.16)", "m", -val.MAX_POSITION, val.MAX_POSITION, False,
                  False),
-    "z_d": ("the desired altitude, absolute; null: z_target + z_offset", "m", -val.MAX_POSITION, val.MAX_POSITION,
+    "z_d": ("the desired altitude, absolute", "m", -val.MAX_POSITION, val.MAX_POSITION,
             False, False),
     "h_band": ("the altitude error at which J_alt's first term is 1", "m", 0.0, None, True, False),
     "lambda_a": ("the FPA term's weight of (6.16)", "m^2", 0.0, None, False, False),
@@ -95,8 +95,12 @@ _META: dict[str, tuple[str, str, float | None, float | None, bool, bool]] = {
     "turn_rate_max": ("the UAV's turn-rate limit", "rad/s", 0.0, None, True, False),
     "sigma_max": ("the UAV's flight-path-angle limit", "rad", 0.0, _PI2, True, False),
     "n_sam": ("sampling solver: interior samples", "", 1, None, False, False),
-    "n_edge": ("sampling solver: samples per edge or arc; null: n_sam // 10", "", 2, None, False, False),
+    "n_edge": ("sampling solver: samples per edge or arc", "", 2, None, False, False),
 }
+
+
+_IN_WORDS = {"z_d": "z_target + z_offset", "n_edge": "n_sam // 10"}
+"""The defaults that ``None`` stands for, in words."""
 
 
 def _param_fields() -> tuple[Field, ...]:
@@ -105,11 +109,12 @@ def _param_fields() -> tuple[Field, ...]:
     rows = []
     for f in dataclasses.fields(CoopParamsInput):
         doc, unit, lo, hi, open_lo, open_hi = _META[f.name]
-        kinds = {int: "integer", float: "number"}
-        inner = [a for a in typing.get_args(hints[f.name]) if a is not type(None)] or [hints[f.name]]
-        kind = kinds.get(inner[0], "box")
-        nullable = type(None) in typing.get_args(hints[f.name])
-        rows.append(Field(f"params.{f.name}", kind, doc, unit, dataclass_default(CoopParamsInput, f.name), lo=lo,
+        hint = hints[f.name]
+        nullable = type(None) in typing.get_args(hint)
+        inner = next(a for a in typing.get_args(hint) if a is not type(None)) if nullable else hint
+        kind = "box" if typing.get_origin(inner) is tuple else {int: "integer", float: "number"}[inner]
+        default = _IN_WORDS.get(f.name, dataclass_default(CoopParamsInput, f.name))
+        rows.append(Field(f"params.{f.name}", kind, doc, unit, default, lo=lo,
                           hi=hi, open_lo=open_lo, open_hi=open_hi, nullable=nullable))
     return tuple(rows)
 

@@ -171,6 +171,11 @@ class Spec:
         """A deep copy of :attr:`example`, safe to change."""
         return copy.deepcopy(dict(self.example))
 
+    def example_text(self) -> str:
+        """:attr:`example` as JSON text, one top-level key a line (``chase solve P --example``, the docs)."""
+        lines = [f"  {json.dumps(k)}: {json.dumps(v)}" for k, v in self.example.items()]
+        return "{\n" + ",\n".join(lines) + "\n}"
+
 
 def state_fields(sizes: tuple[int, ...]) -> tuple[Field, ...]:
     """``uav.pos, uav.vel, target.pos, target.vel``: East-North(-Up) states of ``sizes`` entries."""
@@ -410,6 +415,10 @@ def _default_text(f: Field) -> str:
         return "off" if f.nullable else "-"
     if f.default_in_words:
         return f.default
+    if isinstance(f.default, float):
+        return f"{f.default:g}"
+    if isinstance(f.default, list):
+        return "[" + ", ".join(f"{x:g}" for x in f.default) + "]"
     return json.dumps(f.default)
 
 
@@ -427,7 +436,7 @@ def text_table(spec: Spec) -> str:
     table = [HEADER, *rows(spec)]
     widths = [max(len(r[i]) for r in table) for i in range(len(HEADER) - 1)]
     lines = ["  " + "  ".join(c.ljust(w) for c, w in zip(r, widths)) + "  " + r[-1] for r in table]
-    return "\n".join([f"{spec.name}: {spec.summary}", *lines])
+    return "\n".join([f"{spec.name}: {spec.summary}", *lines, f"  null: {spec.null}"])
 
 
 def markdown_table(spec: Spec) -> str:

@@ -115,9 +115,9 @@ def _altitude(name: str) -> Any:
 ALTITUDE = Spec("altitude", "the UAV's altitude-band horizon problem, thesis (6.16)", (
     *state_fields((3,)),
     Field("params.h", "number", "the half-width of the altitude band", "m", lo=0.0, hi=val.MAX_POSITION),
-    Field("params.z_d", "number", "the band's centre, absolute (give z_d or h_d)", "m", None,
+    Field("params.z_d", "number", "the band's centre, absolute (give z_d or h_d)", "m", "z_d or h_d",
           lo=-val.MAX_POSITION, hi=val.MAX_POSITION),
-    Field("params.h_d", "number", "the band's centre above the target (give z_d or h_d)", "m", None,
+    Field("params.h_d", "number", "the band's centre above the target (give z_d or h_d)", "m", "z_d or h_d",
           lo=-val.MAX_POSITION, hi=val.MAX_POSITION),
     Field("params.N", "integer", "the horizon in stages", "", _altitude("N"), lo=1, hi=val.MAX_STAGES),
     _step(_altitude("dt")),
