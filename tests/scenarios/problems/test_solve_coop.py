@@ -56,7 +56,7 @@ def test_a_lone_uav_needs_no_teammates(tmp_path, capsys):
     assert code == 0 and ans["success"] and ans["separation_uav"] == []
 
 
-@pytest.mark.parametrize("change, words", [
+BAD = [
     ({"params": {"w1": 0.7}}, "params.w1: w1 + w2 + w3 must equal 1"),
     ({"params": {"d_min_uav": -6.0}}, "params.d_min_uav: must be > 0"),
     ({"params": {"d_min_target": -10.0}}, "params.d_min_target: must be > 0"),
@@ -64,7 +64,11 @@ def test_a_lone_uav_needs_no_teammates(tmp_path, capsys):
     ({"params": {"gain": 1.0}}, "params.gain: unknown key"),
     ({"uav": {"pos": [0.0, 0.0], "vel": [1.0, 0.0, 0.0]}}, "uav.pos: must be an array of 3 numbers"),
     ({"solver": "gradient"}, "solver: must be one of 'opti', 'sampling'"),
-])
+]
+"""``(change, words)``: a change of ``DOC`` and the words its one-line error must hold."""
+
+
+@pytest.mark.parametrize("change, words", BAD)
 def test_bad_input_exits_2_with_one_line(change, words, tmp_path, capsys):
     code, _, err = _solve({**DOC, **change}, tmp_path, capsys)
     assert code == 2 and words in err and err.count("\n") == 1

@@ -89,7 +89,7 @@ def test_gradient_backend_solves_the_same_problem_as_ipopt():
     assert gradient["projected_gradient"] <= 1e-6 and gradient["violation"] <= 1e-7
 
 
-@pytest.mark.parametrize("change, message", [
+BAD = [
     ({"params": {"N": 0}}, r"^params.N: must be an integer >= 1, got 0$"),
     ({"params": {"N": 2.5}}, r"^params.N: must be an integer >= 1, got 2.5$"),
     ({"params": {"N": 1000000}}, r"^params.N: must be an integer <= 1000, got 1000000$"),
@@ -103,7 +103,11 @@ def test_gradient_backend_solves_the_same_problem_as_ipopt():
     ({"backend": "knitro"}, r"^backend: must be one of 'ipopt', 'fatrop', 'sqpmethod'"),
     ({"uav": {"pos": [0, 0, 0]}}, r"^uav.vel: required key missing$"),
     ({"extra": 1}, r"^input.extra: unknown key"),
-])
+]
+"""``(change, message)``: a change of ``DOC`` and the one line it must fail with."""
+
+
+@pytest.mark.parametrize("change, message", BAD)
 def test_bad_input_is_one_line_naming_the_key(change, message):
     with pytest.raises(ValueError, match=message):
         solve_nmpc_json({**DOC, **change})
