@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from chase.scenarios.analysis.ch3_4.contour import plot_cost_contours
-from chase.scenarios.problems.inputs import parse_problem, read_json
 from chase.scenarios.problems.fields import json_schema, text_table
+from chase.scenarios.problems.inputs import parse_problem, read_json
 from chase.scenarios.problems.solve import answer, prepare, problem_names, spec
 
 

@@ -156,10 +156,10 @@ _SAMPLING = ("n_sam", "n_edge")
 def coop_input(doc: Any) -> tuple[CoopInput, CooperativeParams]:
     """The validated input and the :class:`~chase.ocp.cooperative.problem.CooperativeParams` it describes."""
     check(COOP, doc)
-    given = {k: tuple(v) if isinstance(v, list) else v for k, v in (doc.get("params") or {}).items()}
+    given: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in (doc.get("params") or {}).items()}
     prm = CoopParamsInput(**given)
-    states = (tuple(doc[who][k]) for who in ("uav", "target") for k in ("pos", "vel"))
-    inp = CoopInput(*states, teammates=tuple(doc.get("teammates") or ()), params=prm,
+    inp = CoopInput(tuple(doc["uav"]["pos"]), tuple(doc["uav"]["vel"]), tuple(doc["target"]["pos"]),
+                    tuple(doc["target"]["vel"]), teammates=tuple(doc.get("teammates") or ()), params=prm,
                     solver=doc.get("solver") or "opti")
     n_uav = len(inp.teammates) + 1
     own = {k: v for k, v in dataclasses.asdict(prm).items() if k not in (*_AIRFRAME, *_SAMPLING, "z_d",

@@ -18,7 +18,6 @@ when the validated input is built, and JSON Schema cannot express them either
 from __future__ import annotations
 
 import copy
-import dataclasses
 import json
 import math
 from collections.abc import Mapping
@@ -190,8 +189,7 @@ def state_fields(sizes: tuple[int, ...]) -> tuple[Field, ...]:
 
 def dataclass_default(cls: type, name: str) -> Any:
     """The default of field ``name`` of dataclass ``cls``, tuples as lists (as JSON has them)."""
-    f = next(f for f in dataclasses.fields(cls) if f.name == name)
-    value = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+    value = getattr(cls(), name)  # every field of these parameter classes has a default
     return list(value) if isinstance(value, tuple) else value
 
 

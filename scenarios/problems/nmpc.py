@@ -60,7 +60,7 @@ NMPC = Spec("nmpc", "one NMPC problem of chapter 7, thesis 7.8-7.10, solved from
 def nmpc_problem(doc: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, NMPCParams]:
     """``x0 (6,)``, target position and velocity ``(3,)`` and the validated :class:`NMPCParams` of ``doc``."""
     check(NMPC, doc)
-    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in (doc.get("params") or {}).items()}
+    kwargs: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in (doc.get("params") or {}).items()}
     try:
         params = NMPCParams(**kwargs, backend=doc.get("backend") or "ipopt")
     except ValueError as exc:  # the cross-field rule u_min <= u_max

@@ -80,7 +80,8 @@ def test_the_schema_accepts_the_example_and_the_tests_valid_inputs(problem, caps
     assert _valid(schema, _example(problem, capsys))
     valid = {"minmax": [test_solve_cli.MINMAX, {**test_solve_cli.MINMAX, "solver": "sampling"}],
              "evader": [test_solve_cli.EVADER], "altitude": [test_solve_cli.ALTITUDE],
-             "nmpc": [test_solve_nmpc.DOC], "coop": [test_solve_coop.DOC, {**test_solve_coop.DOC, "teammates": [], "params": {}}]}
+             "nmpc": [test_solve_nmpc.DOC],
+             "coop": [test_solve_coop.DOC, {**test_solve_coop.DOC, "teammates": [], "params": {}}]}
     for doc in valid[problem]:
         prepare(problem, json.loads(json.dumps(doc)))  # chase solve takes it ...
         assert _valid(schema, doc)  # ... and so does the schema
@@ -110,7 +111,8 @@ def test_the_bad_input_lists_are_classified_as_documented():
     ids = {case_id for _, case_id, _ in BAD}
     assert NOT_JSON <= ids and CROSS_FIELD <= ids and len(ids) == len(BAD) == 18 + 14 + 7
     assert dict(test_solve_nmpc.BAD[6][0])["params"].keys() == {"u_min", "u_max"}
-    assert test_solve_coop.BAD[0][0] == {"params": {"w1": 0.7}} and test_solve_coop.BAD[3][0] == {"params": {"index": 3}}
+    assert test_solve_coop.BAD[0][0] == {"params": {"w1": 0.7}}
+    assert test_solve_coop.BAD[3][0] == {"params": {"index": 3}}
 
 
 @pytest.mark.parametrize("problem, case_id, doc", BAD, ids=[b[1] for b in BAD])
