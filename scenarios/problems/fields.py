@@ -332,8 +332,9 @@ def _value_schema(f: Field) -> dict[str, Any]:
             s.setdefault("minimum", -val.MAX_COUNT)
             s.setdefault("maximum", val.MAX_COUNT)
     elif f.kind == "box":
-        s = {"type": "array", "items": number_s, "minItems": 2, "maxItems": 2,
-             "prefixItems": [{"maximum": 0}, {"minimum": 0}]}
+        # draft 2020-12: "items" covers only the entries after "prefixItems", so each entry carries its type
+        s = {"type": "array", "minItems": 2, "maxItems": 2, "items": False,
+             "prefixItems": [{"type": "number", "maximum": 0}, {"type": "number", "minimum": 0}]}
     elif f.kind == "vector":
         s = {"type": "array", "items": number_s, "minItems": min(f.sizes), "maxItems": max(f.sizes)}
     elif f.kind == "state":

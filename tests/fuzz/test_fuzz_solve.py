@@ -3,20 +3,27 @@
 The inputs start from the problems' own test inputs (minmax in 2D and 3D, evader, altitude, nmpc, coop), get 1-3
 edits (a key dropped, a value replaced by a hostile one, numbers scaled, a value nested deeply, an unknown key, a
 state made an array) and, now and then, their text cut or spliced with random bytes. A case is checked by
-:func:`tests.fuzz.harness.call`; ``--plot`` (one case in ten) is its only output.
+:func:`tests.fuzz.harness.call`; ``--plot`` (one case in ten) is its only output. Each case that is a JSON document
+is also run through ``chase solve P --schema`` (``jsonschema``): an input chase solves, the schema accepts, and one
+the schema accepts but chase refuses must fail by a rule ``docs/solve.md`` says a schema cannot state.
 """
 from __future__ import annotations
 
 import json
 
+import jsonschema
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from chase.scenarios.problems.fields import json_schema
+from chase.scenarios.problems.inputs import MAX_INPUT_BYTES
+from chase.scenarios.problems.solve import spec
 from tests.fuzz.harness import call, hostile_values, json_text, mutate, mutation, paths, profile, sandbox
 from tests.scenarios.problems.test_solve_cli import ALTITUDE, EVADER, MINMAX
 from tests.scenarios.problems.test_solve_coop import DOC as COOP
 from tests.scenarios.problems.test_solve_nmpc import DOC as NMPC
+from tests.scenarios.problems.test_solve_schema import CROSS_FIELD_ERRORS, document
 
 MINMAX_3D = {"uav": {"pos": [0.0, 0.0, 500.0], "vel": [15.0, 2.0, 0.0]},
              "target": {"pos": [150.0, 80.0, 50.0], "vel": [8.0, -4.0, 0.0]},
@@ -50,10 +57,17 @@ def _check(case: tuple[str, bytes, bool], tmp_path, capfd) -> None:
         out = folder / "fig.png" if plot else None
         if plot:
             argv += ["--plot", "fig.png"]
-        code, stdout, _ = call("solve", argv, folder, capfd, out=out, inputs=("input.json",))
+        code, stdout, err = call("solve", argv, folder, capfd, out=out, inputs=("input.json",))
         if code == 0:  # the answer is one strict JSON document
             answer = json.loads(stdout.strip().splitlines()[-1], parse_constant=lambda c: pytest.fail(c))
             assert {"u", "success", "solver"} <= set(answer) or {"u", "success"} <= set(answer), answer
+    # --schema says what chase solve says, but for the gaps docs/solve.md lists
+    doc = document(text)
+    if doc is not None and len(text) <= MAX_INPUT_BYTES:
+        valid = jsonschema.Draft202012Validator(json_schema(spec(problem))).is_valid(doc)
+        assert valid or code == 2, f"chase solved an input its schema rejects: {text[:300]!r}"
+        if valid and code == 2 and not plot:
+            assert CROSS_FIELD_ERRORS.search(err), f"the schema accepts what chase refused: {err.strip()}"
 
 
 DEFAULT, SLOW = profile(90)

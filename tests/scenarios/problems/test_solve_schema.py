@@ -20,6 +20,7 @@ from chase.scenarios.problems.fields import markdown_table
 from chase.scenarios.problems.inputs import parse_problem
 from chase.scenarios.problems.nmpc import nmpc_problem
 from chase.scenarios.problems.solve import answer, prepare, problem_names, spec
+from chase.scenarios.problems.solve_doc import rewrite
 from tests.scenarios.problems import test_solve_cli, test_solve_coop, test_solve_nmpc
 
 DOCS = Path(__file__).parents[3] / "docs" / "solve.md"
@@ -107,6 +108,23 @@ CROSS_FIELD = {"v_min > v_max", "nmpc-6", "coop-0", "coop-3"}
 u_min <= u_max entry by entry, w1 + w2 + w3 = 1, index below the team size."""
 
 
+CROSS_FIELD_ERRORS = re.compile("|".join([
+    r"v_min: must be <= v_max", r"u_min\[\d\]: must be <= u_max", r"w1 \+ w2 \+ w3 must equal 1",
+    r"index: must be an integer in \[0, \d+\]", r"d_warn_target: must be > d_min_target",
+    # the two other gaps docs/solve.md names: a huge JSON integer in an unbounded key, an integer key given as 2.0
+    r"must be a finite number, got an integer of \d+ digits", r"must be an integer [<>]= -?\d+, got -?\d+\.0$"]))
+"""The errors ``chase solve`` may give a document the schema accepts: the rules ``docs/solve.md`` lists."""
+
+
+def document(text: str | bytes) -> object | None:
+    """The JSON document ``chase solve`` reads from ``text``, or ``None`` where it is none (not UTF-8, not JSON,
+    ``NaN``, too deep)."""
+    try:
+        return _strict(text.decode("latin-1") if isinstance(text, bytes) else text)
+    except (ValueError, RecursionError):
+        return None
+
+
 def test_the_bad_input_lists_are_classified_as_documented():
     ids = {case_id for _, case_id, _ in BAD}
     assert NOT_JSON <= ids and CROSS_FIELD <= ids and len(ids) == len(BAD) == 18 + 14 + 7
@@ -127,6 +145,8 @@ def test_the_schema_rejects_every_bad_input_but_the_cross_field_ones(problem, ca
         prepare(problem, parsed)  # chase solve refuses every one of them
     if case_id in CROSS_FIELD:
         assert _valid(schema, parsed), "the schema learnt a cross-field rule: move the case out of CROSS_FIELD"
+        with pytest.raises(ValueError, match=CROSS_FIELD_ERRORS):
+            prepare(problem, parsed)
     else:
         assert not _valid(schema, parsed)
 
@@ -247,6 +267,11 @@ def test_the_documented_output_fields_are_the_printed_ones_with_units(problem):
         assert ans["success"] is True, (problem, name)
         documented = {k for k, (_, by) in rows.items() if name in by}
         assert set(ans) == documented, (problem, name)
+
+
+def test_the_docs_are_what_the_generator_writes():
+    text = DOCS.read_text(encoding="utf-8")
+    assert rewrite(text) == text, "run: python -m chase.scenarios.problems.solve_doc docs/solve.md"
 
 
 def test_every_problem_has_a_docs_section_and_the_readme_points_to_it():
