@@ -263,7 +263,7 @@ def _check_value(f: Field, path: str, value: Any) -> None:
         word(path, value, f.choices)
     else:  # states: the teammates
         if not isinstance(value, list):
-            raise ValueError(f"{path}: must be an array of {{\"pos\", \"vel\"}} objects, got {json.dumps(value)}")
+            raise ValueError(f"{path}: must be an array of {{\"pos\", \"vel\"}} objects, got {json.dumps(value)[:60]}")
         for i, item in enumerate(value):
             _keys(f"{path}[{i}]", item, ["pos", "vel"], ["pos", "vel"])
             for key, limit in (("pos", val.MAX_POSITION), ("vel", val.MAX_SPEED)):

@@ -165,6 +165,8 @@ def read_json(path: str | Path) -> dict[str, Any]:
     path = "standard input" if str(path) == "-" else path
     if len(data) > MAX_INPUT_BYTES:
         raise ValueError(f"{path}: larger than {MAX_INPUT_BYTES // 2**20} MB; a problem is a few hundred bytes")
+    if not data.strip():  # `chase solve P` run with nothing piped in: say so rather than "Expecting value"
+        raise ValueError(f"{path}: empty; give a problem as JSON (chase solve PROBLEM --example prints one)")
     try:
         doc = json.loads(data.decode("utf-8"), parse_constant=_reject_constant)
     except UnicodeDecodeError as exc:
@@ -178,11 +180,6 @@ def read_json(path: str | Path) -> dict[str, Any]:
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: must hold a JSON object, got {type(doc).__name__}")
     return doc
-
-
-def bounded(path: str, value: np.ndarray, kind: str) -> np.ndarray:
-    """A state vector (``kind`` ``"pos"``, m, or ``"vel"``, m/s) within the problems' bounds."""
-    return val.state(path, value, value.size, val.MAX_POSITION if kind == "pos" else val.MAX_SPEED)
 
 
 @dataclass(frozen=True)

@@ -30,8 +30,9 @@ def rewrite(text: str) -> str:
         end = text.find("\n## ", start + 1)
         end = len(text) if end < 0 else end
         section, table = text[start:end], spec(problem)
-        new, n_input = _INPUT.subn(lambda m: m.group(1) + markdown_table(table) + m.group(3), section, count=1)
-        new, n_example = _EXAMPLE.subn(lambda m: m.group(1) + table.example_text() + m.group(3), new, count=1)
+        fields, example = markdown_table(table), table.example_text()
+        new, n_input = _INPUT.subn(lambda m, t=fields: m.group(1) + t + m.group(3), section, count=1)
+        new, n_example = _EXAMPLE.subn(lambda m, t=example: m.group(1) + t + m.group(3), new, count=1)
         if n_input != 1 or n_example != 1:
             raise ValueError(f"{heading}: needs an '### Input' table and an '### Example' JSON block")
         text = text[:start] + new + text[end:]

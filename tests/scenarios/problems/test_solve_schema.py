@@ -5,6 +5,7 @@ bad input the ``chase solve`` tests hold; the documented output fields against t
 """
 from __future__ import annotations
 
+import io
 import json
 import re
 import subprocess
@@ -68,6 +69,14 @@ def test_a_terminal_on_standard_input_is_refused(capsys, monkeypatch):
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == "chase: error: --input: required (FILE.json, or '-' or a pipe " \
                                                   "for standard input)\n"
+
+
+def test_an_empty_pipe_is_one_line_saying_so(capsys, monkeypatch):
+    monkeypatch.setattr("sys.stdin", io.TextIOWrapper(io.BytesIO(b"")))
+    assert main(["solve", "coop"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err == "chase: error: standard input: empty; give a problem as JSON " \
+                                                  "(chase solve PROBLEM --example prints one)\n"
 
 
 def test_example_and_plot_together_are_refused(capsys):
