@@ -17,6 +17,11 @@ _INPUT = re.compile(r"(### Input\n\n)(.*?)(\n\n### Example)", re.S)
 _EXAMPLE = re.compile(r"(### Example\n\n.*?```json\n)(.*?)(\n```)", re.S)
 
 
+def _replace(pattern: re.Pattern[str], body: str, text: str) -> tuple[str, int]:
+    """``text`` with the middle group of ``pattern``'s first match replaced by ``body``; and the count (0 or 1)."""
+    return pattern.subn(lambda m: m.group(1) + body + m.group(3), text, count=1)
+
+
 def rewrite(text: str) -> str:
     """``text`` (the page) with every problem's input table and example regenerated.
 
@@ -30,9 +35,8 @@ def rewrite(text: str) -> str:
         end = text.find("\n## ", start + 1)
         end = len(text) if end < 0 else end
         section, table = text[start:end], spec(problem)
-        fields, example = markdown_table(table), table.example_text()
-        new, n_input = _INPUT.subn(lambda m, t=fields: m.group(1) + t + m.group(3), section, count=1)
-        new, n_example = _EXAMPLE.subn(lambda m, t=example: m.group(1) + t + m.group(3), new, count=1)
+        new, n_input = _replace(_INPUT, markdown_table(table), section)
+        new, n_example = _replace(_EXAMPLE, table.example_text(), new)
         if n_input != 1 or n_example != 1:
             raise ValueError(f"{heading}: needs an '### Input' table and an '### Example' JSON block")
         text = text[:start] + new + text[end:]
