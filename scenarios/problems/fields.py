@@ -293,7 +293,7 @@ def check(spec: Spec, doc: Any) -> dict[str, Any]:
                 any(f.required for f in spec.children("") if f.key == k)]
     _keys("input", doc, spec.top_keys(), required)
     for name in spec.objects():
-        if doc.get(name) is not None or spec.object_required(name):
+        if name in doc or spec.object_required(name):  # an optional object given as null is no object either
             rows = spec.children(name)
             _keys(name, doc[name], [f.key for f in rows], [f.key for f in rows if f.required])
     for f in spec.fields:

@@ -17,7 +17,7 @@ import pytest
 
 from chase.scenarios.cli.main import main
 from chase.scenarios.problems.coop import coop_input
-from chase.scenarios.problems.fields import markdown_table
+from chase.scenarios.problems.fields import markdown_table, text_table
 from chase.scenarios.problems.inputs import parse_problem
 from chase.scenarios.problems.nmpc import nmpc_problem
 from chase.scenarios.problems.solve import answer, prepare, problem_names, spec
@@ -69,6 +69,17 @@ def test_a_terminal_on_standard_input_is_refused(capsys, monkeypatch):
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == "chase: error: --input: required (FILE.json, or '-' or a pipe " \
                                                   "for standard input)\n"
+
+
+def test_the_help_lists_every_problems_fields_as_a_table(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["solve", "--help"])
+    assert stop.value.code == 0
+    shown = capsys.readouterr().out
+    for problem in PROBLEMS:
+        table = text_table(spec(problem))
+        assert table in shown and len(table.splitlines()) == len(spec(problem).fields) + 3  # title, header, null
+        assert re.search(rf"^  {re.escape(spec(problem).fields[0].path)} +\[", table, re.M)
 
 
 def test_an_empty_pipe_is_one_line_saying_so(capsys, monkeypatch):
@@ -158,6 +169,15 @@ def test_the_schema_rejects_every_bad_input_but_the_cross_field_ones(problem, ca
             prepare(problem, parsed)
     else:
         assert not _valid(schema, parsed)
+
+
+@pytest.mark.parametrize("problem, key", [("nmpc", "params"), ("coop", "params"), ("coop", "teammates"),
+                                          ("nmpc", "backend")])
+def test_null_for_an_optional_object_or_a_key_without_null_is_refused_by_both(problem, key, capsys):
+    doc = {**spec(problem).copy_example(), key: None}
+    assert not _valid(_schema(problem, capsys), doc)
+    with pytest.raises(ValueError, match=rf"^{key}: must"):
+        prepare(problem, doc)
 
 
 def _outside(f) -> list[float]:
