@@ -26,11 +26,11 @@ from chase.scenarios.cli.errors import fail as _fail
 from chase.scenarios.cli.errors import shorten
 from chase.scenarios.cli.mc import add_mc_parser
 from chase.scenarios.cli.progress import add_progress_options, resolve
+from chase.scenarios.cli.report import add_report_parser
 from chase.scenarios.cli.solve import add_solve_parser
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.claims import judge
 from chase.scenarios.config.scenario import load_claims, load_scenario, scenario_names
-from chase.scenarios.report.build import add_report_parser
 from chase.scenarios.sim.engine import SimulationError
 from chase.scenarios.sim.progress import time_bar
 from chase.solvers import interrupts
