@@ -123,9 +123,8 @@ def _after(proc: subprocess.Popen, sig: signal.Signals, code: int, err: str, sen
            outputs: set[str]) -> None:
     """What every signalled command must leave behind."""
     if sent and code != 0:
-        # -sig: killed by the signal's default action, which Python restores while it finalises, after the
-        # command completed (the callers check that its output is then complete)
-        assert code in (128 + sig, -sig), f"exit {code} after {sig.name}: {err[-2000:]}"
+        # SIGKILL cannot be handled; the others are interrupts (and ignored once the command has finished)
+        assert code == (-sig if sig == signal.SIGKILL else 128 + sig), f"exit {code} after {sig.name}: {err[-2000:]}"
     else:
         assert code == 0, err[-2000:]
     if sig != signal.SIGKILL:

@@ -60,6 +60,24 @@ def test_an_interrupted_run_stops_at_once_and_writes_nothing(tmp_path, sig):
     assert list(tmp_path.iterdir()) == []  # no folder, no hidden temporary one
 
 
+def test_a_signal_after_the_output_is_written_does_not_kill_the_finished_command(tmp_path):
+    """Sent as the last line appears, the signal lands while Python shuts down: the exit is the command's own."""
+    codes = []
+    for k in range(3):
+        proc = subprocess.Popen([sys.executable, "-m", "chase", "run", "demo-pursuit", "--quick", "--set",
+                                 "duration=0.5", "--out", f"run{k}"], cwd=tmp_path, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        for line in proc.stdout:
+            if line.startswith("wrote "):
+                break
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        assert "Traceback" not in err, err
+        codes.append(proc.returncode)
+    assert set(codes) <= {0, 130}, codes  # not -2: killed by the default handler Python restores at exit
+    assert all((tmp_path / f"run{k}" / "metrics.json").is_file() for k in range(3))
+
+
 def test_a_ctrl_c_that_casadi_swallows_still_stops_the_run(tmp_path, monkeypatch, capsys):
     """The signal lands inside an IPOPT solve: CasADi ends that solve and returns a failure; the run still stops."""
     register(monkeypatch)
