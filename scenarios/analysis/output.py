@@ -5,11 +5,13 @@ Everything goes into a hidden temporary sibling (``.NAME.<random>.tmp``), which 
 one leaves only the hidden folder, never ``NAME`` half written. Each folder chase writes holds a
 manifest (:data:`MANIFEST`) listing every file and folder it wrote. An existing ``NAME`` is
 replaced only if it is empty or if its manifest lists everything in it: chase deletes only what
-chase wrote, and a folder holding anything else (a note beside a previous run, a thesis) is refused
+chase wrote (the next write into ``NAME`` removes the hidden folder a killed process left: it holds
+the dead process's id), and a folder holding anything else (a note beside a previous run, a thesis) is refused
 before any work starts, with one line naming it.
 """
 from __future__ import annotations
 
+import glob
 import json
 import math
 import os
@@ -109,6 +111,38 @@ def check_out(out: Path, kind: str = "run") -> None:
         raise ValueError(f"--out {out}: cannot write into {parent} ({exc.strerror or exc})") from None
 
 
+OWNER = ".chase-owner"
+"""The file, in a temporary output folder, holding the id of the process that writes it."""
+
+
+def _owner_alive(folder: Path) -> bool:
+    try:
+        pid = int((folder / OWNER).read_text(encoding="ascii").strip())
+    except (OSError, ValueError):
+        return True  # not an owner file chase wrote whole: keep the folder
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, another user's
+        return True
+    return True
+
+
+def remove_dead_temporaries(out: Path) -> list[Path]:
+    """Remove the hidden temporaries of ``out`` that a killed chase left (SIGKILL cannot be handled).
+
+    Only folders named as chase names them (``.NAME.<random>.tmp``) holding chase's :data:`OWNER` file
+    whose process is gone; returns them.
+    """
+    removed = []
+    for tmp in out.parent.glob(f".{glob.escape(out.name)}.*.tmp"):
+        if tmp.is_dir() and not tmp.is_symlink() and (tmp / OWNER).is_file() and not _owner_alive(tmp):
+            shutil.rmtree(tmp, ignore_errors=True)
+            removed.append(tmp)
+    return removed
+
+
 @contextmanager
 def staged_folder(out: Path, kind: str = "run") -> Iterator[Path]:
     """A hidden temporary sibling of ``out`` to write into, renamed to ``out`` when the block ends.
@@ -121,9 +155,12 @@ def staged_folder(out: Path, kind: str = "run") -> Iterator[Path]:
     out = Path(out)
     check_out(out, kind)
     out.parent.mkdir(parents=True, exist_ok=True)
+    remove_dead_temporaries(out)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
     try:
+        (tmp / OWNER).write_text(f"{os.getpid()}\n")
         yield tmp
+        (tmp / OWNER).unlink()
         doc = {"written_by": f"chase {__version__}", "kind": kind, "files": sorted(_entries(tmp))}
         (tmp / MANIFEST).write_text(json.dumps(doc, indent=1) + "\n")
         check_out(out, kind)

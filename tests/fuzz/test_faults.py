@@ -134,7 +134,10 @@ def _after(proc: subprocess.Popen, sig: signal.Signals, code: int, err: str, sen
         time.sleep(0.1)
     assert _alive(proc.pid) == [], f"a process outlived the {sig.name}ed command by 5 s"
     assert (folder / SENTINEL).read_bytes() == PRECIOUS
-    assert {p.name for p in folder.iterdir()} <= {SENTINEL, "s.toml", *outputs}, sorted(os.listdir(folder))
+    left = {p.name for p in folder.iterdir()} - {SENTINEL, "s.toml", *outputs}
+    if sig == signal.SIGKILL:  # nothing can clean up after SIGKILL: the next write into the output removes these
+        left = {name for name in left if not any(name.startswith(f".{o}.") and name.endswith(".tmp") for o in outputs)}
+    assert not left, sorted(os.listdir(folder))
 
 
 def check_run(folder: Path, sig: signal.Signals, delay: float) -> None:
@@ -145,6 +148,11 @@ def check_run(folder: Path, sig: signal.Signals, delay: float) -> None:
         assert {"metrics.json", "log.npz", "scenario.toml"} <= {p.name for p in (folder / "run").iterdir()}
     elif code != 0:
         assert not (folder / "run").exists()
+    if code == -signal.SIGKILL and any(folder.glob(".run.*.tmp")):
+        again = subprocess.run([sys.executable, "-m", "chase", "run", "s.toml", "--out", "run", "--set",
+                                "duration=0.2"], cwd=folder, capture_output=True, text=True)
+        assert again.returncode == 0, again.stderr[-2000:]
+        assert not any(folder.glob(".run.*.tmp")), "the killed run's temporary outlived the next run"
     _record("chase run", sig, code, sent)
 
 

@@ -5,6 +5,7 @@ import contextlib
 import io
 import json
 import logging
+import os
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -314,3 +315,18 @@ def test_an_output_place_nothing_can_be_created_in_is_refused_before_the_work(tm
     assert main(argv) == 2
     out, err = capsys.readouterr()
     assert out == "" and len(err.splitlines()) == 1 and "cannot write into /proc" in err, err
+
+
+def test_the_next_run_removes_the_temporary_a_killed_run_left(tmp_path):
+    """SIGKILL cannot be handled: the killed run's hidden folder stays until the next write into the same --out,
+    which removes it because the process that owned it is gone; a live writer's and a foreign one stay."""
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    left = {name: tmp_path / f".run.{name}.tmp" for name in ("dead", "live", "foreign")}
+    for folder in left.values():
+        folder.mkdir()
+        (folder / "log.npz").write_bytes(b"partial")
+    (left["dead"] / output.OWNER).write_text(dead.stdout)
+    (left["live"] / output.OWNER).write_text(f"{os.getpid()}\n")
+    assert main(["run", DEMO, "--quick", "--set", "duration=0.5", "--out", str(tmp_path / "run")]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".run.foreign.tmp", ".run.live.tmp", "run"]
+    assert output.OWNER not in {p.name for p in (tmp_path / "run").iterdir()}
