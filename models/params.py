@@ -258,3 +258,42 @@ class CascadeGains:
             raise ValueError(f"compensate_tilt: must be True or False, got {self.compensate_tilt!r}")
         if self.path_error not in PATH_ERRORS:
             raise ValueError(f"path_error: must be one of {PATH_ERRORS}, got {self.path_error!r}")
+
+
+@dataclass(frozen=True)
+class AutopilotGains:
+    """Gains and limits of the fixed-wing autopilot (:mod:`chase.models.fixed_wing_autopilot`).
+
+    Not from the thesis, whose UAV is a point mass: tuned on JSBSim's J3Cub at 25-35 m/s
+    (``docs/models.md``, "Fixed-wing autopilot"). Surface commands are JSBSim's normalised
+    ``[-1, 1]`` (throttle ``[0, 1]``), so the attitude gains are per radian of error.
+    The speed and height loops are a total-energy law: the throttle drives the specific
+    energy rate ``dV/dt / g + gamma`` to its demand, the pitch the balance ``gamma - dV/dt / g``.
+    """
+
+    k_phi: float = 1.5  # 1/rad, aileron per rad of bank error
+    k_p: float = 0.3  # s/rad, aileron per rad/s of roll rate
+    k_theta: float = 2.0  # 1/rad, elevator per rad of pitch error
+    k_q: float = 0.5  # s/rad, elevator per rad/s of pitch rate
+    k_r: float = 1.0  # s/rad, rudder per rad/s of yaw rate beyond the turn's
+    k_beta: float = 1.0  # 1/rad, rudder per rad of sideslip
+    tau_speed: float = 3.0  # s, time constant of the speed error's rate demand
+    tau_height: float = 4.0  # s, time constant of the height error's climb-rate demand
+    k_thr: float = 4.0  # throttle per unit of specific energy rate error
+    k_thr_i: float = 1.0  # 1/s, throttle integrator gain
+    k_pitch: float = 1.0  # rad of pitch per unit of energy balance rate error
+    k_pitch_i: float = 0.5  # 1/s, pitch integrator gain
+    pitch_max: float = 0.35  # rad, pitch command limit (both signs)
+    climb_max: float = 3.0  # m/s, climb and sink rate limit of the height law
+    speed_rate_max: float = 1.5  # m/s^2, limit of the speed rate demand
+    leash_speed: float = 3.0  # m/s, largest gap between the reference speed and the speed
+    leash_height: float = 15.0  # m, largest gap between the reference height and the height
+    g: float = 9.81  # m/s^2
+
+    def __post_init__(self) -> None:
+        for name in ("k_phi", "k_p", "k_theta", "k_q", "k_thr", "k_pitch", "tau_speed", "tau_height", "climb_max",
+                     "speed_rate_max", "leash_speed", "leash_height", "g"):
+            positive(name, getattr(self, name))
+        for name in ("k_r", "k_beta", "k_thr_i", "k_pitch_i"):
+            nonnegative(name, getattr(self, name))
+        in_range("pitch_max", self.pitch_max, 0.0, math.pi / 4, open_lo=True)
