@@ -45,7 +45,7 @@ from chase.scenarios.pursuers.params import (
 )
 from chase.scenarios.sim.agents import DoubleIntegratorAgent
 from chase.scenarios.sim.behaviours import ConstantVelocity, ConstantVelocityParams
-from chase.scenarios.sim.params import QuadrotorTargetParams
+from chase.scenarios.sim.params import JSBSimUavParams, QuadrotorTargetParams
 from chase.solvers.adaptive import HeuristicAdaptiveParams, PDAdaptiveParams
 
 
@@ -190,6 +190,9 @@ _HORIZON = f"{_PURSUERS}.horizon"
 
 UAV_MODELS = Registry("UAV model", None, {
     "fixed_wing": ModelEntry(FixedWingParams, deferred("chase.models.fixed_wing:FixedWing")),
+    # The planners predict with the point mass of the table; the aircraft flies their commands.
+    "jsbsim": ModelEntry(JSBSimUavParams, deferred("chase.models.fixed_wing:FixedWing"),
+                         agent=deferred(f"{_SIM}.jsbsim_plant:JSBSimAgent")),
 })
 
 TARGET_MODELS = Registry("target model", None, {

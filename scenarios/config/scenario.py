@@ -105,6 +105,9 @@ class UavSpec:
     adaptive: ComponentSpec | None = None  # [uav.adaptive]: type "heuristic" | "pd" (thesis 5.6); absent: none
 
     def __post_init__(self) -> None:
+        check_start = getattr(self.params, "check_start", None)  # a plant that starts trimmed (JSBSim)
+        if check_start is not None:
+            check_start(self.pos, self.vel)
         if self.adaptive is not None and self.controller.type not in registry.BOUNDED_CONTROLLERS:
             known = ", ".join(sorted(registry.BOUNDED_CONTROLLERS))
             raise ValueError(f"adaptive: needs a controller that takes bounds ({known}), "
@@ -176,6 +179,9 @@ class Scenario:
             for key in ("capture_radius", "engage_radius"):
                 if getattr(self.events, key) is not None:
                     raise ValueError(f"events.{key}: leave it unset with a [mission] (the mission neutralises)")
+        if self.wind is not None and any(u.model == "jsbsim" for u in self.uav):
+            raise ValueError("wind: not flown by a JSBSim UAV yet (the gust would have to become JSBSim's own "
+                             "wind); remove [wind] or use model = \"fixed_wing\"")
         check_team(self)
 
 
@@ -327,22 +333,26 @@ def check_work(scenario: Scenario) -> None:
     """Refuse a run longer than its ``max_steps`` before anything is allocated (one line, with the estimate).
 
     The work counts every agent's integration steps: a plant step, or the ``ceil(dt_sim / inner_dt)``
-    inner steps a quadrotor target flies in it (a tiny ``inner_dt`` multiplies the run's cost).
+    inner steps a quadrotor target flies in it (``fdm_dt`` for a JSBSim UAV; a tiny one multiplies the run's cost).
     """
     steps = scenario.duration / scenario.dt_sim  # a float: a hostile ratio may not fit an integer
-    inner = [scenario.dt_sim / t.params.inner_dt if hasattr(t.params, "inner_dt") else 1.0 for t in scenario.target]
-    per_step = len(scenario.uav) + sum(max(1.0, math.ceil(n - 1e-9)) for n in inner)
+    agents = [(join("uav", i), s) for i, s in enumerate(scenario.uav)] + \
+        [(join("target", j), s) for j, s in enumerate(scenario.target)]
+    inner = [(where, key, getattr(s.params, key)) for where, s in agents
+             for key in ("inner_dt", "fdm_dt") if hasattr(s.params, key)]
+    per_step = len(agents) + sum(max(1.0, math.ceil(scenario.dt_sim / dt - 1e-9)) - 1.0 for _, _, dt in inner)
     if steps * per_step <= scenario.max_steps:
         return
-    worst = max(range(len(inner)), key=inner.__getitem__, default=None)
-    if worst is not None and inner[worst] > 1.0 and inner[worst] * steps > scenario.max_steps:
-        inner_dt = scenario.target[worst].params.inner_dt
-        raise ValueError(f"target[{worst}].inner_dt: {inner_dt:g} s is {inner[worst]:.3g} "
+    worst = min(inner, key=lambda item: item[2], default=None)
+    ratio = scenario.dt_sim / worst[2] if worst is not None else 1.0
+    if worst is not None and ratio > 1.0 and steps * ratio > scenario.max_steps:
+        where, key, dt = worst
+        raise ValueError(f"{where}.{key}: {dt:g} s is {ratio:.3g} "
                          f"inner steps per plant step of {scenario.dt_sim:g} s ({steps * per_step:.3g} agent-steps "
-                         f"in all), over max_steps = {scenario.max_steps:.3g}; lengthen inner_dt or raise max_steps "
+                         f"in all), over max_steps = {scenario.max_steps:.3g}; lengthen {key} or raise max_steps "
                          f"(--set max_steps=N)")
     raise ValueError(f"duration: {scenario.duration:g} s at dt_sim = {scenario.dt_sim:g} s is {steps:.3g} plant "
-                     f"steps for {len(scenario.uav) + len(scenario.target)} agents ({steps * per_step:.3g} "
+                     f"steps for {len(agents)} agents ({steps * per_step:.3g} "
                      f"agent-steps), over max_steps = {scenario.max_steps:.3g}; shorten the run or raise max_steps "
                      f"(--set max_steps=N)")
 

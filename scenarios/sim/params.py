@@ -1,14 +1,19 @@
-"""The table of the rigid-body quadrotor target plant (``[target]`` with ``model = "quadrotor"``).
+"""The tables of the plants that are not point masses: the rigid-body quadrotor target (``[target]`` with
+``model = "quadrotor"``) and the JSBSim aircraft (``[uav]`` with ``model = "jsbsim"``).
 
-Validated apart from the plant, whose model is CasADi, so that a scenario file is checked without it;
-:mod:`chase.scenarios.sim.quadrotor_plant` re-exports it.
+Validated apart from the plants, whose models are CasADi and JSBSim, so that a scenario file is checked
+without them; :mod:`chase.scenarios.sim.quadrotor_plant` and :mod:`chase.scenarios.sim.jsbsim_plant`
+re-export them.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import importlib.util
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
 
 from chase.models import _validate as val
-from chase.models.params import CascadeGains, QuadrotorParams
+from chase.models.params import AutopilotGains, CascadeGains, FixedWingParams, QuadrotorParams
 
 INNER_DT_MAX = 0.01  # s: the attitude loop's design rate is 100 Hz
 
@@ -65,3 +70,71 @@ class QuadrotorTargetParams:
         """The attitude loop (validated by :class:`chase.models.CascadeGains`)."""
         return CascadeGains(kp_att=self.kp_att, kd_att=self.kd_att, tilt_max=self.tilt_max,
                             compensate_tilt=self.compensate_tilt)
+
+
+MIN_START_HEIGHT = 5.0  # m: the aircraft starts in flight, above JSBSim's ground at sea level
+FDM_DT_MAX = 1.0 / 60.0  # s: JSBSim's aircraft are written for 120 Hz; past 60 Hz their flight control systems lag
+
+
+MISSING_JSBSIM = "model: 'jsbsim' needs the jsbsim package, install the [fdm] extra (pip install 'chase-uav[fdm]')"
+
+
+def aircraft_dir() -> Path | None:
+    """The folder of the aircraft the jsbsim package ships, found without importing it (None: not installed)."""
+    spec = importlib.util.find_spec("jsbsim")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    return Path(next(iter(spec.submodule_search_locations))) / "aircraft"
+
+
+@dataclass(frozen=True)
+class JSBSimUavParams(FixedWingParams):
+    """Table ``[uav]`` with ``model = "jsbsim"``: an aircraft of JSBSim flown by the autopilot.
+
+    The fields of :class:`chase.models.FixedWingParams` are the planners' model of the airframe
+    (their point mass); the defaults are the J3Cub's (stall 17 m/s, cruise 33 m/s, full-throttle
+    acceleration about 0.5 m/s^2 at 30 m/s: measured in JSBSim 1.3.3). ``bank_max`` is the
+    autopilot's bank limit too, so it must be set. ``aircraft`` names a folder of the jsbsim package's
+    ``aircraft/``; ``fdm_dt`` is JSBSim's own step, shortened so a whole number of them fills ``dt_sim``.
+    """
+
+    v_min: float = 24.0  # m/s, planar speed lower bound (1.4 times the J3Cub's stall speed)
+    v_max: float = 36.0  # m/s, planar speed upper bound
+    ux: tuple[float, float] = (-1.5, 0.5)  # m/s^2, tangential box (the J3Cub's thrust and drag)
+    uy: tuple[float, float] = (-5.0, 5.0)  # m/s^2, normal box
+    uz: tuple[float, float] = (-0.5, 0.5)  # m/s^2, vertical box
+    r_min: float | None = 100.0  # m, minimum turn radius; None: no curvature limit
+    bank_max: float | None = math.pi / 4  # rad, bank-angle limit of the planners and of the autopilot
+    aircraft: str = "J3Cub"  # a folder of the jsbsim package's aircraft/
+    fdm_dt: float = 1.0 / 120.0  # s, longest JSBSim step
+    autopilot: AutopilotGains = field(default_factory=AutopilotGains)  # [uav.autopilot]: gains and limits
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.dim != 3:
+            raise ValueError(f"dim: a JSBSim aircraft flies in 3D, got {self.dim!r}")
+
+    def check_start(self, pos: tuple[float, float, float], vel: tuple[float, float, float]) -> None:
+        """Refuse a start the aircraft cannot be trimmed at: below the ground's clearance or outside the band.
+
+        The band is the planners' ``[v_min, v_max]``; JSBSim's trim may still fail inside it (an aircraft
+        whose band is set wrong), which the plant reports when it is built.
+        """
+        if pos[2] < MIN_START_HEIGHT:
+            raise ValueError(f"pos: a JSBSim aircraft starts in flight, z must be >= {MIN_START_HEIGHT:g} m "
+                             f"(the ground is at z = 0), got {pos[2]:g}")
+        speed = math.sqrt(sum(c * c for c in vel))
+        if not self.v_min <= speed <= self.v_max:
+            raise ValueError(f"vel: a JSBSim aircraft starts trimmed inside its band [v_min, v_max] = "
+                             f"[{self.v_min:g}, {self.v_max:g}] m/s, got speed {speed:g}")
+        if self.bank_max is None:
+            raise ValueError("bank_max: the autopilot needs a bank limit, got none")
+        val.in_range("fdm_dt", self.fdm_dt, 0.0, FDM_DT_MAX, open_lo=True)
+        if not isinstance(self.aircraft, str) or not self.aircraft.replace("_", "").replace("-", "").isalnum():
+            raise ValueError(f"aircraft: must be the name of a folder of JSBSim's aircraft/, got {self.aircraft!r}")
+        folder = aircraft_dir()
+        if folder is None:
+            raise ValueError(MISSING_JSBSIM)
+        if not (folder / self.aircraft / f"{self.aircraft}.xml").is_file():
+            known = sorted(p.name for p in folder.iterdir() if (p / f"{p.name}.xml").is_file())
+            raise ValueError(f"aircraft: {self.aircraft!r} is not one of JSBSim's ({', '.join(known)})")
