@@ -28,7 +28,7 @@ from chase.scenarios.cli.mc import add_mc_parser
 from chase.scenarios.cli.progress import add_progress_options, resolve
 from chase.scenarios.cli.report import add_report_parser
 from chase.scenarios.cli.solve import add_solve_parser
-from chase.scenarios.config.build import run_scenario
+from chase.scenarios.config.build import build_loop
 from chase.scenarios.config.claims import judge
 from chase.scenarios.config.scenario import load_claims, load_scenario, scenario_names
 from chase.scenarios.sim.engine import SimulationError
@@ -82,11 +82,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         scenario = load_scenario(args.name, args.set, seed=args.seed, quick=args.quick)
         out = Path(args.out) if args.out is not None else Path("out") / scenario.name
         check_out(out, "run")
+        loop = build_loop(scenario)  # a plant that cannot start (an aircraft that does not trim) is the user's
     except (ValueError, KeyError, OSError) as exc:
         return _fail(_user_error(exc))
     try:
         with time_bar(f"run {scenario.name}", args.progress) as bar:
-            result = run_scenario(scenario, bar)
+            result = loop.run(bar)
     except SimulationError as exc:
         print(f"chase: simulation stopped: {exc}", file=sys.stderr)
         return 1
