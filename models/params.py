@@ -276,7 +276,7 @@ class AutopilotGains:
     k_theta: float = 2.0  # 1/rad, elevator per rad of pitch error
     k_q: float = 0.5  # s/rad, elevator per rad/s of pitch rate
     k_r: float = 1.0  # s/rad, rudder per rad/s of yaw rate beyond the turn's
-    k_beta: float = 1.0  # 1/rad, rudder per rad of sideslip
+    k_beta: float = 3.0  # 1/rad, rudder per rad of sideslip
     tau_speed: float = 3.0  # s, time constant of the speed error's rate demand
     tau_height: float = 4.0  # s, time constant of the height error's climb-rate demand
     k_thr: float = 4.0  # throttle per unit of specific energy rate error

@@ -187,6 +187,7 @@ class JSBSimAgent:
         self.fdm["fcs/throttle-cmd-norm"] = surfaces.throttle
         self.setpoint = setpoint
         self.fdm.run()
+        self.state = np.concatenate([position(self.fdm), velocity(self.fdm)])
 
     def step(self, u: np.ndarray, dt: float) -> np.ndarray:
         """Fly the world-frame acceleration ``u`` (m/s^2) for ``dt`` s; returns the mean acceleration achieved."""
@@ -200,5 +201,4 @@ class JSBSimAgent:
             s = flight_state(self.fdm)
             vel = (self.fdm["velocities/v-east-fps"] * FT, self.fdm["velocities/v-north-fps"] * FT)
             self._fly(s, self.guidance.setpoint(acc, vel, s.height, s.speed, self._dt))
-        self.state = np.concatenate([position(self.fdm), velocity(self.fdm)])
         return (self.state[3:6] - v0) / dt

@@ -76,7 +76,8 @@ MIN_START_HEIGHT = 5.0  # m: the aircraft starts in flight, above JSBSim's groun
 FDM_DT_MAX = 1.0 / 60.0  # s: JSBSim's aircraft are written for 120 Hz; past 60 Hz their flight control systems lag
 
 
-MISSING_JSBSIM = "model: 'jsbsim' needs the jsbsim package, install the [fdm] extra (pip install 'chase-uav[fdm]')"
+MISSING_JSBSIM = ("aircraft: model 'jsbsim' needs the jsbsim package, install the [fdm] extra "
+                  "(pip install 'chase-uav[fdm]')")
 
 
 def aircraft_dir() -> Path | None:
@@ -113,6 +114,17 @@ class JSBSimUavParams(FixedWingParams):
         super().__post_init__()
         if self.dim != 3:
             raise ValueError(f"dim: a JSBSim aircraft flies in 3D, got {self.dim!r}")
+        if self.bank_max is None:
+            raise ValueError("bank_max: the autopilot needs a bank limit, got none")
+        val.in_range("fdm_dt", self.fdm_dt, 0.0, FDM_DT_MAX, open_lo=True)
+        if not isinstance(self.aircraft, str) or not self.aircraft.replace("_", "").replace("-", "").isalnum():
+            raise ValueError(f"aircraft: must be the name of a folder of JSBSim's aircraft/, got {self.aircraft!r}")
+        folder = aircraft_dir()
+        if folder is None:
+            raise ValueError(MISSING_JSBSIM)
+        if not (folder / self.aircraft / f"{self.aircraft}.xml").is_file():
+            known = sorted(p.name for p in folder.iterdir() if (p / f"{p.name}.xml").is_file())
+            raise ValueError(f"aircraft: {self.aircraft!r} is not one of JSBSim's ({', '.join(known)})")
 
     def check_start(self, pos: tuple[float, float, float], vel: tuple[float, float, float]) -> None:
         """Refuse a start the aircraft cannot be trimmed at: below the ground's clearance or outside the band.
@@ -127,14 +139,3 @@ class JSBSimUavParams(FixedWingParams):
         if not self.v_min <= speed <= self.v_max:
             raise ValueError(f"vel: a JSBSim aircraft starts trimmed inside its band [v_min, v_max] = "
                              f"[{self.v_min:g}, {self.v_max:g}] m/s, got speed {speed:g}")
-        if self.bank_max is None:
-            raise ValueError("bank_max: the autopilot needs a bank limit, got none")
-        val.in_range("fdm_dt", self.fdm_dt, 0.0, FDM_DT_MAX, open_lo=True)
-        if not isinstance(self.aircraft, str) or not self.aircraft.replace("_", "").replace("-", "").isalnum():
-            raise ValueError(f"aircraft: must be the name of a folder of JSBSim's aircraft/, got {self.aircraft!r}")
-        folder = aircraft_dir()
-        if folder is None:
-            raise ValueError(MISSING_JSBSIM)
-        if not (folder / self.aircraft / f"{self.aircraft}.xml").is_file():
-            known = sorted(p.name for p in folder.iterdir() if (p / f"{p.name}.xml").is_file())
-            raise ValueError(f"aircraft: {self.aircraft!r} is not one of JSBSim's ({', '.join(known)})")
