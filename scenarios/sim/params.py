@@ -93,15 +93,17 @@ class JSBSimUavParams(FixedWingParams):
     """Table ``[uav]`` with ``model = "jsbsim"``: an aircraft of JSBSim flown by the autopilot.
 
     The fields of :class:`chase.models.FixedWingParams` are the planners' model of the airframe
-    (their point mass); the defaults are the J3Cub's (stall 17 m/s, cruise 33 m/s, full-throttle
-    acceleration about 0.5 m/s^2 at 30 m/s: measured in JSBSim 1.3.3). ``bank_max`` is the
+    (their point mass); the defaults are the J3Cub's, measured in JSBSim 1.3.3: it trims in level flight
+    from 18 to 46 m/s, and at 30 m/s full throttle accelerates it by 0.3 m/s^2 and idle slows it by about
+    as much (half a second after the step, the engine still spooling). ``bank_max`` is the
     autopilot's bank limit too, so it must be set. ``aircraft`` names a folder of the jsbsim package's
     ``aircraft/``; ``fdm_dt`` is JSBSim's own step, shortened so a whole number of them fills ``dt_sim``.
     """
 
-    v_min: float = 24.0  # m/s, planar speed lower bound (1.4 times the J3Cub's stall speed)
+    dim: int = 3  # 3: an aircraft flies in 3D
+    v_min: float = 24.0  # m/s, planar speed lower bound (1.33 times the J3Cub's slowest trim, 18 m/s)
     v_max: float = 36.0  # m/s, planar speed upper bound
-    ux: tuple[float, float] = (-1.5, 0.5)  # m/s^2, tangential box (the J3Cub's thrust and drag)
+    ux: tuple[float, float] = (-0.5, 0.3)  # m/s^2, tangential box (the J3Cub's idle and full throttle)
     uy: tuple[float, float] = (-5.0, 5.0)  # m/s^2, normal box
     uz: tuple[float, float] = (-0.5, 0.5)  # m/s^2, vertical box
     r_min: float | None = 100.0  # m, minimum turn radius; None: no curvature limit

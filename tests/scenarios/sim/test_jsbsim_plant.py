@@ -164,7 +164,7 @@ def test_lateral_acceleration_flies_the_turn_it_asks_for():
 
 # --- the closed loop ------------------------------------------------------------------------------
 
-JSBSIM_DEMO = ["uav.model=jsbsim", "uav.vel=[30, 0, 0]", "uav.v_min=24", "uav.v_max=36", "uav.ux=[-1.5, 0.5]",
+JSBSIM_DEMO = ["uav.model=jsbsim", "uav.vel=[30, 0, 0]", "uav.v_min=24", "uav.v_max=36", "uav.ux=[-0.5, 0.3]",
                "duration=20"]
 
 
