@@ -10,10 +10,12 @@ from typing import TYPE_CHECKING
 from chase._lazy import lazy_attributes
 
 _EXPORTS = {
+    "AccelerationGuidance": "chase.models.fixed_wing_autopilot",
     "AgileTarget": "chase.models.agile_target",
     "AgileTargetParams": "chase.models.params",
     "allocate_durations": "chase.models.min_snap",
     "allocation_matrix": "chase.models.quadrotor",
+    "AutopilotGains": "chase.models.params",
     "CascadeGains": "chase.models.params",
     "circle": "chase.models.min_snap",
     "coloured_noise": "chase.models.wind",
@@ -26,6 +28,7 @@ _EXPORTS = {
     "euler_matrices": "chase.models.discretise",
     "euler_rates": "chase.models.quadrotor",
     "FixedWing": "chase.models.fixed_wing",
+    "FixedWingAutopilot": "chase.models.fixed_wing_autopilot",
     "FixedWingParams": "chase.models.params",
     "GroundTarget": "chase.models.ground_target",
     "GroundTargetParams": "chase.models.params",
@@ -62,10 +65,12 @@ if TYPE_CHECKING:
     from chase.models.constraint import Constraint
     from chase.models.discretise import double_integrator, euler, euler_matrices, rk4, zoh, zoh_matrices
     from chase.models.fixed_wing import FixedWing
+    from chase.models.fixed_wing_autopilot import AccelerationGuidance, FixedWingAutopilot
     from chase.models.ground_target import GroundTarget
     from chase.models.min_snap import Trajectory, allocate_durations, circle, diamond, helix, line, min_snap, rectangle
     from chase.models.params import (
         AgileTargetParams,
+        AutopilotGains,
         CascadeGains,
         FixedWingParams,
         GroundTargetParams,
