@@ -46,6 +46,22 @@ class Drifting(Protocol):
         ...
 
 
+class PositionVelocityState:
+    """The ``position`` and ``velocity`` views of a plant whose ``state`` starts with ``[p, v]`` (3D, ENU)."""
+
+    state: np.ndarray
+
+    @property
+    def position(self) -> np.ndarray:
+        """Position, m, ``(3,)``."""
+        return self.state[0:3].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Velocity, m/s, ``(3,)``."""
+        return self.state[3:6].copy()
+
+
 class DoubleIntegratorAgent:
     """A double-integrator plant (fixed-wing UAV, ground or agile target).
 

@@ -38,6 +38,7 @@ from chase.models.fixed_wing_autopilot import (
     Setpoint,
     Surfaces,
 )
+from chase.scenarios.sim.agents import PositionVelocityState
 from chase.scenarios.sim.params import MISSING_JSBSIM, JSBSimUavParams
 
 __all__ = ["JSBSimAgent", "JSBSimUavParams", "start_fdm"]
@@ -126,7 +127,7 @@ def trim_surfaces(fdm: Any) -> Surfaces:
                     fdm["fcs/throttle-cmd-norm"])
 
 
-class JSBSimAgent:
+class JSBSimAgent(PositionVelocityState):
     """The JSBSim plant: the :class:`~chase.scenarios.sim.agents.Agent` of a ``model = "jsbsim"`` UAV.
 
     Parameters
@@ -166,14 +167,6 @@ class JSBSimAgent:
         self.state = np.concatenate([position(self.fdm), velocity(self.fdm)])
         logger.info("%s: %s trimmed at %.3g m/s, throttle %.3g, pitch %.3g rad", name, params.aircraft, s.speed,
                     self.trim.throttle, s.pitch)
-
-    @property
-    def position(self) -> np.ndarray:
-        return self.state[0:3].copy()
-
-    @property
-    def velocity(self) -> np.ndarray:
-        return self.state[3:6].copy()
 
     def fly(self, setpoint: Setpoint) -> None:
         """One JSBSim step holding ``setpoint`` (the autopilot's own interface: steps and trims test it)."""

@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike
 from chase.models import _validate as val
 from chase.models.quadrotor import Quadrotor
 from chase.models.quadrotor_control import QuadrotorController
+from chase.scenarios.sim.agents import PositionVelocityState
 from chase.scenarios.sim.params import QuadrotorTargetParams
 
 
@@ -54,7 +55,7 @@ class QuadrotorTarget:
         return acc.copy() if self._box is None else np.clip(acc, *self._box)
 
 
-class QuadrotorAgent:
+class QuadrotorAgent(PositionVelocityState):
     """The rigid-body plant: the :class:`~chase.scenarios.sim.agents.Agent` of a quadrotor target.
 
     Starts level (zero roll and pitch, yaw ``params.yaw``, zero body rates) at
@@ -78,14 +79,6 @@ class QuadrotorAgent:
         self.model = model
         self.state = model.vehicle.hover_state(val.vector("pos", pos, 3), model.params.yaw)
         self.state[3:6] = val.vector("vel", vel, 3)
-
-    @property
-    def position(self) -> np.ndarray:
-        return self.state[0:3].copy()
-
-    @property
-    def velocity(self) -> np.ndarray:
-        return self.state[3:6].copy()
 
     def step(self, u: np.ndarray, dt: float) -> np.ndarray:
         """Fly the desired acceleration ``u`` (m/s^2) for ``dt`` s; returns the mean acceleration achieved."""
