@@ -35,8 +35,8 @@ from chase.models.params import AutopilotGains
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
-    """``x`` limited to ``[lo, hi]`` (``hi`` wins when they cross); on floats, 30 times faster than ``np.clip``,
-    which the laws call a dozen times per JSBSim step."""
+    """``x`` limited to ``[lo, hi]`` (``hi`` wins when they cross): on a float, ``np.clip``'s array machinery
+    took a quarter of a JSBSim closed loop's time, at a dozen calls per JSBSim step."""
     return min(max(x, lo), hi)
 
 

@@ -196,6 +196,7 @@ def test_flies_a_closed_loop_with_a_controller_and_the_same_seed_gives_the_same_
     ("uav.pos=[0, 0, 1]", "uav.pos: a JSBSim aircraft starts in flight, z must be >= 5 m (the ground is at z = 0)"),
     ("uav.vel=[15, 0, 0]", "uav.vel: a JSBSim aircraft starts trimmed inside its band [v_min, v_max] = [24, 36]"),
     ("wind.duration=5", "wind: not flown by a JSBSim UAV yet"),
+    ("uav.fdm_dt=1e-7", "uav[0].fdm_dt: 1e-07 s is 2e+05 inner steps per plant step of 0.02 s"),
 ])
 def test_bad_values_are_one_line_naming_the_key(override, message):
     with pytest.raises(ValueError) as info:
