@@ -100,7 +100,7 @@ class JSBSimUavParams(FixedWingParams):
     ``aircraft/``; ``fdm_dt`` is JSBSim's own step, shortened so a whole number of them fills ``dt_sim``.
     """
 
-    dim: int = 3  # 3: an aircraft flies in 3D
+    dim: int = 3  # the planners' dimension; 2: planar planners, the aircraft holding its start height
     v_min: float = 24.0  # m/s, planar speed lower bound (1.33 times the J3Cub's slowest trim, 18 m/s)
     v_max: float = 36.0  # m/s, planar speed upper bound
     ux: tuple[float, float] = (-0.5, 0.3)  # m/s^2, tangential box (the J3Cub's idle and full throttle)
@@ -114,8 +114,6 @@ class JSBSimUavParams(FixedWingParams):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.dim != 3:
-            raise ValueError(f"dim: a JSBSim aircraft flies in 3D, got {self.dim!r}")
         if self.bank_max is None:
             raise ValueError("bank_max: the autopilot needs a bank limit, got none")
         val.in_range("fdm_dt", self.fdm_dt, 0.0, FDM_DT_MAX, open_lo=True)

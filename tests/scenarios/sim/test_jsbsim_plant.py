@@ -181,6 +181,17 @@ def test_flies_a_closed_loop_with_a_controller_and_the_same_seed_gives_the_same_
     assert first.stats[0].fallbacks == 0 and first.stats[0].solves == 200
 
 
+def test_a_planar_planner_flies_it_too():
+    """ch5-evasive's min-max tracker plans in 2D (its FixedWing has dim 2); the aircraft flies the planar command."""
+    scenario = load_scenario("ch5-evasive", ["uav.model=jsbsim", "uav.vel=[30, 0, 0]", "uav.v_min=24",
+                                             "uav.v_max=36", "uav.ux=[-0.5, 0.3]", "uav.pos=[20, 30, 60]",
+                                             "duration=10"])
+    result = run_scenario(scenario)
+    speed = np.linalg.norm(result.uav_vel[:, 0], axis=1)
+    assert result.stats[0].fallbacks == 0 and result.stats[0].solves == 100
+    assert np.all((speed > 24.0 - 1.0) & (speed < 36.0 + 1.0))  # inside the band the planner was given
+
+
 # --- the table ------------------------------------------------------------------------------------
 
 
@@ -191,7 +202,6 @@ def test_flies_a_closed_loop_with_a_controller_and_the_same_seed_gives_the_same_
     ("uav.aircraft='nope'", "uav.aircraft: 'nope' is not one of JSBSim's (737, "),
     ("uav.aircraft='../J3Cub'", "uav.aircraft: must be the name of a folder of JSBSim's aircraft/, got '../J3Cub'"),
     ("uav.fdm_dt=0.1", "uav.fdm_dt: must be in (0, 0.0166667], got 0.1"),
-    ("uav.dim=2", "uav.dim: a JSBSim aircraft flies in 3D, got 2"),
     ("uav.bank_max='none'", "uav.bank_max: the autopilot needs a bank limit, got none"),
     ("uav.pos=[0, 0, 1]", "uav.pos: a JSBSim aircraft starts in flight, z must be >= 5 m (the ground is at z = 0)"),
     ("uav.vel=[15, 0, 0]", "uav.vel: a JSBSim aircraft starts trimmed inside its band [v_min, v_max] = [24, 36]"),
