@@ -21,13 +21,15 @@ from chase.scenarios.analysis.ch6.metrics import chapter6_metrics
 from chase.scenarios.analysis.ch6.plots import team_plots
 from chase.scenarios.analysis.ch7.plots import mission_outputs
 from chase.scenarios.analysis.ch7.run_files import chapter7_metrics
+from chase.scenarios.analysis.fdm.metrics import airframe_metrics
+from chase.scenarios.analysis.fdm.plots import airframe_plots
 from chase.scenarios.analysis.metrics import compute_metrics
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 METRICS: tuple[Callable[[Any, ClosedLoopResult], Mapping[str, float | int | str]], ...] = (
-    chapter7_metrics, chapter_metrics, chapter5_metrics, chapter6_metrics)
+    chapter7_metrics, chapter_metrics, chapter5_metrics, chapter6_metrics, airframe_metrics)
 PLOTS: tuple[Callable[[Any, ClosedLoopResult, Path], list[Path]], ...] = (
-    chapter_plots, chapter5_plots, mission_outputs, team_plots)
+    chapter_plots, chapter5_plots, mission_outputs, team_plots, airframe_plots)
 
 
 def extra_metrics(scenario: Any, result: ClosedLoopResult) -> dict[str, float | int | str]:

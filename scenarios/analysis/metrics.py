@@ -49,13 +49,15 @@ _UNITS_BY_UNIT: dict[str, tuple[str, ...]] = {
         "s_utot", "s_qtot", "d_rel", "facility_dist_min", "net_hit_range_max", "net_miss_distance_min",
         "net_miss_distance_mean", "net_miss_distance_max",
         "net_miss_distances",  # comma-separated text of distances in m
+        "height_error_rms", "height_error_max",
     ),
     "m s": ("dist_area",),  # trapezoidal integral of the distance over time
     "m^2": ("cluster_area_mean",),
-    "m/s": ("speed_max",),
-    "m/s^2": ("filter_change_max", "filter_slack_max", "uav_acc_norm_max"),
+    "m/s": ("speed_max", "airspeed_min", "airspeed_max"),
+    "m/s^2": ("filter_change_max", "filter_slack_max", "uav_acc_norm_max", "acc_rms_error", "acc_rms_error_along",
+              "acc_rms_error_lateral", "acc_rms_error_vertical"),
     "m^2/s^3": ("control_effort",),  # sum |u_k|^2 dt
-    "rad": ("bank_max", "fpa_max"),
+    "rad": ("bank_max", "fpa_max", "bank_abs_max", "bank_rms_error", "pitch_min", "pitch_max"),
     "rad/s": ("turn_rate_max",),
     "J/kg": ("thesis_energy", "thesis_energy_mean"),  # (5.30)-(5.34), work per unit mass
     "1/s": ("p_met",),  # (7.20e) s_utot / (eps_f t_tot d_rel)
@@ -72,7 +74,7 @@ _UNITS_BY_UNIT: dict[str, tuple[str, ...]] = {
         "breakaway_uav", "breakaway_pursuer_nearest", "breakaway_intercepted", "breakaway_frac_cluster_in_view",
         "eps_f", "mission_complete", "duration_capped", "targets_neutralised", "targets_reached_facility",
         "selection_order", "neutralised_order", "neutralised_by", "neutralised_in_order", "net_launches",
-        "net_hits", "net_misses", "net_success_rate",
+        "net_hits", "net_misses", "net_success_rate", "throttle_mean", "throttle_saturated",
     ),
 }
 UNITS: dict[str, str] = {name: u for u, names in _UNITS_BY_UNIT.items() for name in names}

@@ -16,6 +16,7 @@ import numpy as np
 from chase.scenarios.config import registry
 from chase.scenarios.config.scenario import Scenario, TargetSpec, UavSpec
 from chase.scenarios.mission.loop import MissionSupervisor
+from chase.scenarios.sim.airframe_log import AirframeRecorder
 from chase.scenarios.sim.engine import ClosedLoop, ClosedLoopResult, Evader, ProgressCallback, Pursuer
 from chase.scenarios.sim.events import EventMonitor
 from chase.scenarios.sim.extension import LoopExtension
@@ -78,9 +79,12 @@ def build_loop(scenario: Scenario) -> ClosedLoop:
     sensor = TargetSensor(scenario.sensing, len(evaders), np.random.default_rng(sensing))
     monitor = EventMonitor(scenario.events, scenario.arena, [s.name for s in scenario.uav],
                            [s.name for s in scenario.target])
-    # The loop's extensions, in the order the engine calls them: the wind moves the UAVs after
+    # The loop's extensions, in the order the engine calls them: the aircraft's recorder, the wind moves the UAVs after
     # their steps, the team filters the commands, the mission decides on the true states.
     extensions: list[LoopExtension] = []
+    aircraft = [i for i, s in enumerate(scenario.uav) if s.model == "jsbsim"]
+    if aircraft:  # first, so that it records every sample, also one at which a later extension ends the run
+        extensions.append(AirframeRecorder(aircraft, n_steps + 1))
     if scenario.wind is not None:
         extensions.append(WindField(scenario.wind, scenario.dt_sim, n_steps, np.random.default_rng(wind_seq)))
     if scenario.team is not None:

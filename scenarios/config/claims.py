@@ -12,6 +12,12 @@ A scenario file states, beside its parameters, the thesis' results it reproduces
     reproduced = { below = 300.0 }             # the rule that makes it "reproduced"
     direction = { below = 1000.0 }             # a weaker rule: "direction only" (optional)
     reason = "..."                             # why it is not reproduced, measured, when it is not
+    relative = true                            # judge ours / the original's same metric (a twin, below)
+
+A scenario that is the twin of another (the same experiment on another plant, e.g. a JSBSim aircraft
+for the point mass) names it at the top level, ``twin_of = "ch3-zigzag"`` (:func:`split_twin`); its
+claims with ``relative = true`` are judged on the ratio of its value to the original's in the same
+report, and the report shows the two runs side by side.
 
 A rule is a table of bounds that must all hold: ``below``, ``above`` (strict), ``at_most``,
 ``at_least``, ``between = [lo, hi]``, ``equals``, and ``within`` (a relative distance to
@@ -102,6 +108,7 @@ class Claim:
     reason: str = ""  # why it is not reproduced (measured), shown beside any other verdict
     figure: str = ""  # the run's figure that shows it (a PNG's stem, e.g. "trajectories"), for its caption
     comparable: bool = True  # False: the thesis gives nothing ours can be measured against (say why in reason)
+    relative: bool = False  # judged on ours / the twin's original's value of the same metric
 
     def __post_init__(self) -> None:
         for name in ("thesis", "text", "metric"):
@@ -113,6 +120,8 @@ class Claim:
             raise ValueError(f"thesis_value: must be finite, got {self.thesis_value!r}")
         if not self.comparable and not self.reason.strip():
             raise ValueError("reason: a claim that is not comparable must say why")
+        if self.relative and self.campaign:
+            raise ValueError("relative: only a run's metrics.json is compared with its original's")
         for rule in (self.reproduced, self.direction):
             if rule is not None and rule.within is not None and self.thesis_value is None:
                 raise ValueError("within: needs the claim's thesis_value")
@@ -161,10 +170,21 @@ def _as_number(value: Any) -> float | None:
     return None
 
 
-def judge(claim: Claim, doc: Mapping[str, Any] | None) -> Judgement:
-    """Judge ``claim`` on the output ``doc`` (the parsed ``claim.file``; ``None`` when it was not produced)."""
+def judge(claim: Claim, doc: Mapping[str, Any] | None, original: Mapping[str, Any] | None = None) -> Judgement:
+    """Judge ``claim`` on the output ``doc`` (the parsed ``claim.file``; ``None`` when it was not produced).
+
+    A ``relative`` claim is judged on ``doc``'s value over ``original``'s (the metrics of the run the scenario
+    is the twin of; ``None``: not run, and the claim is not comparable).
+    """
     value = _as_number(lookup(doc, claim.metric))
     rule = claim.reproduced.describe(claim.thesis_value)
+    if claim.relative:
+        base = _as_number(lookup(original, claim.metric))
+        if value is None or not base:
+            note = "needs the original's run beside it (chase report runs both)" if original is None else \
+                f"the original's {claim.metric} is {'0' if base == 0 else 'missing'}"
+            return Judgement(claim, "not comparable", None, rule, note)
+        value = value / base
     if not claim.comparable or value is None:
         return Judgement(claim, "not comparable", value, rule)
     if claim.reproduced.holds(value, claim.thesis_value):
@@ -185,6 +205,14 @@ def parse_claims(value: Any, path: str = "claim") -> tuple[Claim, ...]:
 def split_claims(table: dict[str, Any]) -> tuple[Claim, ...]:
     """Take the ``[[claim]]`` tables out of a parsed scenario ``table`` (in place) and validate them."""
     return parse_claims(table.pop("claim", None))
+
+
+def split_twin(table: dict[str, Any]) -> str:
+    """Take ``twin_of`` out of a parsed scenario ``table`` (in place): the scenario this one is a twin of, or ``""``."""
+    twin = table.pop("twin_of", "")
+    if not isinstance(twin, str):
+        raise ValueError(f"twin_of: must be the name of a bundled scenario, got {twin!r}")
+    return twin
 
 
 def _number(x: float | None) -> str:

@@ -15,7 +15,7 @@ module (CasADi, the solvers) is imported when the closed loop is built
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Iterator, MutableMapping
+from collections.abc import Callable, Iterator, Mapping, MutableMapping
 from dataclasses import dataclass, field
 from importlib import metadata
 from typing import Any
@@ -160,12 +160,15 @@ class ModelEntry:
 
     ``agent(name, model, pos, vel, project)`` builds the simulated vehicle: the
     double integrator for every point-mass model, the rigid body for the quadrotor.
+    ``defaults(table)`` gives parameter values that depend on the agent's own table (a JSBSim
+    aircraft's limits, :func:`chase.scenarios.sim.airframe.planner_defaults`); the table's keys win.
     """
 
     params: type
     build: Callable[[Any], Any]
     project: Callable[[Any], Callable[[np.ndarray], np.ndarray] | None] = lambda model: None
     agent: Callable[..., Any] = DoubleIntegratorAgent
+    defaults: Callable[[Mapping[str, Any]], dict[str, Any]] = lambda table: {}
 
 
 def _tracker_band(ctx: BuildContext) -> tuple[float, float, float]:
@@ -192,7 +195,8 @@ UAV_MODELS = Registry("UAV model", None, {
     "fixed_wing": ModelEntry(FixedWingParams, deferred("chase.models.fixed_wing:FixedWing")),
     # The planners predict with the point mass of the table; the aircraft flies their commands.
     "jsbsim": ModelEntry(JSBSimUavParams, deferred("chase.models.fixed_wing:FixedWing"),
-                         agent=deferred(f"{_SIM}.jsbsim_plant:JSBSimAgent")),
+                         agent=deferred(f"{_SIM}.jsbsim_plant:JSBSimAgent"),
+                         defaults=deferred(f"{_SIM}.airframe:planner_defaults")),
 })
 
 TARGET_MODELS = Registry("target model", None, {

@@ -30,7 +30,7 @@ from chase.models import _validate as val
 from chase.models.params import GustParams
 from chase.scenarios.config import registry
 from chase.scenarios.config.campaign import CampaignSpec
-from chase.scenarios.config.claims import Claim, split_claims
+from chase.scenarios.config.claims import Claim, split_claims, split_twin
 from chase.scenarios.config.overrides import apply_overrides
 from chase.scenarios.config.schema import build, join, unparse
 from chase.scenarios.mission.params import MissionParams
@@ -210,7 +210,12 @@ def _agent(kind: str, table: Any, path: str, index: int) -> Any:
     model = table.get("model", default_model)
     if not isinstance(model, str) or model not in models:
         raise ValueError(f"{join(path, 'model')}: unknown model {model!r} (known: {', '.join(sorted(models))})")
-    params = build(models[model].params, {k: v for k, v in table.items() if k not in own}, path, ignore=own)
+    given = {k: v for k, v in table.items() if k not in own}
+    try:
+        derived = models[model].defaults(table)
+    except ValueError as exc:
+        raise ValueError(f"{path}.{exc}") from None
+    params = build(models[model].params, {**derived, **given}, path, ignore=own)
     mine = {"name": f"{kind}{index}", **{k: v for k, v in table.items() if k in own}}
     spec = build(cls, mine, path, custom=custom, extra={"params": params})
     if model == "ground" and spec.params.terrain is None and spec.vel[2] != 0:
@@ -390,6 +395,9 @@ def scenario_from_table(table: dict[str, Any], overrides: list[str] | tuple[str,
     if campaign is not None:  # one run, but a broken one is an error of the file for `chase run` too
         CampaignSpec.from_table(campaign)
     split_claims(table)
+    twin = split_twin(table)
+    if twin and twin not in {n for n, _ in scenario_names()}:
+        raise ValueError(f"twin_of: {twin!r} is not a bundled scenario (chase list)")
     apply_overrides(table, list(overrides))
     if seed is not None:
         table["seed"] = seed

@@ -36,7 +36,7 @@ from chase.scenarios.analysis.output import check_out, staged_folder
 from chase.scenarios.campaigns.table_7_1 import CONTROLLERS
 from chase.scenarios.campaigns.task import read_scenario_file
 from chase.scenarios.config.campaign import CampaignSpec
-from chase.scenarios.config.claims import split_claims
+from chase.scenarios.config.claims import split_claims, split_twin
 from chase.scenarios.config.scenario import resolve_path, scenario_names
 from chase.scenarios.report.document import Entry, render_markdown
 from chase.scenarios.report.html import html_page
@@ -70,6 +70,7 @@ def describe(source: str) -> Entry:
         table, campaign = read_scenario_file(source)
         spec = CampaignSpec.from_table(campaign) if campaign is not None else None
         claims = split_claims(table)
+        twin = split_twin(table)
     except (ValueError, OSError):
         return Entry(source, name, "", "")
     description = str(table.get("description", "")).strip()
@@ -80,7 +81,7 @@ def describe(source: str) -> Entry:
     return Entry(source, name, description, match.group(1) if match else "", campaign=spec is not None,
                  controllers=controllers, variants=len(spec.variants) if spec is not None else 0,
                  histograms=spec.histograms if spec is not None else (), duration=duration, quick_duration=quick,
-                 claims=claims)
+                 claims=claims, twin_of=twin)
 
 
 def plan(entries: list[Entry], *, quick: bool, runs: int, jobs: int) -> tuple[list[Job], list[Job]]:

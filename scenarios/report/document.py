@@ -84,6 +84,10 @@ FIGURE_CAPTIONS = {
     "fig_5_3_energy": "energy per variant over the runs (Fig. 5.3)",
     "fig_5_4_score": "performance score per variant over the runs (Fig. 5.4)",
     "fig_5_5_area": "area under the distance per variant over the runs (Fig. 5.5)",
+    "airframe_acceleration": "the acceleration the planner commanded against what the JSBSim aircraft achieved, along, "
+                             "left of and up from its track, with the RMS errors",
+    "airframe_states": "the aircraft's bank against its command, pitch, throttle, and height against the autopilot's "
+                       "reference",
 }
 """What each figure of a run shows; the claims a figure answers add the thesis figure to its caption."""
 CAMPAIGN_SOLVER = ("solver_failures", "fallbacks")
@@ -118,6 +122,9 @@ class Entry:
         s, the closed loop's length in a full and in a ``--quick`` report.
     claims : tuple of Claim
         The thesis' results the scenario reproduces, and their rules.
+    twin_of : str
+        The scenario this one is a twin of (``twin_of`` in its file; ``""`` for none): shown side by side,
+        and its ``relative`` claims judged on the ratio to the original.
     """
 
     source: str
@@ -131,6 +138,7 @@ class Entry:
     duration: float = 0.0
     quick_duration: float = 0.0
     claims: tuple[Claim, ...] = ()
+    twin_of: str = ""
 
 
 def _section_key(section: str) -> tuple[int, ...]:
@@ -243,8 +251,11 @@ def figures(root: Path, folder: str, claims: Sequence[Claim] = ()) -> list[str]:
     return out
 
 
-def judgements(root: Path, entry: Entry, run: JobResult | None, campaign: JobResult | None) -> list[Judgement]:
-    """Every claim of ``entry`` judged on its run's or its campaign's output."""
+def judgements(root: Path, entry: Entry, run: JobResult | None, campaign: JobResult | None,
+               original: JobResult | None = None) -> list[Judgement]:
+    """Every claim of ``entry`` judged on its run's or its campaign's output (``original``: the run of the scenario
+    it is a twin of, for its ``relative`` claims)."""
+    base = _read_json(root / original.job.out / "metrics.json") if original is not None and original.ok else None
     out = []
     for claim in entry.claims:
         result = campaign if claim.campaign else run
@@ -253,7 +264,7 @@ def judgements(root: Path, entry: Entry, run: JobResult | None, campaign: JobRes
             note = f"the {what} {'did not run' if result is None else 'failed'}"
             out.append(Judgement(claim, "not comparable", None, claim.reproduced.describe(claim.thesis_value), note))
             continue
-        out.append(judge(claim, _read_json(root / result.job.out / claim.file)))
+        out.append(judge(claim, _read_json(root / result.job.out / claim.file), base))
     return out
 
 
@@ -299,12 +310,38 @@ def _status(result: JobResult | None) -> str:
             f"`{result.error}`; its output is in [{result.job.log}]({quote(result.job.log)})")
 
 
+TWIN_METRICS = ("termination", "duration", "dist_mean", "dist_max", "frac_in_range", "time_in_range",
+                "min_sep_uav_target", "horiz_dist_mean", "targets_neutralised", "t_mission", "path_length",
+                "control_effort", "acc_rms_error", "acc_rms_error_along", "acc_rms_error_lateral",
+                "acc_rms_error_vertical", "bank_abs_max", "bank_rms_error", "pitch_min", "pitch_max", "throttle_mean",
+                "throttle_saturated", "airspeed_min", "airspeed_max", "height_error_rms", "height_error_max",
+                "solve_time_median", "solver_failures", "fallbacks")
+"""What a twin's table sets beside its original: tracking, the mission, and what only the aircraft has."""
+
+
+def twin_block(root: Path, entry: Entry, result: JobResult | None, original: JobResult | None) -> list[str]:
+    """The twin beside its original: one row per metric of :data:`TWIN_METRICS` that either run has."""
+    if result is None or not result.ok:
+        return []
+    ours = _read_json(root / result.job.out / "metrics.json") or {}
+    theirs = (_read_json(root / original.job.out / "metrics.json") or {}) if original and original.ok else {}
+    rows = [[m, label_unit(m), theirs.get(m, "-"), ours.get(m, "-")] for m in TWIN_METRICS if m in ours or m in theirs]
+    where = (f"[{entry.twin_of}](#{slug(entry.twin_of)})" if theirs else
+             f"{entry.twin_of} (not in this report: `chase report --only {entry.twin_of},{entry.name}` runs both)")
+    return [f"#### {entry.name} beside {entry.twin_of}", "",
+            f"The same experiment on the point mass ({where}) and on the JSBSim aircraft; the aircraft's own rows "
+            "(acceleration error, attitude, throttle, height held) have no point-mass value.", "",
+            *table(["metric", "unit", f"{entry.twin_of} (point mass)", f"{entry.name} (JSBSim)"], rows), ""]
+
+
 HEADLINE = ("termination", "duration")
 """Metrics shown for every run beside those its claims read."""
 
 
-def run_block(root: Path, entry: Entry, result: JobResult | None, js: Sequence[Judgement]) -> list[str]:
-    """A scenario's subsection: description, status, claims, the metrics they read, solver statistics, figures."""
+def run_block(root: Path, entry: Entry, result: JobResult | None, js: Sequence[Judgement],
+              original: JobResult | None = None) -> list[str]:
+    """A scenario's subsection: description, status, claims, the metrics they read, solver statistics, figures; a
+    twin's table beside ``original``, the run of the scenario it is a twin of."""
     lines = [f"### {entry.name}", "", entry.description or "(no description)", "", f"Run: {_status(result)}.", ""]
     if js:
         lines += [f"#### Claims of {entry.name}", "", *table(CLAIM_HEAD[1:], [r[1:] for r in
@@ -319,6 +356,8 @@ def run_block(root: Path, entry: Entry, result: JobResult | None, js: Sequence[J
               "the log in `log.npz`, the resolved scenario in `scenario.toml`.", "", solver_line(metrics), ""]
     head, rows = metric_rows(shown, _uav_names(root / folder))
     lines += [f"#### Metrics of {entry.name} that bear on its claims", "", *table(head, rows), ""]
+    if entry.twin_of:
+        lines += twin_block(root, entry, result, original)
     lines += [f"#### Figures of {entry.name}", "", *figures(root, folder, entry.claims), ""]
     return lines
 
@@ -431,7 +470,7 @@ def render_markdown(root: Path, entries: Sequence[Entry], results: Sequence[JobR
     for e in sorted(entries, key=lambda e: _section_key(e.section)):
         sections.setdefault(e.section, []).append(e)
     titles = [section_title(s) for s in sections]
-    js = {e.name: judgements(root, e, runs.get(e.name), campaigns.get(e.name)) for e in entries}
+    js = {e.name: judgements(root, e, runs.get(e.name), campaigns.get(e.name), runs.get(e.twin_of)) for e in entries}
     tables = leading_tables(root, campaigns)
     fixed = ["Results", *[t for t in LEADING_TABLES.values() if f"## {t}" in tables], "Solver statistics",
              "Deviations from the thesis", "Versions and machine", "Run times"]
@@ -458,7 +497,8 @@ def render_markdown(root: Path, entries: Sequence[Entry], results: Sequence[JobR
     for section, members in sections.items():
         lines += [f"## {section_title(section)}", ""]
         for e in members:
-            lines += run_block(root, e, runs.get(e.name), [j for j in js[e.name] if not j.claim.campaign])
+            lines += run_block(root, e, runs.get(e.name), [j for j in js[e.name] if not j.claim.campaign],
+                               runs.get(e.twin_of))
             if e.campaign:
                 lines += campaign_block(root, e, campaigns.get(e.name), [j for j in js[e.name] if j.claim.campaign])
     lines += ["## Solver statistics", "", "Every closed loop's controller solves: CPU time per solve, failed solves "

@@ -21,8 +21,12 @@ chase runs without it, and a scenario that needs it says to install the ``[fdm]`
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import os
+import sys
+from collections.abc import Iterator
 from types import ModuleType
 from typing import Any, cast
 
@@ -41,7 +45,7 @@ from chase.models.fixed_wing_autopilot import (
 from chase.scenarios.sim.agents import PositionVelocityState
 from chase.scenarios.sim.params import MISSING_JSBSIM, JSBSimUavParams
 
-__all__ = ["JSBSimAgent", "JSBSimUavParams", "start_fdm"]
+__all__ = ["JSBSimAgent", "JSBSimUavParams", "new_fdm", "start_fdm", "trim"]
 
 logger = logging.getLogger(__name__)
 
@@ -62,6 +66,56 @@ def _jsbsim() -> ModuleType:
     return jsbsim
 
 
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Send file descriptor 1 to the null device: JSBSim's trim prints its failures there from C++ ("udot doesn't
+    appear to be trimmable"), past Python's ``sys.stdout``, and a failed trim is an answer here, not news."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with open(os.devnull, "wb") as null:
+        os.dup2(null.fileno(), 1)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def new_fdm(aircraft: str, dt: float) -> Any:
+    """An ``FGFDMExec`` with ``aircraft`` loaded, stepping ``dt`` s (``ValueError``: jsbsim or the aircraft is
+    missing)."""
+    jsbsim = _jsbsim()
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir(), None)
+    fdm.set_debug_level(0)
+    if not fdm.load_model(aircraft):
+        raise ValueError(f"aircraft: JSBSim could not load {aircraft!r}")
+    fdm.set_dt(dt)
+    return fdm
+
+
+def trim(fdm: Any, pos: ArrayLike, vel: ArrayLike) -> bool:
+    """Re-initialise ``fdm`` at ``pos`` (m) with velocity ``vel`` (m/s), ENU, engines running, and trim it there.
+
+    The full trim of ``simulation/do_simple_trim``: throttle, pitch trim and attitude for steady flight along
+    ``vel``. Returns whether it trimmed; the same ``fdm`` may be trimmed again at another state.
+    """
+    pos, vel = [float(c) for c in np.ravel(pos)], [float(c) for c in np.ravel(vel)]
+    speed = math.sqrt(sum(c * c for c in vel))
+    ic = {"ic/lat-geod-rad": pos[1] / NORTH_PER_RAD, "ic/long-gc-rad": pos[0] / EAST_PER_RAD, "ic/h-sl-ft": pos[2] / FT,
+          "ic/vt-fps": speed / FT, "ic/psi-true-rad": math.atan2(vel[0], vel[1]) % (2 * math.pi),
+          "ic/gamma-rad": math.atan2(vel[2], math.hypot(vel[0], vel[1]))}
+    for key, value in ic.items():
+        fdm[key] = value
+    fdm.run_ic()
+    fdm["propulsion/set-running"] = -1  # every engine
+    try:
+        with _quiet_stdout():
+            fdm["simulation/do_simple_trim"] = 1
+    except RuntimeError:  # jsbsim.TrimFailureError derives from it
+        return False
+    return True
+
+
 def start_fdm(params: JSBSimUavParams, pos: ArrayLike, vel: ArrayLike, dt: float) -> Any:
     """A trimmed ``FGFDMExec`` of ``params.aircraft`` at ``pos`` (m) with velocity ``vel`` (m/s), ENU.
 
@@ -71,27 +125,12 @@ def start_fdm(params: JSBSimUavParams, pos: ArrayLike, vel: ArrayLike, dt: float
         jsbsim is missing, the start is refused by :meth:`JSBSimUavParams.check_start`, or the aircraft
         cannot be trimmed there.
     """
-    jsbsim = _jsbsim()
     p, v = val.vector("pos", pos, 3), val.vector("vel", vel, 3)
     params.check_start((p[0], p[1], p[2]), (v[0], v[1], v[2]))
-    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir(), None)
-    fdm.set_debug_level(0)
-    if not fdm.load_model(params.aircraft):
-        raise ValueError(f"aircraft: JSBSim could not load {params.aircraft!r}")
-    fdm.set_dt(dt)
-    speed = float(np.linalg.norm(v))
-    ic = {"ic/lat-geod-rad": p[1] / NORTH_PER_RAD, "ic/long-gc-rad": p[0] / EAST_PER_RAD, "ic/h-sl-ft": p[2] / FT,
-          "ic/vt-fps": speed / FT, "ic/psi-true-rad": math.atan2(v[0], v[1]) % (2 * math.pi),
-          "ic/gamma-rad": math.atan2(v[2], math.hypot(v[0], v[1]))}
-    for key, value in ic.items():
-        fdm[key] = value
-    fdm.run_ic()
-    fdm["propulsion/set-running"] = -1  # every engine
-    try:
-        fdm["simulation/do_simple_trim"] = 1  # full trim: throttle, pitch trim, attitude
-    except RuntimeError:  # jsbsim.TrimFailureError derives from it
-        raise ValueError(f"vel: {params.aircraft} cannot be trimmed at {speed:g} m/s, flight path "
-                         f"{math.degrees(ic['ic/gamma-rad']):.3g} deg, {p[2]:g} m") from None
+    fdm = new_fdm(params.aircraft, dt)
+    if not trim(fdm, p, v):
+        raise ValueError(f"vel: {params.aircraft} cannot be trimmed at {float(np.linalg.norm(v)):g} m/s, flight path "
+                         f"{math.degrees(math.atan2(v[2], math.hypot(v[0], v[1]))):.3g} deg, {p[2]:g} m")
     return fdm
 
 
@@ -164,6 +203,7 @@ class JSBSimAgent(PositionVelocityState):
         self.guidance = AccelerationGuidance(params.autopilot, cast(float, params.bank_max), params.v_min, params.v_max,
                                              s.speed, s.height)
         self.setpoint: Setpoint | None = None
+        self._command: np.ndarray | None = None  # the command the guidance holds (a new one is decomposed anew)
         self.state = np.concatenate([position(self.fdm), velocity(self.fdm)])
         logger.info("%s: %s trimmed at %.3g m/s, throttle %.3g, pitch %.3g rad", name, params.aircraft, s.speed,
                     self.trim.throttle, s.pitch)
@@ -183,15 +223,20 @@ class JSBSimAgent(PositionVelocityState):
         self.state = np.concatenate([position(self.fdm), velocity(self.fdm)])
 
     def step(self, u: np.ndarray, dt: float) -> np.ndarray:
-        """Fly the world-frame acceleration ``u`` (m/s^2) for ``dt`` s; returns the mean acceleration achieved."""
+        """Fly the world-frame acceleration ``u`` (m/s^2) for ``dt`` s; returns the mean acceleration achieved.
+
+        A ``u`` that differs from the last step's is a new command: the guidance takes its components in the
+        heading frame of this moment and holds them (:meth:`AccelerationGuidance.hold`) while ``u`` repeats.
+        """
         n = max(1, math.ceil(dt / self.params.fdm_dt - 1e-9))
         if not math.isclose(dt / n, self._dt, rel_tol=1e-12):
             self._dt = dt / n
             self.fdm.set_dt(self._dt)
         v0 = self.state[3:6].copy()
-        acc = [float(c) for c in u]
+        if self._command is None or not np.array_equal(u, self._command):
+            self._command = np.array(u, dtype=float)
+            self.guidance.hold(self._command.tolist(), v0.tolist())
         for _ in range(n):
             s = flight_state(self.fdm)
-            vel = (self.fdm["velocities/v-east-fps"] * FT, self.fdm["velocities/v-north-fps"] * FT)
-            self._fly(s, self.guidance.setpoint(acc, vel, s.height, s.speed, self._dt))
+            self._fly(s, self.guidance.setpoint(s.height, s.speed, self._dt))
         return (self.state[3:6] - v0) / dt

@@ -93,21 +93,24 @@ class JSBSimUavParams(FixedWingParams):
     """Table ``[uav]`` with ``model = "jsbsim"``: an aircraft of JSBSim flown by the autopilot.
 
     The fields of :class:`chase.models.FixedWingParams` are the planners' model of the airframe
-    (their point mass); the defaults are the J3Cub's, measured in JSBSim 1.3.3: it trims in level flight
-    from 18 to 46 m/s, and at 30 m/s full throttle accelerates it by 0.3 m/s^2 and idle slows it by about
-    as much (half a second after the step, the engine still spooling). ``bank_max`` is the
-    autopilot's bank limit too, so it must be set. ``aircraft`` names a folder of the jsbsim package's
-    ``aircraft/``; ``fdm_dt`` is JSBSim's own step, shortened so a whole number of them fills ``dt_sim``.
+    (their point mass). A scenario file's ``[uav]`` table takes the ones it does not set from the aircraft
+    itself (:func:`chase.scenarios.sim.airframe.planner_defaults`, trimmed near its start height); the
+    defaults here are those of the J3Cub at 300 m in JSBSim 1.3.3 (stall 17.5 m/s, level top speed
+    46.3 m/s, at 29.9 m/s a 0.101 rad climb at full throttle and a 0.077 rad glide at idle), rounded, for
+    the Python API. ``bank_max`` is the autopilot's bank limit too, so it must be set. ``aircraft`` names
+    a folder of the jsbsim package's ``aircraft/``; ``fdm_dt`` is JSBSim's own step, shortened so a whole
+    number of them fills ``dt_sim``.
     """
 
     dim: int = 3  # the planners' dimension; 2: planar planners, the aircraft holding its start height
-    v_min: float = 24.0  # m/s, planar speed lower bound (1.33 times the J3Cub's slowest trim, 18 m/s)
-    v_max: float = 36.0  # m/s, planar speed upper bound
-    ux: tuple[float, float] = (-0.5, 0.3)  # m/s^2, tangential box (the J3Cub's idle and full throttle)
-    uy: tuple[float, float] = (-5.0, 5.0)  # m/s^2, normal box
+    v_min: float = 22.8  # m/s, planar speed lower bound: 1.3 times the stall speed
+    v_max: float = 37.0  # m/s, planar speed upper bound: 0.8 times the level top speed
+    ux: tuple[float, float] = (-0.76, 0.99)  # m/s^2, tangential box: g sin of the idle glide and full-throttle climb
+    uy: tuple[float, float] = (-5.66, 5.66)  # m/s^2, normal box: g tan(bank_max)
     uz: tuple[float, float] = (-0.5, 0.5)  # m/s^2, vertical box
-    r_min: float | None = 100.0  # m, minimum turn radius; None: no curvature limit
-    bank_max: float | None = math.pi / 4  # rad, bank-angle limit of the planners and of the autopilot
+    r_min: float | None = 91.8  # m, minimum turn radius: v_min^2 / (g tan(bank_max)); None: no curvature limit
+    bank_max: float | None = math.pi / 6  # rad, bank-angle limit of the planners and of the autopilot
+    sigma_max: float | None = 0.101  # rad, flight-path-angle limit: the full-throttle climb
     aircraft: str = "J3Cub"  # a folder of the jsbsim package's aircraft/
     fdm_dt: float = 1.0 / 120.0  # s, longest JSBSim step
     autopilot: AutopilotGains = field(default_factory=AutopilotGains)  # [uav.autopilot]: gains and limits

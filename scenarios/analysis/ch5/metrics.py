@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from chase.models.params import FixedWingParams
 from chase.scenarios.analysis.ch3_4.metrics import opponent_track
 from chase.scenarios.analysis.ch5.indices import thesis_energy, thesis_score, wind_score
 from chase.scenarios.analysis.metrics import in_field_of_view, tracking_distance
@@ -60,7 +61,7 @@ _REFERENCES: dict[str, Callable[[Any], PathFollowing]] = {"predefined_path": pre
 
 def _applies(scenario: Any, result: ClosedLoopResult) -> bool:
     """Fixed-wing UAVs (a speed band and an acceleration box) and at least one target."""
-    return bool(result.target_names) and all(s.model == "fixed_wing" for s in scenario.uav)
+    return bool(result.target_names) and all(isinstance(s.params, FixedWingParams) for s in scenario.uav)
 
 
 def _uav(scenario: Any, result: ClosedLoopResult, i: int) -> dict[str, float]:

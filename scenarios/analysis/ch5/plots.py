@@ -16,13 +16,14 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from chase.models.params import FixedWingParams
 from chase.scenarios.analysis.metrics import tracking_distance
 from chase.scenarios.analysis.plots import TARGET_COLOURS, UAV_COLOURS, palette_colour, save_figure
 from chase.scenarios.sim.engine import ClosedLoopResult
 
 
 def _applies(scenario: Any, result: ClosedLoopResult) -> bool:
-    if not result.target_names or any(s.model != "fixed_wing" for s in scenario.uav):
+    if not result.target_names or not all(isinstance(s.params, FixedWingParams) for s in scenario.uav):
         return False
     layered = any(s.safety is not None or s.adaptive is not None for s in scenario.uav)
     return layered or scenario.wind is not None or any(s.model == "quadrotor" for s in scenario.target)

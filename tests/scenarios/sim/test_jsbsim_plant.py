@@ -221,12 +221,20 @@ def test_the_autopilot_table_loads_and_writes_back():
     assert scenario_from_table(scenario_table(scenario)) == scenario
 
 
-def test_an_aircraft_that_does_not_trim_is_one_line_exit_2(tmp_path):
+@pytest.mark.parametrize("overrides, message", [
+    # An aircraft that trims nowhere: its limits cannot be derived.
+    (("uav.aircraft='c310'", "uav.vel=[35, 0, 0]"),
+     "uav.aircraft: c310 trims in level flight at none of 10, 15, 20, 30, 45, 70, 100, 150, 220, 300 m/s at 100 m"),
+    # A start inside the band that the aircraft cannot hold: a 9.5 deg climb, beyond the J3Cub's 5.8 at full throttle.
+    (("uav.vel=[30, 0, 5]",), "vel: J3Cub cannot be trimmed at 30.4138 m/s, flight path 9.46 deg, 120 m"),
+])
+def test_an_aircraft_that_does_not_trim_is_one_line_exit_2(tmp_path, overrides, message):
     proc = subprocess.run([sys.executable, "-m", "chase", "run", "demo-pursuit", *(f"--set={o}" for o in JSBSIM_DEMO),
-                           "--set=uav.aircraft='c310'", "--set=uav.vel=[35, 0, 0]", "--out", str(tmp_path / "out")],
+                           *(f"--set={o}" for o in overrides), "--out", str(tmp_path / "out")],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
-    assert proc.stderr.strip() == "chase: error: vel: c310 cannot be trimmed at 35 m/s, flight path 0 deg, 120 m"
+    assert proc.stderr.strip() == f"chase: error: {message}"
+    assert proc.stdout == ""  # JSBSim's own C++ line about the failed trim is silenced
     assert not (tmp_path / "out").exists()
 
 
