@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import argparse
 import copy
+import dataclasses
+import importlib.util
 import json
 import os
 import platform
@@ -44,6 +46,7 @@ import numpy as np
 import tomllib
 
 from chase.models.discretise import zoh, zoh_matrices
+from chase.models.params import FixedWingParams
 from chase.ocp.horizon.nmpc import NMPCParams
 from chase.ocp.horizon.tracking import constant_velocity
 from chase.ocp.minmax.tracker import TrackerParams
@@ -62,7 +65,8 @@ from chase.solvers.sampling import build_evader, build_tracker
 X0 = np.array([100.0, -50.0, 0.0, 0.0, 10.0, 0.0])  # canonical UAV start: p (m), v (m/s)
 NMPC_BACKENDS = ("ipopt", "fatrop", "sqpmethod:qrqp", "sqpmethod:hpipm", "sqpmethod:osqp", "osqp")
 # (full, quick); 40 short Monte Carlo runs so a hiccup of the other core does not set the rate
-_STEPS = {"canonical": (300, 40), "tracker": (200, 20), "evader": (100, 10), "mc_runs": (40, 3)}
+_STEPS = {"canonical": (300, 40), "tracker": (200, 20), "evader": (100, 10), "mc_runs": (40, 3),
+          "airframe": (300.0, 30.0)}  # the last: s of the JSBSim closed loop
 
 
 def circle_target(t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -274,6 +278,37 @@ def bench_scenario(name: str, group: str, quick: bool) -> Row:
     return row
 
 
+def point_mass_twin(scenario: Any) -> Any:
+    """``scenario`` with every JSBSim UAV replaced by the point mass its planners predict with (the same limits)."""
+    def plant(spec: Any) -> Any:
+        if spec.model != "jsbsim":
+            return spec
+        fields = {f.name: getattr(spec.params, f.name) for f in dataclasses.fields(FixedWingParams)}
+        return dataclasses.replace(spec, model="fixed_wing", params=FixedWingParams(**fields))
+    return dataclasses.replace(scenario, uav=tuple(plant(u) for u in scenario.uav))
+
+
+def bench_airframe(quick: bool, name: str = "ch3-zigzag-jsbsim") -> list[Row]:
+    """The JSBSim closed loop against its point-mass twin: wall time of one 300 s run each (30 s quick).
+
+    The same scenario, the same planner, the same limits; only the plant differs. The full form flies
+    each twice, alternately, and keeps the faster, so that the other core's load sets neither.
+    """
+    duration = _STEPS["airframe"][int(quick)]
+    aircraft = dataclasses.replace(load_scenario(name), duration=duration)
+    rows = [Row(f"{name} {duration:g} s (JSBSim)", "airframe"),
+            Row(f"{name} {duration:g} s (point mass)", "airframe")]
+    for _ in range(1 if quick else 2):
+        for row, scenario in zip(rows, (aircraft, point_mass_twin(aircraft))):
+            start = time.perf_counter()
+            result = run_scenario(scenario)
+            wall = time.perf_counter() - start
+            row.wall = wall if row.wall is None else min(row.wall, wall)
+            row.failures = int(np.sum(~np.asarray(result.success, dtype=bool)[np.asarray(result.control_update)]))
+    rows[0].note = f"{rows[0].wall / rows[1].wall:.2f} x the point mass's wall time"
+    return rows
+
+
 def bench_campaign(runs: int, workers: int) -> Row:
     """Runs per minute of a ``demo-pursuit --quick`` campaign through the campaign's executor.
 
@@ -331,6 +366,10 @@ def checks(rows: list[dict[str, Any]]) -> dict[str, Any]:
     out["coop_ratio"] = coop3["cpu_mean_ms"] / coop1["cpu_mean_ms"]
     out["coop_ratio_median"] = coop3["cpu_median_ms"] / coop1["cpu_median_ms"]
     out["coop_ratio_ok"] = out["coop_ratio"] <= 3.0
+    aircraft = [r for r in rows if r["group"] == "airframe"]
+    if aircraft:  # issue 19: a JSBSim closed loop at most 1.5 times its point-mass twin's wall time
+        out["jsbsim_wall_ratio"] = aircraft[0]["wall"] / aircraft[1]["wall"]
+        out["jsbsim_wall_ratio_ok"] = out["jsbsim_wall_ratio"] <= 1.5
     one, two = by["monte carlo 1 worker"], by["monte carlo 2 workers"]
     out["mc_speedup"] = two["rate"] / one["rate"]
     out["mc_speedup_ok"] = out["mc_speedup"] >= 1.7
@@ -346,6 +385,8 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     rows += bench_cooperative(quick)
     rows.append(bench_scenario("ch5-evasive", "scenario", quick))
     rows.append(bench_scenario("ch7-countermeasure", "scenario", quick))
+    rows += bench_airframe(quick) if "ch3-zigzag-jsbsim" in {n for n, _ in scenario_names()} and \
+        importlib.util.find_spec("jsbsim") else []
     rows += [bench_campaign(_STEPS["mc_runs"][q], w) for w in (1, 2)]
     naive = float(np.median(rows[0].times))
     table = [r.summary(naive) for r in rows]
