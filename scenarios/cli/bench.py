@@ -65,8 +65,8 @@ from chase.solvers.sampling import build_evader, build_tracker
 X0 = np.array([100.0, -50.0, 0.0, 0.0, 10.0, 0.0])  # canonical UAV start: p (m), v (m/s)
 NMPC_BACKENDS = ("ipopt", "fatrop", "sqpmethod:qrqp", "sqpmethod:hpipm", "sqpmethod:osqp", "osqp")
 # (full, quick); 40 short Monte Carlo runs so a hiccup of the other core does not set the rate
-_STEPS = {"canonical": (300, 40), "tracker": (200, 20), "evader": (100, 10), "mc_runs": (40, 3),
-          "airframe": (300.0, 30.0)}  # the last: s of the JSBSim closed loop
+_STEPS = {"canonical": (300, 40), "tracker": (200, 20), "evader": (100, 10), "mc_runs": (40, 3)}
+AIRFRAME_DURATION = (300.0, 30.0)  # s, (full, quick): the JSBSim closed loop against its point-mass twin
 
 
 def circle_target(t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -294,18 +294,20 @@ def bench_airframe(quick: bool, name: str = "ch3-zigzag-jsbsim") -> list[Row]:
     The same scenario, the same planner, the same limits; only the plant differs. The full form flies
     each twice, alternately, and keeps the faster, so that the other core's load sets neither.
     """
-    duration = _STEPS["airframe"][int(quick)]
+    duration = AIRFRAME_DURATION[int(quick)]
     aircraft = dataclasses.replace(load_scenario(name), duration=duration)
     rows = [Row(f"{name} {duration:g} s (JSBSim)", "airframe"),
             Row(f"{name} {duration:g} s (point mass)", "airframe")]
+    walls: list[list[float]] = [[], []]
     for _ in range(1 if quick else 2):
-        for row, scenario in zip(rows, (aircraft, point_mass_twin(aircraft))):
+        for row, times, scenario in zip(rows, walls, (aircraft, point_mass_twin(aircraft))):
             start = time.perf_counter()
             result = run_scenario(scenario)
-            wall = time.perf_counter() - start
-            row.wall = wall if row.wall is None else min(row.wall, wall)
+            times.append(time.perf_counter() - start)
             row.failures = int(np.sum(~np.asarray(result.success, dtype=bool)[np.asarray(result.control_update)]))
-    rows[0].note = f"{rows[0].wall / rows[1].wall:.2f} x the point mass's wall time"
+    for row, times in zip(rows, walls):
+        row.wall = min(times)
+    rows[0].note = f"{min(walls[0]) / min(walls[1]):.2f} x the point mass's wall time"
     return rows
 
 

@@ -131,11 +131,11 @@ def test_steady_coordinated_turn_has_the_textbook_radius(bank_deg):
     bank = math.radians(bank_deg)
     setpoint = Setpoint(bank, 30.0, HEIGHT)
     _hold(agent, setpoint, 15.0)  # roll in and settle
-    xy, rolls, speeds, betas = [], [], [], []
+    xy, rolls, speeds, betas, heights = [], [], [], [], []
     for _ in range(int(30 / agent.params.fdm_dt)):
         agent.fly(setpoint)
         s = flight_state(agent.fdm)
-        xy.append(agent.position[:2]), rolls.append(s.roll), betas.append(s.beta)
+        xy.append(agent.position[:2]), rolls.append(s.roll), betas.append(s.beta), heights.append(agent.position[2])
         speeds.append(float(np.hypot(*agent.velocity[:2])))
     radius = _circle_radius(np.array(xy))
     g = agent.fdm["accelerations/gravity-ft_sec2"] * FT  # JSBSim's gravity at the equator, 9.81 nominal
@@ -143,6 +143,8 @@ def test_steady_coordinated_turn_has_the_textbook_radius(bank_deg):
     assert radius == pytest.approx(v**2 / (g * math.tan(phi)), rel=0.05)
     assert radius == pytest.approx(v**2 / (g * math.tan(bank)), rel=0.05)  # the commanded bank too
     assert np.max(np.abs(betas)) < math.radians(1.0)  # coordinated: the yaw damper keeps the slip out
+    # Level: the height law holds the height through the steady turn.
+    assert np.max(np.abs(np.array(heights) - HEIGHT)) < 2.0
 
 
 def test_lateral_acceleration_flies_the_turn_it_asks_for():
