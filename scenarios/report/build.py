@@ -9,7 +9,8 @@ mission whose variants are controllers of :data:`chase.scenarios.campaigns.table
 ``--quick``, which also shortens every closed loop as ``chase run --quick``
 does). The jobs are child processes (:mod:`chase.scenarios.report.jobs`), so a
 failing scenario is reported as failed, with its error line, in its section
-and the report completes.
+and the report completes. A twin (``twin_of`` in its file, e.g. a JSBSim aircraft flying a
+thesis experiment) brings its original into the report when ``--only`` leaves it out.
 
 ``DIR`` (default ``out/report``) holds ``index.html`` and ``report.md`` (the
 same document: one section per thesis experiment with our figures, our
@@ -82,6 +83,13 @@ def describe(source: str) -> Entry:
                  controllers=controllers, variants=len(spec.variants) if spec is not None else 0,
                  histograms=spec.histograms if spec is not None else (), duration=duration, quick_duration=quick,
                  claims=claims, twin_of=twin)
+
+
+def with_originals(entries: list[Entry]) -> list[Entry]:
+    """``entries`` and, after them, the original of every twin among them that they leave out: a twin is judged
+    beside its original."""
+    names = {e.name for e in entries}
+    return entries + [describe(t) for t in dict.fromkeys(e.twin_of for e in entries) if t and t not in names]
 
 
 def plan(entries: list[Entry], *, quick: bool, runs: int, jobs: int) -> tuple[list[Job], list[Job]]:
@@ -173,7 +181,7 @@ def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = F
             raise ValueError(f"--only: {source}: no such file")
     check_report_out(out)
     # Files by absolute path: the jobs run inside the report folder.
-    entries = [describe(str(Path(s).resolve()) if is_file(s) else s) for s in chosen]
+    entries = with_originals([describe(str(Path(s).resolve()) if is_file(s) else s) for s in chosen])
     run_jobs, campaign_jobs = plan(entries, quick=quick, runs=runs, jobs=jobs)
     started = datetime.datetime.now().astimezone()
     clock = time.perf_counter()

@@ -326,8 +326,8 @@ def twin_block(root: Path, entry: Entry, result: JobResult | None, original: Job
     ours = _read_json(root / result.job.out / "metrics.json") or {}
     theirs = (_read_json(root / original.job.out / "metrics.json") or {}) if original and original.ok else {}
     rows = [[m, label_unit(m), theirs.get(m, "-"), ours.get(m, "-")] for m in TWIN_METRICS if m in ours or m in theirs]
-    where = (f"[{entry.twin_of}](#{slug(entry.twin_of)})" if theirs else
-             f"{entry.twin_of} (not in this report: `chase report --only {entry.twin_of},{entry.name}` runs both)")
+    status = "" if theirs else (" (not in this report)" if original is None else " (its run failed)")
+    where = f"[{entry.twin_of}](#{slug(entry.twin_of)}){status}"
     return [f"#### {entry.name} beside {entry.twin_of}", "",
             f"The same experiment on the point mass ({where}) and on the JSBSim aircraft; the aircraft's own rows "
             "(acceleration error, attitude, throttle, height held) have no point-mass value.", "",

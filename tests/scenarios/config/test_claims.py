@@ -5,8 +5,15 @@ import math
 
 import pytest
 
-from chase.scenarios.config.claims import VERDICTS, judge, lookup, parse_claims
-from chase.scenarios.config.scenario import load_claims, load_scenario, scenario_names
+from chase.scenarios.config.claims import VERDICTS, judge, lookup, parse_claims, split_twin
+from chase.scenarios.config.scenario import (
+    load_claims,
+    load_scenario,
+    read_table,
+    resolve_path,
+    scenario_from_table,
+    scenario_names,
+)
 
 
 def _claim(**extra):
@@ -73,3 +80,23 @@ def test_every_thesis_experiment_states_its_claims():
             assert claims, f"{name}: states no claim"
             for c in claims:
                 assert c.comparable or c.reason, name
+
+
+def test_a_relative_claim_is_judged_on_the_ratio_to_the_original():
+    claim = _claim(relative=True, reproduced={"at_least": 0.8})
+    assert judge(claim, {"m": 0.6}, {"m": 0.72}).value == pytest.approx(0.6 / 0.72)
+    assert judge(claim, {"m": 0.6}, {"m": 0.72}).verdict == "reproduced"
+    assert judge(claim, {"m": 0.5}, {"m": 0.72}).verdict == "not reproduced"
+    for original in (None, {}, {"m": 0.0}):
+        assert judge(claim, {"m": 0.6}, original).verdict == "not comparable"
+    with pytest.raises(ValueError, match=r"^claim\[0\]\.relative: only a run's metrics.json"):
+        _claim(relative=True, file="summary.json")
+
+
+def test_twin_of_names_a_bundled_scenario():
+    table = read_table(resolve_path("ch3-zigzag-jsbsim"))
+    assert split_twin(dict(table)) == "ch3-zigzag"
+    with pytest.raises(ValueError, match="^twin_of: 'nope' is not a bundled scenario"):
+        scenario_from_table({**table, "twin_of": "nope"})
+    with pytest.raises(ValueError, match="^twin_of: must be the name"):
+        split_twin({"twin_of": 3})

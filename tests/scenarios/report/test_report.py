@@ -17,13 +17,14 @@ import pytest
 from chase.scenarios.cli.main import main
 from chase.scenarios.config.claims import judge, parse_claims
 from chase.scenarios.config.scenario import data_dir
-from chase.scenarios.report.build import check_report_out, describe, plan
+from chase.scenarios.report.build import check_report_out, describe, plan, with_originals
 from chase.scenarios.report.document import (
     Entry,
     campaign_block,
     demote,
     judgements,
     metric_rows,
+    run_block,
     section_title,
     solver_line,
     verdict_rows,
@@ -268,6 +269,27 @@ def test_a_ratio_claim_shows_no_unit(tmp_path):
     doc = {"completed": {"ratio_to_nmpc": {"gradient_open_loop": {"s_utot": 1.079}}}}
     (row,) = verdict_rows(entry, [judge(claim, doc)])
     assert row[3:5] == ["0.836", "1.079"]  # a ratio of two path lengths, not metres
+
+
+def test_a_twin_is_judged_and_shown_beside_its_original(tmp_path):
+    twin = describe("ch3-zigzag-jsbsim")
+    assert twin.twin_of == "ch3-zigzag" and twin.section == "3.5.3"
+    assert [e.name for e in with_originals([twin])] == ["ch3-zigzag-jsbsim", "ch3-zigzag"]
+    assert [e.name for e in with_originals([describe("ch3-zigzag"), twin])] == ["ch3-zigzag", "ch3-zigzag-jsbsim"]
+    (job, original_job), _ = plan([twin, describe("ch3-zigzag")], quick=True, runs=4, jobs=1)
+    for j, metrics in ((job, {"frac_in_range": 0.6, "dist_mean": 470.0, "height_error_max": 9.0}),
+                       (original_job, {"frac_in_range": 0.72, "dist_mean": 477.0})):
+        (tmp_path / j.out).mkdir(parents=True)
+        (tmp_path / j.out / "metrics.json").write_text(json.dumps(metrics))
+    run, original = JobResult(job, True, "", 1.0, 1.0), JobResult(original_job, True, "", 1.0, 1.0)
+    js = {j.claim.metric: j for j in judgements(tmp_path, twin, run, None, original)}
+    assert js["frac_in_range"].value == pytest.approx(0.6 / 0.72) and js["frac_in_range"].verdict == "reproduced"
+    assert js["height_error_max"].value == 9.0  # not relative: its own value
+    alone = {j.claim.metric: j for j in judgements(tmp_path, twin, run, None)}
+    assert alone["frac_in_range"].verdict == "not comparable" and "original" in alone["frac_in_range"].detail
+    text = "\n".join(run_block(tmp_path, twin, run, list(js.values()), original))
+    assert "#### ch3-zigzag-jsbsim beside ch3-zigzag" in text
+    assert "| frac_in_range |  | 0.72 | 0.6 |" in text and "| height_error_max | m | - | 9 |" in text
 
 
 def test_a_second_report_replaces_the_first(tmp_path, monkeypatch):
