@@ -28,13 +28,12 @@ import os
 import sys
 from collections.abc import Iterator
 from types import ModuleType
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from chase.models import _validate as val
-from chase.models.fixed_wing import FixedWing
 from chase.models.fixed_wing_autopilot import (
     AccelerationGuidance,
     FixedWingAutopilot,
@@ -44,6 +43,9 @@ from chase.models.fixed_wing_autopilot import (
 )
 from chase.scenarios.sim.agents import PositionVelocityState
 from chase.scenarios.sim.params import MISSING_JSBSIM, JSBSimUavParams
+
+if TYPE_CHECKING:  # the planners' model (CasADi): deriving an aircraft's limits while a scenario loads needs none
+    from chase.models.fixed_wing import FixedWing
 
 __all__ = ["JSBSimAgent", "JSBSimUavParams", "new_fdm", "start_fdm", "trim"]
 
