@@ -13,6 +13,8 @@ Every evader behaviour outputs a desired acceleration (``chase.scenarios.evaders
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -50,16 +52,16 @@ def desired_attitude(acc_des: ArrayLike, yaw_des: float, mass: float, g: float,
     roll_des, pitch_des, u1 : float
         rad, rad, N.
     """
-    ax, ay, az = np.asarray(acc_des, dtype=float)
-    s, c = np.sin(yaw_des), np.cos(yaw_des)
-    roll = np.clip((ax * s - ay * c) / g, -tilt_max, tilt_max)
-    pitch = np.clip((ax * c + ay * s) / g, -tilt_max, tilt_max)
-    return float(roll), float(pitch), float(mass * (g + az))
+    ax, ay, az = np.asarray(acc_des, dtype=float).tolist()
+    s, c = math.sin(yaw_des), math.cos(yaw_des)
+    roll = min(max((ax * s - ay * c) / g, -tilt_max), tilt_max)
+    pitch = min(max((ax * c + ay * s) / g, -tilt_max), tilt_max)
+    return roll, pitch, mass * (g + az)
 
 
 def _wrap(angle: float) -> float:
     """Angle in ``[-pi, pi)`` so the yaw loop turns the short way."""
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class QuadrotorController:
@@ -76,9 +78,13 @@ class QuadrotorController:
     def __init__(self, model: Quadrotor, gains: CascadeGains | None = None) -> None:
         self.model = model
         self.gains = gains or CascadeGains()
-        self._inertia = np.asarray(model.params.inertia)
         self._kp_pos, self._kd_pos = np.asarray(self.gains.kp_pos), np.asarray(self.gains.kd_pos)
-        self._kp_att, self._kd_att = np.asarray(self.gains.kp_att), np.asarray(self.gains.kd_att)
+        # The attitude loop runs at the plant's inner rate (ten calls per 0.1 s step), on plain floats: numpy's
+        # machinery on 3-vectors and a CasADi call for the mixer took most of a quadrotor's step.
+        self._inertia = tuple(float(i) for i in model.params.inertia)
+        self._kp_att = tuple(float(k) for k in self.gains.kp_att)
+        self._kd_att = tuple(float(k) for k in self.gains.kd_att)
+        self._unallocate = np.linalg.inv(model.allocation)  # [u1, u2] -> rotor forces, as model.mix
 
     def __call__(self, x: ArrayLike, pos_des: ArrayLike, vel_des: ArrayLike = (0.0, 0.0, 0.0),
                  acc_des: ArrayLike = (0.0, 0.0, 0.0),
@@ -117,15 +123,18 @@ class QuadrotorController:
         ``u1 = m (g + a_z)`` sags by ``m g (1 - cos(tilt))``, which the position
         loop then has to correct.
         """
-        x = np.asarray(x, dtype=float)
         params = self.model.params
         roll_des, pitch_des, u1 = desired_attitude(acc_des, yaw_des, params.mass, params.g, self.gains.tilt_max)
+        roll, pitch, yaw, p, q, r = np.asarray(x, dtype=float)[6:12].tolist()
         if self.gains.compensate_tilt:
             # Floored at the tilt limit so a tumbling vehicle is not sent full thrust.
-            u1 = u1 / max(np.cos(x[6]) * np.cos(x[7]), np.cos(self.gains.tilt_max) ** 2)
-        e_angle = np.array([roll_des - x[6], pitch_des - x[7], _wrap(yaw_des - x[8])])
-        omega = x[9:12]
-        e_rate = np.array([0.0, 0.0, yaw_rate_des]) - omega
-        u2 = self._inertia * (self._kp_att * e_angle + self._kd_att * e_rate)
-        u2 = u2 + np.cross(omega, self._inertia * omega)
-        return np.asarray(self.model.mix(u1, u2), dtype=float).ravel()
+            u1 = u1 / max(math.cos(roll) * math.cos(pitch), math.cos(self.gains.tilt_max) ** 2)
+        (ix, iy, iz), kp, kd = self._inertia, self._kp_att, self._kd_att
+        e_angle = (roll_des - roll, pitch_des - pitch, _wrap(yaw_des - yaw))
+        e_rate = (-p, -q, yaw_rate_des - r)
+        hx, hy, hz = ix * p, iy * q, iz * r  # I w
+        u2 = (ix * (kp[0] * e_angle[0] + kd[0] * e_rate[0]) + (q * hz - r * hy),
+              iy * (kp[1] * e_angle[1] + kd[1] * e_rate[1]) + (r * hx - p * hz),
+              iz * (kp[2] * e_angle[2] + kd[2] * e_rate[2]) + (p * hy - q * hx))
+        forces = self._unallocate @ np.array([u1, *u2])
+        return np.clip(forces, 0.0, params.f_max)
