@@ -3,6 +3,7 @@ whose every solve is a long IPOPT solve, and a behaviour whose command turns NaN
 otherwise (PN guidance, real plants, real IPOPT)."""
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Literal
 
@@ -68,6 +69,10 @@ class SlowIpoptParams:
     size: int = 200_000  # variables of the Rosenbrock chain IPOPT solves at every update (about 2 s here)
 
 
+SLOW_SOLVES: list[float] = []
+"""``time.monotonic()`` at the start of every :class:`SlowIpopt` solve (a test clears it)."""
+
+
 class SlowIpopt:
     """PN guidance that first solves a large Rosenbrock chain with IPOPT, so a signal lands inside CasADi."""
 
@@ -82,6 +87,7 @@ class SlowIpopt:
         self.statuses: list[str] = []
 
     def solve(self, obs, time_limit=None):
+        SLOW_SOLVES.append(time.monotonic())
         self.nlp(x0=self.x0)
         self.statuses.append(self.nlp.stats()["return_status"])
         return self.inner.solve(obs, time_limit)

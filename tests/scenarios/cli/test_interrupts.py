@@ -22,7 +22,7 @@ import tomllib
 from chase.scenarios.cli.main import main
 from chase.scenarios.config.toml_writer import dumps
 from tests.support import ROOT
-from tests.support.doubles import register
+from tests.support.doubles import SLOW_SOLVES, register
 
 STARTED = "closed loop:"
 
@@ -81,6 +81,7 @@ def test_a_signal_after_the_output_is_written_does_not_kill_the_finished_command
 def test_a_ctrl_c_that_casadi_swallows_still_stops_the_run(tmp_path, monkeypatch, capsys):
     """The signal lands inside an IPOPT solve: CasADi ends that solve and returns a failure; the run still stops."""
     register(monkeypatch)
+    SLOW_SOLVES.clear()
     out = tmp_path / "run"
     signalled = []
 
@@ -96,7 +97,9 @@ def test_a_ctrl_c_that_casadi_swallows_still_stops_the_run(tmp_path, monkeypatch
     finally:
         timer.cancel()
     assert code == 130 and signalled
-    assert time.monotonic() - signalled[0] < 3.0  # the rest of the first solve at most, not 20 more of them
+    # The rest of the solve it lands in (or, on a slow host, the one it lands just before) and no more, not the
+    # 20 solves of the run: counted, since a loaded host stretches each 2 s solve.
+    assert len([t for t in SLOW_SOLVES if t > signalled[0]]) <= 1
     assert "interrupted (SIGINT)" in capsys.readouterr().err
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
