@@ -6,6 +6,10 @@ is unusable, i.e. reports ``success=False``, raises, returns a non-finite or
 misshaped control, or takes longer than the CPU-time cap. Then it falls back,
 in order, to
 
+0. the controller's fallback backend: a problem whose own (fast) backend
+   failed solves again with its fallback (IPOPT) within the same solve and
+   marks the solution (``extra[FALLBACK_FROM]``); the driver applies that
+   answer, if usable, and counts the solve as failed;
 1. the previous usable plan, shifted to the current time (while it lasts),
 2. a reference solution (a pluggable callable, e.g. the sampling reference),
 3. a safe hold: keep speed, level turn away from the nearest target.
@@ -24,14 +28,15 @@ from typing import Protocol
 
 import numpy as np
 
-from chase.ocp.nlp.solution import Solution
+from chase.ocp.nlp.solution import FALLBACK_FROM, Solution
 from chase.solvers import interrupts
 from chase.solvers.observation import Observation
 
 log = logging.getLogger(__name__)
 
-SOURCES = ("controller", "previous_plan", "reference", "safe_hold")
-"""Where a command came from; the index is the code logged per step."""
+SOURCES = ("controller", "previous_plan", "reference", "safe_hold", "backend")
+"""Where a command came from; the index is the code logged per step (``backend``, the
+controller's fallback backend, came last, so the earlier codes kept their values)."""
 
 Reference = Callable[[Observation], Solution]
 
@@ -56,7 +61,9 @@ class Controller(Protocol):
 
         Returns a :class:`~chase.ocp.nlp.solution.Solution` whose ``u`` is the desired
         world-frame acceleration (m/s^2, shape ``(3,)``); must not raise on
-        solver failure (the driver survives it anyway).
+        solver failure (the driver survives it anyway). A solution that its
+        fallback backend found because the controller's own backend failed
+        carries ``extra[FALLBACK_FROM]`` (:data:`chase.ocp.nlp.solution.FALLBACK_FROM`).
         """
         ...
 
@@ -121,9 +128,11 @@ class SafeHold:
 class DriverStats:
     """Counters of one driver over a run.
 
-    ``failures`` is the number of unusable solves, split by reason into
-    ``unsuccessful`` (``success=False``), ``exceptions``, ``nonfinite`` and
-    ``timeouts``; the fallbacks count which rung of the chain acted.
+    ``failures`` is the number of failed solves, split by reason into
+    ``unsuccessful`` (``success=False``, or the controller's own backend
+    failed and its fallback backend answered), ``exceptions``, ``nonfinite``
+    and ``timeouts``; the fallbacks count which rung of the chain acted
+    (``backend``: the controller's fallback backend).
     """
 
     solves: int = 0
@@ -135,11 +144,12 @@ class DriverStats:
     previous_plan: int = 0
     reference: int = 0
     safe_hold: int = 0
+    backend: int = 0
 
     @property
     def fallbacks(self) -> int:
         """Total number of fallback commands."""
-        return self.previous_plan + self.reference + self.safe_hold
+        return self.previous_plan + self.reference + self.safe_hold + self.backend
 
     def as_dict(self) -> dict[str, int]:
         """The counters by name, ``fallbacks`` included."""
@@ -162,7 +172,7 @@ class Decision:
     cpu_time : float
         CPU time of the controller's solve, s.
     success : bool
-        Whether the controller's solve was usable.
+        Whether the controller's solve was usable (false where its fallback backend answered).
     """
 
     u: np.ndarray
@@ -245,6 +255,14 @@ class RecedingHorizonDriver:
             reason = "timeouts"
         if reason is None:
             self._plan = (obs.t, sol)
+            failed = sol.extra.get(FALLBACK_FROM)
+            if failed is not None:
+                self._counts["failures"] += 1
+                self._counts["unsuccessful"] += 1
+                self._counts["backend"] += 1
+                log.debug("solve failed at t = %.3f s (%s); the fallback backend answered", obs.t, failed)
+                return Decision(np.asarray(sol.u, dtype=float), "backend", sol.replace(status="fallback:backend"),
+                                cpu, False)
             return Decision(np.asarray(sol.u, dtype=float), "controller", sol, cpu, True)
         return self._fall_back(obs, reason, cpu)
 

@@ -6,6 +6,12 @@ from typing import Any
 
 import numpy as np
 
+FALLBACK_FROM = "fallback_from"
+"""Key of :attr:`Solution.extra` set when a problem's own backend failed and its fallback backend
+solved instead: the failed backend and its status (``"sqpmethod: Search_Direction_Becomes_Too_Small"``).
+The receding-horizon driver counts such a solve as a failure answered by the fallback.
+"""
+
 
 @dataclass(frozen=True)
 class Solution:

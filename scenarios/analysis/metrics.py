@@ -63,7 +63,7 @@ _UNITS_BY_UNIT: dict[str, tuple[str, ...]] = {
         "termination", "steps", "events_capture", "events_neutralised", "events_collision", "events_leave_arena",
         "frac_in_range", "solver_solves", "solver_failures", "failures_unsuccessful", "failures_exceptions",
         "failures_nonfinite", "failures_timeouts", "fallback_previous_plan", "fallback_reference",
-        "fallback_safe_hold", "fallbacks",
+        "fallback_safe_hold", "fallback_backend", "fallbacks",
         "turn_reversals", "band_kept", "image_size_err_final", "horiz_dist_mean_ratio",
         "thesis_score", "frac_in_fov", "dist_undulations", "safety_activations", "adaptive_updates",
         "frac_tracked", "frac_tracked_min", "filter_frac_changed", "filter_frac_separating", "frac_alt_in_band",
@@ -172,7 +172,7 @@ _SOLVER_KEYS = {
     "solves": "solver_solves", "failures": "solver_failures", "unsuccessful": "failures_unsuccessful",
     "exceptions": "failures_exceptions", "nonfinite": "failures_nonfinite", "timeouts": "failures_timeouts",
     "previous_plan": "fallback_previous_plan", "reference": "fallback_reference",
-    "safe_hold": "fallback_safe_hold", "fallbacks": "fallbacks",
+    "safe_hold": "fallback_safe_hold", "backend": "fallback_backend", "fallbacks": "fallbacks",
 }
 
 

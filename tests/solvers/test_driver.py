@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from chase.ocp.nlp.solution import Solution
+from chase.ocp.nlp.solution import FALLBACK_FROM, Solution
 from chase.solvers import interrupts
 from chase.solvers.observation import Observation
 from chase.solvers.receding_horizon import RecedingHorizonDriver, SafeHold
@@ -58,6 +58,24 @@ def test_success_is_applied_and_counted():
     assert out.source == "controller" and out.success
     np.testing.assert_array_equal(out.u, PLAN[0])
     assert d.stats.solves == 1 and d.stats.failures == 0 and d.stats.fallbacks == 0
+
+
+def test_an_answer_of_the_fallback_backend_is_applied_and_counted_as_a_failure():
+    class Rescued(Scripted):
+        def solve(self, o, time_limit=None):
+            sol = super().solve(o, time_limit)
+            return sol.replace(extra={FALLBACK_FROM: "sqpmethod: Search_Direction_Becomes_Too_Small"})
+
+    d = RecedingHorizonDriver(Rescued(["ok", "fail"]), HOLD)
+    out = d.step(obs(0.0))
+    assert out.source == "backend" and not out.success and out.solution.status == "fallback:backend"
+    np.testing.assert_array_equal(out.u, PLAN[0])
+    assert (d.stats.failures, d.stats.unsuccessful, d.stats.backend, d.stats.fallbacks) == (1, 1, 1, 1)
+    # the rescued plan is the one to shift when the fallback backend fails too
+    out = d.step(obs(0.5))
+    assert out.source == "previous_plan"
+    np.testing.assert_array_equal(out.u, PLAN[1])
+    assert (d.stats.failures, d.stats.backend, d.stats.previous_plan) == (2, 1, 1)
 
 
 def test_failure_shifts_the_previous_plan_by_elapsed_stages():
