@@ -14,7 +14,11 @@ interval ``dt``; the target, anywhere on the circle (sphere in 3D) of radius
   ``u`` under the full 3D envelope; the closed form holds with 3-vectors.
 
 The Opti problem is built once; each :meth:`MinMaxTracker.solve` sets its
-parameters and warm-starts from the previous solution (primal and dual).
+parameters and warm-starts from the previous solution (primal and dual). The
+default backend is CasADi's SQP with the qrqp QP solver
+(:data:`~chase.ocp.minmax.tracker_stage.TRACKER_BACKEND`); where none of its
+solves converges, IPOPT (``TrackerParams.fallback``) solves the state again and
+the solution says so (``extra["fallback_from"]``).
 The feasible set is not convex (the lower speed band, the flight-path cone);
 when the solution lies on such a surface and a boundary sample beats it,
 IPOPT is re-run from the best few such samples and the best answer kept.
@@ -30,7 +34,7 @@ from numpy.typing import ArrayLike
 
 from chase.ocp.minmax.tracker_stage import MODES, TrackerParams, TrackerStage, resolve_bounds
 from chase.ocp.nlp.minmax_nlp import MinMaxNLP
-from chase.ocp.nlp.solution import Solution
+from chase.ocp.nlp.solution import FALLBACK_FROM, Solution
 from chase.ocp.nlp.stage_problem import StageProblem
 
 __all__ = ["MODES", "MinMaxTracker", "TrackerParams", "resolve_bounds", "solve_minmax"]
@@ -58,8 +62,9 @@ class MinMaxTracker:
         self.stage = TrackerStage(params)
         self.params = params = self.stage.params
         self.problem: StageProblem = self.stage.problem
-        self._nlp = MinMaxNLP(self.problem, params.backend, n_grid=params.n_grid, n_slots=params.max_rounds,
-                              n_dense=params.n_dense, exchange_tol=params.exchange_tol, search=self.stage.search)
+        self._nlp = MinMaxNLP(self.problem, params.backend, fallback=params.fallback, n_grid=params.n_grid,
+                              n_slots=params.max_rounds, n_dense=params.n_dense, exchange_tol=params.exchange_tol,
+                              search=self.stage.search)
 
     def reset(self) -> None:
         """Forget the previous solution: the next solve starts cold."""
@@ -90,7 +95,8 @@ class MinMaxTracker:
         Solution
             ``u`` the world-frame acceleration (m/s^2), ``cost`` the true worst
             case ``max_e J`` (m^2), ``extra`` as :meth:`TrackerStage.solution`
-            plus ``rounds`` (exchange rounds).
+            plus ``rounds`` (exchange rounds) and, where the fallback backend
+            had to solve, ``fallback_from`` (:data:`chase.ocp.nlp.solution.FALLBACK_FROM`).
         """
         st = self.stage.state(uav_pos, uav_vel, target_pos, target_vel, bounds)
         res = self._nlp.solve(st.p, warm=self.params.warm_start)
@@ -101,11 +107,13 @@ class MinMaxTracker:
             if starts:
                 again = self._nlp.refine(st.p, starts)
                 res = dataclasses.replace(again, iterations=res.iterations + again.iterations,
-                                          solve_time=res.solve_time + again.solve_time)
+                                          solve_time=res.solve_time + again.solve_time,
+                                          fallback=res.fallback or again.fallback)
+        marks = {} if res.fallback is None else {FALLBACK_FROM: res.fallback}
         return self.stage.solution(st, res.u, res.w, violation=res.violation, success=res.success,
                                    status=res.status, iterations=res.iterations, solve_time=res.solve_time,
                                    cost=res.phi if self.params.target_model == "flee" else None,
-                                   rounds=res.rounds)
+                                   rounds=res.rounds, **marks)
 
 
 def solve_minmax(uav_pos: ArrayLike, uav_vel: ArrayLike, target_pos: ArrayLike, target_vel: ArrayLike,

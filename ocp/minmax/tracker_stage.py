@@ -36,6 +36,21 @@ from chase.ocp.nlp.stage_problem import StageProblem
 
 MODES = ("2d", "moving_frame", "native3d")
 
+TRACKER_BACKEND = Backend("sqpmethod", "qpoases", options={"convexify_strategy": "eigen-clip", "tol_du": 1e-4,
+                                                           "show_eval_warnings": False})
+"""The tracker's default NLP backend: CasADi's SQP with the qpOASES active-set QP solver
+(``docs/deviations.md``, "Solver backends per problem family").
+
+About a third of IPOPT's CPU time per solve on the states of the chapter 3-5 closed loops, at
+IPOPT's answers (worst cases within 6e-6 relative where both converge). The eigenvalue
+clipping keeps each QP convex where the lower speed band makes the Hessian indefinite;
+``tol_du`` is absolute and the worst case is in m^2 (up to 3e6), so at 1e-8 converged solves
+ended rounding errors short (inf_du 1e-7 to 4e-6, "Search_Direction_Becomes_Too_Small");
+1e-4 leaves the control within about 3e-6 m/s^2. qrqp instead of qpOASES stalled in up to
+21 of 600 solves per loop, OSQP took a third longer. Trial steps of the line search reach
+``tau = 0`` of the cone lift, where ``g`` is infinite: not an error, hence no warnings.
+"""
+
 
 @dataclass(frozen=True)
 class TrackerParams:
@@ -58,7 +73,8 @@ class TrackerParams:
     eps: float = 1e-3  # m, smoothing of the norms at 2r = s
     warm_start: bool = True  # start each solve from the previous solution
     n_starts: int = 3  # extra starts from boundary samples when a non-convex limit is active (0: none)
-    backend: Backend | str = "ipopt"
+    backend: Backend | str = TRACKER_BACKEND
+    fallback: Backend | str | None = "ipopt"  # solves again where no solve of backend converged (None: none)
 
     def __post_init__(self) -> None:
         val.step("dt", self.dt)
@@ -77,6 +93,8 @@ class TrackerParams:
         if not isinstance(self.warm_start, bool):
             raise ValueError(f"warm_start: must be True or False, got {self.warm_start!r}")
         object.__setattr__(self, "backend", as_backend(self.backend))
+        if self.fallback is not None:
+            object.__setattr__(self, "fallback", as_backend(self.fallback))
 
     @property
     def dim(self) -> int:

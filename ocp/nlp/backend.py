@@ -19,8 +19,8 @@ Backends:
   two-stage QP with one of each, it converges once either is dropped
   (benchmarks/README.md).
 - ``"sqpmethod"``: CasADi's SQP with exact Hessian and a QP solver ``qpsol``
-  (``"qrqp"`` active set, ``"hpipm"`` interior point, ``"osqp"`` ADMM). With a
-  shifted primal-dual warm start it usually needs one iteration per step.
+  (``"qrqp"`` and ``"qpoases"`` active set, ``"hpipm"`` interior point, ``"osqp"``
+  ADMM). With a shifted primal-dual warm start it usually needs one iteration per step.
 - ``"osqp"``: not an nlpsol plugin but the NMPC's own sequential QP on the
   ``osqp`` package (:mod:`chase.solvers.nmpc_osqp`, built by ``make_nmpc``); the other
   problems reject it.
@@ -39,7 +39,7 @@ from typing import Any
 from chase.models._validate import positive
 
 BACKENDS = ("ipopt", "fatrop", "sqpmethod", "osqp", "gradient")
-QP_SOLVERS = ("qrqp", "hpipm", "osqp")
+QP_SOLVERS = ("qrqp", "hpipm", "osqp", "qpoases")
 
 
 @dataclass(frozen=True)
@@ -51,7 +51,7 @@ class Backend:
     name : str
         ``"ipopt"``, ``"fatrop"``, ``"sqpmethod"``, or (NMPC only) ``"osqp"`` or ``"gradient"``.
     qpsol : str
-        QP solver of ``sqpmethod``: ``"qrqp"``, ``"hpipm"`` or ``"osqp"``.
+        QP solver of ``sqpmethod``: ``"qrqp"``, ``"hpipm"``, ``"osqp"`` or ``"qpoases"``.
     max_iter : int
         Iteration cap per solve (>= 1).
     max_cpu_time : float
@@ -108,6 +108,8 @@ def _qp_options(backend: Backend) -> dict[str, Any]:
         "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6, "polish": True,
                           "max_iter": 4000},
                  "warm_start_primal": True, "warm_start_dual": True},
+        # (its licence banner at construction is not an option: CompiledOpti silences it)
+        "qpoases": {"printLevel": "none"},
     }
     return {**quiet[backend.qpsol], "error_on_fail": False, "print_time": False}
 

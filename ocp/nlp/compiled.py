@@ -14,9 +14,12 @@ builder that shifts a plan by one stage knows where each entry lives.
 """
 from __future__ import annotations
 
+import contextlib
 import logging
+import os
+import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -99,6 +102,28 @@ def _flatten(values: Sequence[ArrayLike], symbols: Sequence[ca.MX], what: str) -
     return np.concatenate(parts) if parts else np.zeros(0)
 
 
+@contextlib.contextmanager
+def _stdout_silenced(silence: bool) -> Iterator[None]:
+    """File descriptor 1 pointed at the null device for the block (when ``silence``).
+
+    qpOASES prints its licence banner from C, past every option, on each solver it
+    builds; on stdout it would corrupt ``chase solve``'s JSON and the run summaries.
+    """
+    if not silence:
+        yield
+        return
+    if sys.stdout is not None:
+        sys.stdout.flush()  # what Python buffered belongs before the block, not in the null device
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 class CompiledOpti:
     """An already-built ``casadi.Opti`` compiled once for repeated solves.
 
@@ -149,11 +174,12 @@ class CompiledOpti:
         key = warm_start and self.backend.name in ("ipopt", "fatrop")
         if key not in self._solvers:
             name, opts = solver_options(self.backend, self._equality, warm_start=key)
-            if self.codegen:
-                self.library, _ = compiled_library(self._nlp, name, opts, self._cache)
-                self._solvers[key] = library_nlpsol(f"compiled_{name}", name, self.library, opts)
-            else:
-                self._solvers[key] = ca.nlpsol(f"compiled_{name}", name, self._nlp, opts)
+            with _stdout_silenced(self.backend.name == "sqpmethod" and self.backend.qpsol == "qpoases"):
+                if self.codegen:
+                    self.library, _ = compiled_library(self._nlp, name, opts, self._cache)
+                    self._solvers[key] = library_nlpsol(f"compiled_{name}", name, self.library, opts)
+                else:
+                    self._solvers[key] = ca.nlpsol(f"compiled_{name}", name, self._nlp, opts)
         return self._solvers[key]
 
     def pack(self, values: Sequence[ArrayLike]) -> np.ndarray:

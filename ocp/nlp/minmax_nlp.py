@@ -8,7 +8,8 @@ With ``phi = sign * cost`` (so the outer player always minimises):
   ``tau >= 0`` (the second-order cone ``|a| <= tau`` through the convex
   quadratic-over-linear function, so the Lagrangian stays convex and its
   multiplier bounded at the kink ``a = 0``, where Newton steps on the smoothed
-  norm overshoot and the form ``|a|^2 <= tau^2`` needs inertia corrections);
+  norm overshoot and the form ``|a|^2 <= tau^2`` needs inertia corrections;
+  for sqpmethod the cone row is ``|a| <= tau`` itself, :meth:`MinMaxNLP._compile`);
 - otherwise the epigraph ``min_{u, t} t`` subject to
   ``phi(u, w_j) <= t`` on a fixed grid of directions ``w_j`` and on
   ``n_slots`` exchange slots ``mask_k (phi(u, W_k) - t) <= 1 - mask_k``. The
@@ -25,6 +26,12 @@ dual, and/or given guesses) and keeps the best candidate: feasible ones by
 worst-case ``phi``, otherwise the least violating. The starts themselves are
 candidates too, so a failed solve never returns something worse than its
 guess. Nothing raises on solver failure.
+
+When no solve of a call converged, the warm-started ones are solved again
+from their primal guess alone, and then, if a ``fallback`` backend is given,
+every start is solved with it (compiled on its first use); the result says
+when the fallback was needed (``NLPResult.fallback``), so that
+the caller can count the failure of its own backend.
 """
 from __future__ import annotations
 
@@ -38,7 +45,7 @@ import numpy as np
 
 from chase.models._validate import count, positive
 from chase.ocp.nlp.adversary import AdversarySearch, directions
-from chase.ocp.nlp.backend import Backend
+from chase.ocp.nlp.backend import Backend, as_backend
 from chase.ocp.nlp.batch_eval import BatchFunction, correctly_rounded
 from chase.ocp.nlp.compiled import CompiledOpti
 from chase.ocp.nlp.stage_problem import StageProblem
@@ -82,6 +89,10 @@ class NLPResult:
         ``max(0, max g(u))`` at ``u``, in the constraints' own units.
     rounds : int
         Exchange rounds of the chosen candidate (1 for the closed form).
+    fallback : str or None
+        Set when no solve of the primary backend converged and the fallback
+        backend was run: the primary backend and its status, e.g.
+        ``"sqpmethod: Search_Direction_Becomes_Too_Small"``.
     """
 
     u: np.ndarray
@@ -93,6 +104,7 @@ class NLPResult:
     solve_time: float
     violation: float
     rounds: int
+    fallback: str | None = None
 
 
 @dataclass
@@ -117,6 +129,8 @@ class MinMaxNLP:
     ----------
     problem : StageProblem
     backend : Backend or str
+    fallback : Backend or str, optional
+        The backend that solves a call again when no solve of ``backend`` converged.
     n_grid : int
         Fixed epigraph directions (ignored with a closed form).
     n_slots : int
@@ -132,9 +146,10 @@ class MinMaxNLP:
         ``problem`` and ``n_dense`` if the epigraph needs one and none is given.
     """
 
-    def __init__(self, problem: StageProblem, backend: Backend | str = "ipopt", *, n_grid: int = 16,
-                 n_slots: int = 10, n_dense: int = 720, exchange_tol: float = 1e-6,
-                 feas_tol: float = 1e-6, search: AdversarySearch | None = None) -> None:
+    def __init__(self, problem: StageProblem, backend: Backend | str = "ipopt", *,
+                 fallback: Backend | str | None = None, n_grid: int = 16, n_slots: int = 10,
+                 n_dense: int = 720, exchange_tol: float = 1e-6, feas_tol: float = 1e-6,
+                 search: AdversarySearch | None = None) -> None:
         self.problem = problem
         self.exchange_tol, self.feas_tol = exchange_tol, feas_tol
         self.epigraph = problem.nw > 0 and problem.closed_form is None
@@ -156,41 +171,65 @@ class MinMaxNLP:
         if exact is not None and correctly_rounded(problem.constraints):
             us, ps = ca.SX.sym("u", problem.nu), ca.SX.sym("p", problem.layout.size)
             self._point = BatchFunction(ca.Function("point", [us, ps], [*exact(us, ps), problem.constraints(us, ps)]))
+        self.n_slots, self._n_grid = (n_slots if self.epigraph else 0), n_grid
+        if problem.lift is not None:
+            us, ps = ca.SX.sym("u", problem.nu), ca.SX.sym("p", problem.layout.size)
+            self._tau = ca.Function("lift_norm", [us, ps], [ca.norm_2(problem.lift(us, ps)[2])])
+        self.compiled = self._compile(as_backend(backend))
+        self.fallback = None if fallback is None else as_backend(fallback)
+        self._fallback_compiled: CompiledOpti | None = None
+        self._previous: _Candidate | None = None
+        self._last: tuple[np.ndarray, _Candidate] | None = None  # p and result of the last solve
+
+    def _compile(self, backend: Backend) -> CompiledOpti:
+        """The Opti problem in the form ``backend`` solves best, compiled for it.
+
+        The cone of the lift is ``|a|^2 / tau <= tau`` for IPOPT (module docstring) and
+        ``|a| <= tau`` for sqpmethod: on the states of the chapter 3-5 closed loops the
+        quadratic-over-linear row, whose violation grows like ``1/tau`` at a warm start
+        next to the kink, stalled the SQP's line search in up to 45 of 600 solves and
+        the norm row in at most 1 (with qpOASES), while IPOPT failed 1-6 times per loop
+        on the norm row and never on the other. Both have the same variables and rows.
+        """
+        problem, sign = self.problem, self.problem.sign
         opti = ca.Opti()
         u = opti.variable(problem.nu)
         p = opti.parameter(problem.layout.size)
         opti.subject_to(problem.constraints(u, p) <= 0)
-        sign = problem.sign
         if self.epigraph:
-            self.n_slots = n_slots
             t = opti.variable()
-            grid = directions(problem.nw, n_grid).T
-            opti.subject_to(sign * problem.cost(ca.repmat(u, 1, n_grid), grid, p).T <= t)
-            slots, mask = opti.parameter(problem.nw, n_slots), opti.parameter(n_slots)
-            phi_slots = sign * problem.cost(ca.repmat(u, 1, n_slots), slots, p).T
+            grid = directions(problem.nw, self._n_grid).T
+            opti.subject_to(sign * problem.cost(ca.repmat(u, 1, self._n_grid), grid, p).T <= t)
+            slots, mask = opti.parameter(problem.nw, self.n_slots), opti.parameter(self.n_slots)
+            phi_slots = sign * problem.cost(ca.repmat(u, 1, self.n_slots), slots, p).T
             opti.subject_to(mask * (phi_slots - t) <= 1 - mask)
             opti.minimize(t)
-            self._slot_rows = slice(opti.ng - n_slots, opti.ng)
-            self.compiled = CompiledOpti(opti, [p, slots, mask], [u, t], [u, t], backend)
-        elif problem.lift is not None:
-            self.n_slots = 0
+            self._slot_rows = slice(opti.ng - self.n_slots, opti.ng)
+            return CompiledOpti(opti, [p, slots, mask], [u, t], [u, t], backend)
+        if problem.lift is not None:
             tau = opti.variable()
             base, k, a = problem.lift(u, p)
-            opti.subject_to(ca.sumsqr(a) / tau - tau <= 0)
+            if backend.name == "sqpmethod":
+                opti.subject_to(ca.norm_2(a) - tau <= 0)
+            else:
+                opti.subject_to(ca.sumsqr(a) / tau - tau <= 0)
             opti.subject_to(-tau <= 0)
             opti.minimize(sign * (base + k * tau))
-            self._tau = ca.Function("lift_norm", [u, p], [ca.norm_2(a)])
-            self.compiled = CompiledOpti(opti, [p], [u, tau], [u], backend)
+            return CompiledOpti(opti, [p], [u, tau], [u], backend)
+        if problem.closed_form is not None:
+            phi = sign * problem.closed_form(u, p)[0]
         else:
-            self.n_slots = 0
-            if problem.closed_form is not None:
-                phi = sign * problem.closed_form(u, p)[0]
-            else:
-                phi = sign * problem.cost(u, ca.DM.zeros(0, 1), p)
-            opti.minimize(phi)
-            self.compiled = CompiledOpti(opti, [p], [u], [u], backend)
-        self._previous: _Candidate | None = None
-        self._last: tuple[np.ndarray, _Candidate] | None = None  # p and result of the last solve
+            phi = sign * problem.cost(u, ca.DM.zeros(0, 1), p)
+        opti.minimize(phi)
+        return CompiledOpti(opti, [p], [u], [u], backend)
+
+    def fallback_compiled(self) -> CompiledOpti:
+        """The problem compiled for the fallback backend, on first use (most loops never need it)."""
+        if self.fallback is None:
+            raise RuntimeError(f"{self.problem.name}: no fallback backend")
+        if self._fallback_compiled is None:
+            self._fallback_compiled = self._compile(self.fallback)
+        return self._fallback_compiled
 
     def reset(self) -> None:
         """Forget the previous solution (the next solve is cold)."""
@@ -300,13 +339,33 @@ class MinMaxNLP:
 
     def _solve(self, p: np.ndarray, guesses: list[tuple[np.ndarray, _Candidate | None]],
                candidates: list[_Candidate], clock: float, dual: np.ndarray | None = None) -> NLPResult:
-        iterations = 0
+        iterations, primary = 0, None
+        starts = []
         for u0, prev in guesses:
             start = self._evaluate(u0, p, False, "start", 0)
             candidates.append(start)
+            starts.append((start, prev))
             found, its = self._run(p, start, prev, dual)
             candidates.append(found)
             iterations += its
+        if not any(c.success for c in candidates):
+            # A dual warm start can stall an SQP where the previous solution sits at a kink of the
+            # cone lift (ch3-straight's head-on pass: Search_Direction_Becomes_Too_Small at u = 0);
+            # the same primal guess without its multipliers converges.
+            for start, prev in starts:
+                if prev is not None or dual is not None:
+                    found, its = self._run(p, start, None)
+                    candidates.append(found)
+                    iterations += its
+        if not any(c.success for c in candidates) and self.fallback is not None:
+            status = next((c.status for c in candidates if c.x is not None), "no solve")
+            primary = f"{self.compiled.backend.name}: {status}"
+            log.debug("%s: %s failed, solving with %s", self.problem.name, primary, self.fallback.name)
+            # Cold, from each start's control: the forms' cone rows have different multipliers.
+            for start, _ in starts:
+                found, its = self._run(p, start, None, None, self.fallback_compiled())
+                candidates.append(found)
+                iterations += its
         best = self._pick(candidates)
         if best.x is not None:
             self._previous = best
@@ -316,7 +375,7 @@ class MinMaxNLP:
             best.success, best.status = True, "best_start"
         self._last = (p.copy(), best)
         return NLPResult(best.u, best.phi, best.w, best.success, best.status, iterations,
-                         time.perf_counter() - clock, best.violation, best.rounds)
+                         time.perf_counter() - clock, best.violation, best.rounds, primary)
 
     def _pick(self, candidates: list[_Candidate]) -> _Candidate:
         """The best feasible candidate, a solved one unless a start is better beyond the solver's accuracy.
@@ -337,28 +396,30 @@ class MinMaxNLP:
                 return best_solved
         return best
 
-    def _run(self, p: np.ndarray, start: _Candidate, prev: _Candidate | None,
-             dual: np.ndarray | None = None) -> tuple[_Candidate, int]:
+    def _run(self, p: np.ndarray, start: _Candidate, prev: _Candidate | None, dual: np.ndarray | None = None,
+             compiled: CompiledOpti | None = None) -> tuple[_Candidate, int]:
         """One start: a single solve (closed form) or the exchange loop (epigraph).
 
-        ``dual``: the multipliers to start a solve without ``prev`` from (ignored by the epigraph).
+        ``dual``: the multipliers to start a solve without ``prev`` from (ignored by the epigraph);
+        ``compiled``: the solver, by default the primary backend's.
         """
+        solver = self.compiled if compiled is None else compiled
         lam = dual if prev is None else prev.lam_g
         if not self.epigraph:
             if prev is not None:
                 x0 = prev.x
             elif self.problem.lift is not None:
-                x0 = self.compiled.pack([start.u, float(self._tau(start.u, p)) + 1.0])
+                x0 = solver.pack([start.u, float(self._tau(start.u, p)) + 1.0])
             else:
-                x0 = self.compiled.pack([start.u])
-            raw = self.compiled.solve([p], x0, lam)
+                x0 = solver.pack([start.u])
+            raw = solver.solve([p], x0, lam)
             u = raw.outputs[0].ravel()
             return self._evaluate(u, p, raw.success, raw.status, 1, raw.x, raw.lam_g), raw.iterations
         slots, mask, lam, k = self._seed(prev)
-        x0 = self.compiled.pack([start.u, start.phi]) if prev is None else prev.x
+        x0 = solver.pack([start.u, start.phi]) if prev is None else prev.x
         iterations = rounds = 0
         while True:
-            raw = self.compiled.solve([p, slots, mask], x0, lam)
+            raw = solver.solve([p, slots, mask], x0, lam)
             iterations += raw.iterations
             rounds += 1
             u, t = raw.outputs[0].ravel(), raw.outputs[1].item()

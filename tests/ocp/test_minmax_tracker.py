@@ -10,7 +10,9 @@ from scipy.optimize import minimize
 import tests.support.brute_force as bf
 from chase.models.params import FixedWingParams
 from chase.ocp.minmax.tracker import MinMaxTracker, TrackerParams, solve_minmax
+from chase.ocp.minmax.tracker_stage import TRACKER_BACKEND
 from chase.ocp.nlp.backend import Backend
+from chase.ocp.nlp.solution import FALLBACK_FROM
 
 N_KIM, N_FLEE = 200, 100  # flee: 100 states in the default suite, all 200 in the slow run
 REL_TOL = 1e-3  # 0.1 % of the brute-force optimum
@@ -227,10 +229,23 @@ def test_unreachable_speed_band_returns_least_violating(model):
 
 
 def test_iteration_limit_never_raises():
-    tracker = MinMaxTracker(TrackerParams(target_model="flee", backend=Backend(max_iter=1)))
+    tracker = MinMaxTracker(TrackerParams(target_model="flee", backend=Backend(max_iter=1), fallback=None))
     sol = tracker.solve([0, 0], [15.0, 0.0], [120.0, 90.0], [0, 0])
-    assert not sol.success
+    assert not sol.success and FALLBACK_FROM not in sol.extra
     assert np.all(np.isfinite(sol.u)) and np.isfinite(sol.cost)
+
+
+@pytest.mark.parametrize("model", ["kim", "flee"])
+def test_the_fallback_backend_solves_where_the_backend_fails_and_says_so(model):
+    state = ([0, 0], [15.0, 0.0], [120.0, 90.0], [0, 0])
+    failing = Backend("sqpmethod", max_iter=1)
+    tracker = MinMaxTracker(TrackerParams(target_model=model, backend=failing, warm_start=False))
+    reference = MinMaxTracker(TrackerParams(target_model=model, backend="ipopt", fallback=None, warm_start=False))
+    sol, ref = tracker.solve(*state), reference.solve(*state)
+    assert sol.success and sol.extra[FALLBACK_FROM].startswith("sqpmethod: ")
+    assert sol.cost == pytest.approx(ref.cost, rel=1e-7)
+    fine = MinMaxTracker(TrackerParams(target_model=model, warm_start=False)).solve(*state)
+    assert fine.success and FALLBACK_FROM not in fine.extra
 
 
 def test_bounds_override_matches_a_rebuilt_tracker():
@@ -300,14 +315,22 @@ def test_r_min_override_needs_the_curvature_limit(trackers):
         trackers[("box", "kim")].solve([0, 0], [15, 0], [100, 0], [0, 0], bounds={"r_min": 50.0})
 
 
-@pytest.mark.parametrize("backend", ["sqpmethod", "sqpmethod:osqp"])
-def test_sqp_backends_agree_with_ipopt(trackers, backend):
+def test_the_default_backend_is_sqp_with_an_ipopt_fallback():
+    params = TrackerParams()
+    assert (params.backend.name, params.backend.qpsol) == ("sqpmethod", "qpoases")
+    assert params.fallback is not None and params.fallback.name == "ipopt"
+
+
+@pytest.mark.parametrize("backend", ["sqpmethod", "sqpmethod:osqp", TRACKER_BACKEND])
+def test_sqp_backends_agree_with_ipopt(backend):
     for model in ("kim", "flee"):
-        sqp = MinMaxTracker(TrackerParams(dt=bf.DT, v_gmax=bf.V_GMAX, target_model=model, backend=backend,
-                                          uav=uav_params(bf.TRACKER_SETS["curvature"]), warm_start=False))
+        kwargs = {"dt": bf.DT, "v_gmax": bf.V_GMAX, "target_model": model, "fallback": None, "warm_start": False,
+                  "uav": uav_params(bf.TRACKER_SETS["curvature"])}
+        sqp = MinMaxTracker(TrackerParams(backend=backend, **kwargs))
+        ipopt = MinMaxTracker(TrackerParams(backend="ipopt", **kwargs))
         for case in bf.tracker_cases(6, seed=9)[1::3]:
             a = sqp.solve(case.p_a, case.v_a, case.p_g, case.v_g)
-            b = trackers[("curvature", model)].solve(case.p_a, case.v_a, case.p_g, case.v_g)
+            b = ipopt.solve(case.p_a, case.v_a, case.p_g, case.v_g)
             assert a.success and a.cost == pytest.approx(b.cost, rel=1e-6)
 
 
