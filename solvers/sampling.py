@@ -414,7 +414,7 @@ class SamplingEvader:
 
 def build_tracker(params: TrackerParams | None = None, solver: str = "opti",
                   sampling: SamplingParams | None = None) -> MinMaxTracker | SamplingTracker:
-    """The tracker with the chosen solver, ``"opti"`` (IPOPT) or ``"sampling"`` (Algorithm 1)."""
+    """The tracker with the chosen solver, ``"opti"`` (SQP, IPOPT as its fallback) or ``"sampling"`` (Algorithm 1)."""
     if solver not in SOLVERS:
         raise ValueError(f"solver: must be one of {', '.join(SOLVERS)}, got {solver!r}")
     return MinMaxTracker(params) if solver == "opti" else SamplingTracker(params, sampling)

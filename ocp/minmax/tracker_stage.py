@@ -42,12 +42,12 @@ TRACKER_BACKEND = Backend("sqpmethod", "qpoases", options={"convexify_strategy":
 (``docs/deviations.md``, "Solver backends per problem family").
 
 About a third of IPOPT's CPU time per solve on the states of the chapter 3-5 closed loops, at
-IPOPT's answers (worst cases within 6e-6 relative where both converge). The eigenvalue
+IPOPT's answers (worst cases within 5e-9 relative where both converge). The eigenvalue
 clipping keeps each QP convex where the lower speed band makes the Hessian indefinite;
 ``tol_du`` is absolute and the worst case is in m^2 (up to 3e6), so at 1e-8 converged solves
 ended rounding errors short (inf_du 1e-7 to 4e-6, "Search_Direction_Becomes_Too_Small");
 1e-4 leaves the control within about 3e-6 m/s^2. qrqp instead of qpOASES stalled in up to
-21 of 600 solves per loop, OSQP took a third longer. Trial steps of the line search reach
+21 of 600 solves per loop, OSQP up to 1.6x longer. Trial steps of the line search reach
 ``tau = 0`` of the cone lift, where ``g`` is infinite: not an error, hence no warnings.
 """
 

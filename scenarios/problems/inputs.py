@@ -41,6 +41,8 @@ _PI2 = math.pi / 2
 _UAV = FixedWingParams()
 _SOLVER = Field("solver", "choice", "opti: the Opti problem (IPOPT); sampling: the thesis' Algorithm 1",
                 default="opti", choices=SOLVERS)
+_TRACKER_SOLVER = Field("solver", "choice", "opti: the Opti problem (sqpmethod with qpOASES, IPOPT where it fails); "
+                        "sampling: the thesis' Algorithm 1", default="opti", choices=SOLVERS)
 _TARGET_MODEL = Field("params.target_model", "choice", "the target's one-step model: kim (3.13) or flee",
                       default="kim", choices=("kim", "flee"))
 
@@ -81,7 +83,7 @@ MINMAX = Spec("minmax", "the UAV's two-step min-max tracking problem, thesis 3.1
           "+-2 v_gmax/dt"),
     Field("params.ay", "box", "the target's normal box: the contour plot's target side only", "m/s^2",
           "+-2 v_gmax/dt"),
-    _SOLVER),
+    _TRACKER_SOLVER),
     example={"uav": {"pos": [0.0, 0.0], "vel": [30.0, 0.0]}, "target": {"pos": [150.0, 120.0], "vel": [-8.0, 10.0]},
              "params": {"v_min": 20.0, "v_max": 40.0, "ux": [-10.0, 8.0], "uy": [-4.0, 4.0], "r_min": 400.0,
                         "v_gmax": 16.7, "dt": 2.0, "target_model": "kim"},

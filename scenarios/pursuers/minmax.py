@@ -15,7 +15,8 @@ from the update interval. Three forms (``mode``):
 - ``"native3d"``: the target anywhere on a sphere, a 3D ``u`` (beyond the
   thesis); an altitude law, if given, overrides ``u_z`` the same way.
 
-Backends: ``"opti"`` (:class:`chase.ocp.minmax.tracker.MinMaxTracker`, IPOPT) or
+Backends: ``"opti"`` (:class:`chase.ocp.minmax.tracker.MinMaxTracker`: CasADi's SQP
+with qpOASES, IPOPT where no SQP solve converges) or
 ``"sampling"`` (the thesis' own method, :mod:`chase.solvers.sampling`). Either is
 built once per agent, for the airframe's switched-on limits, and warm-started
 by the solver itself.
@@ -131,7 +132,7 @@ class MinMaxPursuer:
         acceleration lifts above a raised ``v_min`` while the aircraft holds
         its stall speed (``docs/deviations.md``, "Adaptive bounds are flown").
         ``time_limit`` is not passed on: the backends bound their own time
-        (IPOPT's ``max_cpu_time``, the fixed sample count), and the driver
+        (the SQP's iteration cap, IPOPT's ``max_cpu_time``, the fixed sample count), and the driver
         discards a solve that overruns its cap. With no active target the UAV
         flies straight and levels off. ``cost`` and ``extra`` are the
         tracker's; ``extra["tracker_solve_time"]`` excludes the altitude law.
