@@ -15,10 +15,11 @@ interval ``dt``; the target, anywhere on the circle (sphere in 3D) of radius
 
 The Opti problem is built once; each :meth:`MinMaxTracker.solve` sets its
 parameters and warm-starts from the previous solution (primal and dual). The
-default backend is CasADi's SQP with the qrqp QP solver
-(:data:`~chase.ocp.minmax.tracker_stage.TRACKER_BACKEND`); where none of its
-solves converges, IPOPT (``TrackerParams.fallback``) solves the state again and
-the solution says so (``extra["fallback_from"]``).
+default backend is CasADi's SQP with the qpOASES QP solver
+(:data:`~chase.ocp.minmax.tracker_stage.TRACKER_BACKEND`); where its best answer
+is not converged, IPOPT (``TrackerParams.fallback``) solves the state again,
+warm from the previous solution as a chain of its own would, and the solution
+says so (``extra["fallback_from"]``).
 The feasible set is not convex (the lower speed band, the flight-path cone);
 when the solution lies on such a surface and a boundary sample beats it,
 IPOPT is re-run from the best few such samples and the best answer kept.

@@ -74,7 +74,7 @@ class TrackerParams:
     warm_start: bool = True  # start each solve from the previous solution
     n_starts: int = 3  # extra starts from boundary samples when a non-convex limit is active (0: none)
     backend: Backend | str = TRACKER_BACKEND
-    fallback: Backend | str | None = "ipopt"  # solves again where no solve of backend converged (None: none)
+    fallback: Backend | str | None = "ipopt"  # solves again where backend's answer is not converged (None: none)
 
     def __post_init__(self) -> None:
         val.step("dt", self.dt)

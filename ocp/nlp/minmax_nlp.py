@@ -27,11 +27,14 @@ worst-case ``phi``, otherwise the least violating. The starts themselves are
 candidates too, so a failed solve never returns something worse than its
 guess. Nothing raises on solver failure.
 
-When no solve of a call converged, the warm-started ones are solved again
-from their primal guess alone, and then, if a ``fallback`` backend is given,
-every start is solved with it (compiled on its first use); the result says
-when the fallback was needed (``NLPResult.fallback``), so that
-the caller can count the failure of its own backend.
+When the best candidate of a call is not converged, the warm-started
+solves are run again from their primal guess alone, and then, if a
+``fallback`` backend is given, with the fallback (compiled on its first
+use): warm from the same starts with their multipliers carried over to its
+form of the cone row, and from the iterate where the failed solve stopped,
+then cold from the warm-started starts. The result says when the fallback
+was needed (``NLPResult.fallback``), so that the caller can count the
+failure of its own backend.
 """
 from __future__ import annotations
 
@@ -51,6 +54,10 @@ from chase.ocp.nlp.compiled import CompiledOpti
 from chase.ocp.nlp.stage_problem import StageProblem
 
 log = logging.getLogger(__name__)
+
+_TAU_MIN = 1e-6
+"""Smallest ``tau`` of a primal guess carried from ``|a| <= tau`` to ``|a|^2 / tau <= tau``: the
+norm form's solutions reach ``tau = 0`` at the kink, where the quotient is not defined."""
 
 
 def validate_settings(n_grid: int, n_dense: int, exchange_tol: float, max_rounds: int, eps: float) -> None:
@@ -90,8 +97,8 @@ class NLPResult:
     rounds : int
         Exchange rounds of the chosen candidate (1 for the closed form).
     fallback : str or None
-        Set when no solve of the primary backend converged and the fallback
-        backend was run: the primary backend and its status, e.g.
+        Set when the primary backend's best answer was not converged and the
+        fallback backend was run: the primary backend and its status, e.g.
         ``"sqpmethod: Search_Direction_Becomes_Too_Small"``.
     """
 
@@ -120,6 +127,7 @@ class _Candidate:
     lam_g: np.ndarray | None = None
     slots: np.ndarray | None = None  # exchange directions of the final epigraph solve
     mask: np.ndarray | None = None
+    cone: float = 1.0  # scale of lam_g's cone-lift row: 1 for |a| <= tau, 1/2 for |a|^2 / tau <= tau
 
 
 class MinMaxNLP:
@@ -130,7 +138,7 @@ class MinMaxNLP:
     problem : StageProblem
     backend : Backend or str
     fallback : Backend or str, optional
-        The backend that solves a call again when no solve of ``backend`` converged.
+        The backend that solves a call again when the best answer of ``backend`` is not converged.
     n_grid : int
         Fixed epigraph directions (ignored with a closed form).
     n_slots : int
@@ -175,6 +183,7 @@ class MinMaxNLP:
         if problem.lift is not None:
             us, ps = ca.SX.sym("u", problem.nu), ca.SX.sym("p", problem.layout.size)
             self._tau = ca.Function("lift_norm", [us, ps], [ca.norm_2(problem.lift(us, ps)[2])])
+        self._cone_row, self._cone_scale = -1, {}
         self.compiled = self._compile(as_backend(backend))
         self.fallback = None if fallback is None else as_backend(fallback)
         self._fallback_compiled: CompiledOpti | None = None
@@ -209,13 +218,18 @@ class MinMaxNLP:
         if problem.lift is not None:
             tau = opti.variable()
             base, k, a = problem.lift(u, p)
+            self._cone_row = opti.ng
             if backend.name == "sqpmethod":
                 opti.subject_to(ca.norm_2(a) - tau <= 0)
             else:
                 opti.subject_to(ca.sumsqr(a) / tau - tau <= 0)
             opti.subject_to(-tau <= 0)
             opti.minimize(sign * (base + k * tau))
-            return CompiledOpti(opti, [p], [u, tau], [u], backend)
+            compiled = CompiledOpti(opti, [p], [u, tau], [u], backend)
+            # Where the cone is active (|a| = tau) the gradient of |a|^2 / tau - tau is twice that of
+            # |a| - tau, so its multiplier is half: the scale that carries duals from one form to the other.
+            self._cone_scale[id(compiled)] = 1.0 if backend.name == "sqpmethod" else 0.5
+            return compiled
         if problem.closed_form is not None:
             phi = sign * problem.closed_form(u, p)[0]
         else:
@@ -335,10 +349,10 @@ class MinMaxNLP:
         if not last.success and self._previous is not None:
             guesses.append((self._previous.u, self._previous))
         guesses += [(np.asarray(s, dtype=float).ravel(), None) for s in starts]
-        return self._solve(p, guesses, [last], clock, dual=last.lam_g)
+        return self._solve(p, guesses, [last], clock, dual=last)
 
     def _solve(self, p: np.ndarray, guesses: list[tuple[np.ndarray, _Candidate | None]],
-               candidates: list[_Candidate], clock: float, dual: np.ndarray | None = None) -> NLPResult:
+               candidates: list[_Candidate], clock: float, dual: _Candidate | None = None) -> NLPResult:
         iterations, primary = 0, None
         starts = []
         for u0, prev in guesses:
@@ -348,7 +362,8 @@ class MinMaxNLP:
             found, its = self._run(p, start, prev, dual)
             candidates.append(found)
             iterations += its
-        if not any(c.success for c in candidates):
+        best = self._pick(candidates)
+        if not self._answered(best, candidates):
             # A dual warm start can stall an SQP where the previous solution sits at a kink of the
             # cone lift (ch3-straight's head-on pass: Search_Direction_Becomes_Too_Small at u = 0);
             # the same primal guess without its multipliers converges.
@@ -357,16 +372,32 @@ class MinMaxNLP:
                     found, its = self._run(p, start, None)
                     candidates.append(found)
                     iterations += its
-        if not any(c.success for c in candidates) and self.fallback is not None:
-            status = next((c.status for c in candidates if c.x is not None), "no solve")
+            best = self._pick(candidates)
+        if not self._answered(best, candidates) and self.fallback is not None:
+            failed = best
+            status = failed.status if failed.x is not None else next(
+                (c.status for c in candidates if c.x is not None), "no solve")
             primary = f"{self.compiled.backend.name}: {status}"
             log.debug("%s: %s failed, solving with %s", self.problem.name, primary, self.fallback.name)
-            # Cold, from each start's control: the forms' cone rows have different multipliers.
-            for start, _ in starts:
-                found, its = self._run(p, start, None, None, self.fallback_compiled())
+            solver = self.fallback_compiled()
+            # Warm first, as a chain of the fallback's own would start: each start with the previous
+            # solution's primal and dual (carried over to the fallback's form of the cone row), and
+            # the primal-dual iterate where the failed solve stopped; then cold from the warm ones.
+            warm = list(starts)
+            if failed.x is not None and not failed.success:
+                warm.append((failed, failed))
+            for start, prev in warm:
+                found, its = self._run(p, start, prev, dual, solver)
                 candidates.append(found)
                 iterations += its
-        best = self._pick(candidates)
+            best = self._pick(candidates)
+            if not self._answered(best, candidates):
+                for start, prev in starts:
+                    if prev is not None or dual is not None:
+                        found, its = self._run(p, start, None, None, solver)
+                        candidates.append(found)
+                        iterations += its
+                best = self._pick(candidates)
         if best.x is not None:
             self._previous = best
         elif best.violation <= self.feas_tol and any(c.success for c in candidates):
@@ -376,6 +407,12 @@ class MinMaxNLP:
         self._last = (p.copy(), best)
         return NLPResult(best.u, best.phi, best.w, best.success, best.status, iterations,
                          time.perf_counter() - clock, best.violation, best.rounds, primary)
+
+    def _answered(self, best: _Candidate, candidates: list[_Candidate]) -> bool:
+        """Whether ``best``, :meth:`_pick` of ``candidates``, counts as a success: a converged solve or a best start."""
+        if best.success:
+            return True
+        return best.x is None and best.violation <= self.feas_tol and any(c.success for c in candidates)
 
     def _pick(self, candidates: list[_Candidate]) -> _Candidate:
         """The best feasible candidate, a solved one unless a start is better beyond the solver's accuracy.
@@ -390,23 +427,45 @@ class MinMaxNLP:
         if solved:
             # A start can beat every solve only by the solver's accuracy: the exchange
             # tolerance of the epigraph, IPOPT's tolerance otherwise.
-            tie = self.exchange_tol if self.epigraph else 1e-8
+            # Within that accuracy a converged solve beats an unconverged one that ended a rounding
+            # error lower (ch5-climb: an SQP restarted at its own optimum, 1e-12 relative below it).
+            tie = (self.exchange_tol if self.epigraph else 1e-8) * max(1.0, abs(best.phi))
+            converged = [c for c in solved if c.success]
+            if converged:
+                best_converged = min(converged, key=lambda c: c.phi)
+                if best_converged.phi <= best.phi + tie:
+                    return best_converged
             best_solved = min(solved, key=lambda c: (c.phi, not c.success))
-            if best_solved.phi <= best.phi + tie * max(1.0, abs(best.phi)):
+            if best_solved.phi <= best.phi + tie:
                 return best_solved
         return best
 
-    def _run(self, p: np.ndarray, start: _Candidate, prev: _Candidate | None, dual: np.ndarray | None = None,
+    def _dual(self, source: _Candidate | None, solver: CompiledOpti) -> np.ndarray | None:
+        """The multipliers of ``source`` as a dual guess for ``solver`` (its form of the cone row)."""
+        if source is None or source.lam_g is None or self._cone_row < 0:
+            return None if source is None else source.lam_g
+        scale = self._cone_scale[id(solver)]
+        if scale == source.cone:
+            return source.lam_g
+        lam = source.lam_g.copy()
+        lam[self._cone_row] *= scale / source.cone
+        return lam
+
+    def _run(self, p: np.ndarray, start: _Candidate, prev: _Candidate | None, dual: _Candidate | None = None,
              compiled: CompiledOpti | None = None) -> tuple[_Candidate, int]:
         """One start: a single solve (closed form) or the exchange loop (epigraph).
 
-        ``dual``: the multipliers to start a solve without ``prev`` from (ignored by the epigraph);
-        ``compiled``: the solver, by default the primary backend's.
+        ``dual``: the candidate whose multipliers start a solve without ``prev`` (ignored by the
+        epigraph); ``compiled``: the solver, by default the primary backend's.
         """
         solver = self.compiled if compiled is None else compiled
-        lam = dual if prev is None else prev.lam_g
+        lam = self._dual(dual if prev is None else prev, solver)
         if not self.epigraph:
-            if prev is not None:
+            if prev is not None and self.problem.lift is not None and prev.cone != self._cone_scale[id(solver)]:
+                # From the other form of the cone row: tau off the kink, where |a|^2 / tau is not defined.
+                u0, tau0 = solver.unpack(prev.x)
+                x0 = solver.pack([u0, max(float(tau0.item()), float(self._tau(u0.ravel(), p)), _TAU_MIN)])
+            elif prev is not None:
                 x0 = prev.x
             elif self.problem.lift is not None:
                 x0 = solver.pack([start.u, float(self._tau(start.u, p)) + 1.0])
@@ -414,7 +473,9 @@ class MinMaxNLP:
                 x0 = solver.pack([start.u])
             raw = solver.solve([p], x0, lam)
             u = raw.outputs[0].ravel()
-            return self._evaluate(u, p, raw.success, raw.status, 1, raw.x, raw.lam_g), raw.iterations
+            found = self._evaluate(u, p, raw.success, raw.status, 1, raw.x, raw.lam_g)
+            found.cone = self._cone_scale.get(id(solver), 1.0)
+            return found, raw.iterations
         slots, mask, lam, k = self._seed(prev)
         x0 = solver.pack([start.u, start.phi]) if prev is None else prev.x
         iterations = rounds = 0

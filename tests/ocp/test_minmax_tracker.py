@@ -248,6 +248,51 @@ def test_the_fallback_backend_solves_where_the_backend_fails_and_says_so(model):
     assert fine.success and FALLBACK_FROM not in fine.extra
 
 
+def test_the_fallback_starts_warm_from_the_sqp_solution_with_its_cone_multiplier_carried_over():
+    # kim's cone row is |a| <= tau for the SQP and |a|^2 / tau <= tau for IPOPT: at |a| = tau the second's
+    # gradient is twice the first's, so IPOPT's multiplier is half the SQP's
+    state = ([0, 0], [15.0, 0.0], [120.0, 90.0], [0, 0])
+    sqp = MinMaxTracker(TrackerParams(warm_start=False))
+    ipopt = MinMaxTracker(TrackerParams(backend="ipopt", fallback=None, warm_start=False))
+    a, b = sqp.solve(*state), ipopt.solve(*state)
+    assert a.success and b.success and FALLBACK_FROM not in a.extra
+    mine, theirs = sqp._nlp._previous, ipopt._nlp._previous
+    row = sqp._nlp._cone_row
+    assert row >= 0 and abs(mine.lam_g[row]) > 1.0
+    carried = sqp._nlp._dual(mine, sqp._nlp.fallback_compiled())
+    np.testing.assert_allclose(carried, theirs.lam_g, rtol=1e-4, atol=1e-6 * np.abs(theirs.lam_g).max())
+    assert sqp._nlp._dual(mine, sqp._nlp.compiled) is mine.lam_g  # the same form: as it is
+
+
+def test_a_failing_backend_is_answered_by_the_fallbacks_warm_chain():
+    # every SQP solve fails; IPOPT answers each update warm from the previous answer, as IPOPT alone would
+    failing = Backend("sqpmethod", "qpoases", max_iter=1, options=TRACKER_BACKEND.options)
+    tracker = MinMaxTracker(TrackerParams(backend=failing))
+    alone = MinMaxTracker(TrackerParams(backend="ipopt", fallback=None))
+    p_a, v_a, p_g, v_g = np.zeros(2), np.array([15.0, 0.0]), np.array([150.0, 80.0]), np.array([5.0, 3.0])
+    for _ in range(8):
+        sol, ref = tracker.solve(p_a, v_a, p_g, v_g), alone.solve(p_a, v_a, p_g, v_g)
+        assert sol.success and sol.extra[FALLBACK_FROM].startswith("sqpmethod: ")
+        assert sol.cost == pytest.approx(ref.cost, rel=1e-7)
+        p_a, v_a, p_g = p_a + v_a * 0.2 + 0.02 * sol.u, v_a + 0.2 * sol.u, p_g + 0.2 * v_g
+    assert True in tracker._nlp.fallback_compiled()._solvers  # IPOPT's warm-start solver was used
+
+
+def test_a_converged_solve_beats_an_unconverged_one_within_the_solvers_accuracy(trackers):
+    # ch5-climb: an SQP restarted at its own optimum stalled 1e-12 (relative) below it
+    from chase.ocp.nlp.minmax_nlp import _Candidate
+    nlp = trackers[("box", "kim")]._nlp
+    u, x, phi = np.array([-5.0, 0.013]), np.zeros(3), 570.5279302
+
+    def candidate(value: float, success: bool) -> _Candidate:
+        return _Candidate(u, value, None, 0.0, success, "Solve_Succeeded" if success else "stalled", 1, x=x)
+
+    done = candidate(phi, True)
+    assert nlp._pick([done, candidate(phi * (1 - 1e-12), False)]) is done
+    lower = candidate(phi * (1 - 1e-6), False)  # beyond the accuracy the better point is kept
+    assert nlp._pick([done, lower]) is lower
+
+
 def test_bounds_override_matches_a_rebuilt_tracker():
     base = TrackerParams(uav=FixedWingParams(dim=2, v_min=10.0, v_max=40.0, r_min=100.0), warm_start=False)
     narrow = TrackerParams(uav=FixedWingParams(dim=2, v_min=10.0, v_max=15.0, ux=(-2.0, 3.0), r_min=150.0),
