@@ -9,7 +9,10 @@ in order, to
 0. the controller's fallback backend: a problem whose own (fast) backend
    failed solves again with its fallback (IPOPT) within the same solve and
    marks the solution (``extra[FALLBACK_FROM]``); the driver applies that
-   answer, if usable, and counts the solve as failed;
+   answer if it is usable, i.e. converged, and counts it as a ``backend``
+   fallback, not as a failed solve (the problem was solved to optimality,
+   by the slower solver); one that is not converged is a failed solve and
+   falls further like any other;
 1. the previous usable plan, shifted to the current time (while it lasts),
 2. a reference solution (a pluggable callable, e.g. the sampling reference),
 3. a safe hold: keep speed, level turn away from the nearest target.
@@ -129,10 +132,10 @@ class DriverStats:
     """Counters of one driver over a run.
 
     ``failures`` is the number of failed solves, split by reason into
-    ``unsuccessful`` (``success=False``, or the controller's own backend
-    failed and its fallback backend answered), ``exceptions``, ``nonfinite``
-    and ``timeouts``; the fallbacks count which rung of the chain acted
-    (``backend``: the controller's fallback backend).
+    ``unsuccessful`` (``success=False``), ``exceptions``, ``nonfinite`` and
+    ``timeouts``; the fallbacks count which rung of the chain acted. ``backend``
+    counts the converged answers of the controller's fallback backend where its
+    own backend failed: applied as they are, so not failures, but fallbacks.
     """
 
     solves: int = 0
@@ -172,7 +175,7 @@ class Decision:
     cpu_time : float
         CPU time of the controller's solve, s.
     success : bool
-        Whether the controller's solve was usable (false where its fallback backend answered).
+        Whether the controller's solve was usable (true where its fallback backend answered, converged).
     """
 
     u: np.ndarray
@@ -257,12 +260,11 @@ class RecedingHorizonDriver:
             self._plan = (obs.t, sol)
             failed = sol.extra.get(FALLBACK_FROM)
             if failed is not None:
-                self._counts["failures"] += 1
-                self._counts["unsuccessful"] += 1
                 self._counts["backend"] += 1
-                log.debug("solve failed at t = %.3f s (%s); the fallback backend answered", obs.t, failed)
+                log.debug("controller's backend failed at t = %.3f s (%s); its fallback backend answered, converged",
+                          obs.t, failed)
                 return Decision(np.asarray(sol.u, dtype=float), "backend", sol.replace(status="fallback:backend"),
-                                cpu, False)
+                                cpu, True)
             return Decision(np.asarray(sol.u, dtype=float), "controller", sol, cpu, True)
         return self._fall_back(obs, reason, cpu)
 

@@ -60,7 +60,7 @@ def test_success_is_applied_and_counted():
     assert d.stats.solves == 1 and d.stats.failures == 0 and d.stats.fallbacks == 0
 
 
-def test_an_answer_of_the_fallback_backend_is_applied_and_counted_as_a_failure():
+def test_a_converged_answer_of_the_fallback_backend_is_applied_and_counted_as_a_backend_fallback():
     class Rescued(Scripted):
         def solve(self, o, time_limit=None):
             sol = super().solve(o, time_limit)
@@ -68,14 +68,15 @@ def test_an_answer_of_the_fallback_backend_is_applied_and_counted_as_a_failure()
 
     d = RecedingHorizonDriver(Rescued(["ok", "fail"]), HOLD)
     out = d.step(obs(0.0))
-    assert out.source == "backend" and not out.success and out.solution.status == "fallback:backend"
+    assert out.source == "backend" and out.success and out.solution.status == "fallback:backend"
     np.testing.assert_array_equal(out.u, PLAN[0])
-    assert (d.stats.failures, d.stats.unsuccessful, d.stats.backend, d.stats.fallbacks) == (1, 1, 1, 1)
-    # the rescued plan is the one to shift when the fallback backend fails too
+    # converged (by the slower solver): not a failed solve, but a fallback of its own kind
+    assert (d.stats.failures, d.stats.unsuccessful, d.stats.backend, d.stats.fallbacks) == (0, 0, 1, 1)
+    # an unconverged answer is a failed solve whichever backend gave it; the rescued plan is the one to shift
     out = d.step(obs(0.5))
-    assert out.source == "previous_plan"
+    assert out.source == "previous_plan" and not out.success
     np.testing.assert_array_equal(out.u, PLAN[1])
-    assert (d.stats.failures, d.stats.backend, d.stats.previous_plan) == (2, 1, 1)
+    assert (d.stats.failures, d.stats.unsuccessful, d.stats.backend, d.stats.previous_plan) == (1, 1, 1, 1)
 
 
 def test_failure_shifts_the_previous_plan_by_elapsed_stages():
