@@ -56,8 +56,8 @@ from chase.ocp.nlp.stage_problem import StageProblem
 log = logging.getLogger(__name__)
 
 _TAU_MIN = 1e-6
-"""Smallest ``tau`` of a primal guess carried from ``|a| <= tau`` to ``|a|^2 / tau <= tau``: the
-norm form's solutions reach ``tau = 0`` at the kink, where the quotient is not defined."""
+"""Smallest ``tau`` of a primal guess carried from ``|a| <= tau`` to ``|a|^2 / tau <= tau``, where the
+quotient is not defined at ``tau = 0`` (the tracker's ``a`` is smoothed, ``|a| >= eps``; a lift need not be)."""
 
 
 def validate_settings(n_grid: int, n_dense: int, exchange_tol: float, max_rounds: int, eps: float) -> None:
@@ -183,7 +183,7 @@ class MinMaxNLP:
         if problem.lift is not None:
             us, ps = ca.SX.sym("u", problem.nu), ca.SX.sym("p", problem.layout.size)
             self._tau = ca.Function("lift_norm", [us, ps], [ca.norm_2(problem.lift(us, ps)[2])])
-        self._cone_row, self._cone_scale = -1, {}
+        self._cone_row, self._cone_scale = -1, dict[int, float]()  # row of the lift's cone; by id(CompiledOpti)
         self.compiled = self._compile(as_backend(backend))
         self.fallback = None if fallback is None else as_backend(fallback)
         self._fallback_compiled: CompiledOpti | None = None
@@ -460,9 +460,12 @@ class MinMaxNLP:
         """
         solver = self.compiled if compiled is None else compiled
         lam = self._dual(dual if prev is None else prev, solver)
+        x0: np.ndarray | None
         if not self.epigraph:
-            if prev is not None and self.problem.lift is not None and prev.cone != self._cone_scale[id(solver)]:
-                # From the other form of the cone row: tau off the kink, where |a|^2 / tau is not defined.
+            if (prev is not None and prev.x is not None and self.problem.lift is not None
+                    and prev.cone != self._cone_scale[id(solver)]):
+                # From the other form of the cone row: tau on the cone or outside it (feasible for
+                # both forms, which a solution within its tolerance need not be) and positive.
                 u0, tau0 = solver.unpack(prev.x)
                 x0 = solver.pack([u0, max(float(tau0.item()), float(self._tau(u0.ravel(), p)), _TAU_MIN)])
             elif prev is not None:
