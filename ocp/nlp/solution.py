@@ -9,7 +9,7 @@ import numpy as np
 FALLBACK_FROM = "fallback_from"
 """Key of :attr:`Solution.extra` set when a problem's own backend failed and its fallback backend
 solved instead: the failed backend and its status (``"sqpmethod: Search_Direction_Becomes_Too_Small"``).
-The receding-horizon driver counts such a solve as a failure answered by the fallback.
+The receding-horizon driver counts a converged such solve as a ``backend`` fallback, not as a failed solve.
 """
 
 
