@@ -9,7 +9,8 @@ mission whose variants are controllers of :data:`chase.scenarios.campaigns.table
 ``--quick``, which also shortens every closed loop as ``chase run --quick``
 does). The jobs are child processes (:mod:`chase.scenarios.report.jobs`), so a
 failing scenario is reported as failed, with its error line, in its section
-and the report completes.
+and the report completes. A twin (``twin_of`` in its file, e.g. a JSBSim aircraft flying a
+thesis experiment) brings its original into the report when ``--only`` leaves it out.
 
 ``DIR`` (default ``out/report``) holds ``index.html`` and ``report.md`` (the
 same document: one section per thesis experiment with our figures, our
@@ -36,7 +37,7 @@ from chase.scenarios.analysis.output import check_out, staged_folder
 from chase.scenarios.campaigns.table_7_1 import CONTROLLERS
 from chase.scenarios.campaigns.task import read_scenario_file
 from chase.scenarios.config.campaign import CampaignSpec
-from chase.scenarios.config.claims import split_claims
+from chase.scenarios.config.claims import split_claims, split_twin
 from chase.scenarios.config.scenario import resolve_path, scenario_names
 from chase.scenarios.report.document import Entry, render_markdown
 from chase.scenarios.report.html import html_page
@@ -70,6 +71,7 @@ def describe(source: str) -> Entry:
         table, campaign = read_scenario_file(source)
         spec = CampaignSpec.from_table(campaign) if campaign is not None else None
         claims = split_claims(table)
+        twin = split_twin(table)
     except (ValueError, OSError):
         return Entry(source, name, "", "")
     description = str(table.get("description", "")).strip()
@@ -80,7 +82,14 @@ def describe(source: str) -> Entry:
     return Entry(source, name, description, match.group(1) if match else "", campaign=spec is not None,
                  controllers=controllers, variants=len(spec.variants) if spec is not None else 0,
                  histograms=spec.histograms if spec is not None else (), duration=duration, quick_duration=quick,
-                 claims=claims)
+                 claims=claims, twin_of=twin)
+
+
+def with_originals(entries: list[Entry]) -> list[Entry]:
+    """``entries`` and, after them, the original of every twin among them that they leave out: a twin is judged
+    beside its original."""
+    names = {e.name for e in entries}
+    return entries + [describe(t) for t in dict.fromkeys(e.twin_of for e in entries) if t and t not in names]
 
 
 def plan(entries: list[Entry], *, quick: bool, runs: int, jobs: int) -> tuple[list[Job], list[Job]]:
@@ -172,7 +181,7 @@ def write_report(out: Path, sources: list[str] | None = None, *, quick: bool = F
             raise ValueError(f"--only: {source}: no such file")
     check_report_out(out)
     # Files by absolute path: the jobs run inside the report folder.
-    entries = [describe(str(Path(s).resolve()) if is_file(s) else s) for s in chosen]
+    entries = with_originals([describe(str(Path(s).resolve()) if is_file(s) else s) for s in chosen])
     run_jobs, campaign_jobs = plan(entries, quick=quick, runs=runs, jobs=jobs)
     started = datetime.datetime.now().astimezone()
     clock = time.perf_counter()

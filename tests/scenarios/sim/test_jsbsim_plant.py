@@ -131,11 +131,11 @@ def test_steady_coordinated_turn_has_the_textbook_radius(bank_deg):
     bank = math.radians(bank_deg)
     setpoint = Setpoint(bank, 30.0, HEIGHT)
     _hold(agent, setpoint, 15.0)  # roll in and settle
-    xy, rolls, speeds, betas = [], [], [], []
+    xy, rolls, speeds, betas, heights = [], [], [], [], []
     for _ in range(int(30 / agent.params.fdm_dt)):
         agent.fly(setpoint)
         s = flight_state(agent.fdm)
-        xy.append(agent.position[:2]), rolls.append(s.roll), betas.append(s.beta)
+        xy.append(agent.position[:2]), rolls.append(s.roll), betas.append(s.beta), heights.append(agent.position[2])
         speeds.append(float(np.hypot(*agent.velocity[:2])))
     radius = _circle_radius(np.array(xy))
     g = agent.fdm["accelerations/gravity-ft_sec2"] * FT  # JSBSim's gravity at the equator, 9.81 nominal
@@ -143,6 +143,8 @@ def test_steady_coordinated_turn_has_the_textbook_radius(bank_deg):
     assert radius == pytest.approx(v**2 / (g * math.tan(phi)), rel=0.05)
     assert radius == pytest.approx(v**2 / (g * math.tan(bank)), rel=0.05)  # the commanded bank too
     assert np.max(np.abs(betas)) < math.radians(1.0)  # coordinated: the yaw damper keeps the slip out
+    # Level: the height law holds the height through the steady turn.
+    assert np.max(np.abs(np.array(heights) - HEIGHT)) < 2.0
 
 
 def test_lateral_acceleration_flies_the_turn_it_asks_for():
@@ -221,12 +223,20 @@ def test_the_autopilot_table_loads_and_writes_back():
     assert scenario_from_table(scenario_table(scenario)) == scenario
 
 
-def test_an_aircraft_that_does_not_trim_is_one_line_exit_2(tmp_path):
+@pytest.mark.parametrize("overrides, message", [
+    # An aircraft that trims nowhere: its limits cannot be derived.
+    (("uav.aircraft='c310'", "uav.vel=[35, 0, 0]"),
+     "uav.aircraft: c310 trims in level flight at none of 10, 15, 20, 30, 45, 70, 100, 150, 220, 300 m/s at 100 m"),
+    # A start inside the band that the aircraft cannot hold: a 9.5 deg climb, beyond the J3Cub's 5.8 at full throttle.
+    (("uav.vel=[30, 0, 5]",), "vel: J3Cub cannot be trimmed at 30.4138 m/s, flight path 9.46 deg, 120 m"),
+])
+def test_an_aircraft_that_does_not_trim_is_one_line_exit_2(tmp_path, overrides, message):
     proc = subprocess.run([sys.executable, "-m", "chase", "run", "demo-pursuit", *(f"--set={o}" for o in JSBSIM_DEMO),
-                           "--set=uav.aircraft='c310'", "--set=uav.vel=[35, 0, 0]", "--out", str(tmp_path / "out")],
+                           *(f"--set={o}" for o in overrides), "--out", str(tmp_path / "out")],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
-    assert proc.stderr.strip() == "chase: error: vel: c310 cannot be trimmed at 35 m/s, flight path 0 deg, 120 m"
+    assert proc.stderr.strip() == f"chase: error: {message}"
+    assert proc.stdout == ""  # JSBSim's own C++ line about the failed trim is silenced
     assert not (tmp_path / "out").exists()
 
 
