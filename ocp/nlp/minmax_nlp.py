@@ -8,7 +8,8 @@ With ``phi = sign * cost`` (so the outer player always minimises):
   ``tau >= 0`` (the second-order cone ``|a| <= tau`` through the convex
   quadratic-over-linear function, so the Lagrangian stays convex and its
   multiplier bounded at the kink ``a = 0``, where Newton steps on the smoothed
-  norm overshoot and the form ``|a|^2 <= tau^2`` needs inertia corrections);
+  norm overshoot and the form ``|a|^2 <= tau^2`` needs inertia corrections;
+  for sqpmethod the cone row is ``|a| <= tau`` itself, :meth:`MinMaxNLP._compile`);
 - otherwise the epigraph ``min_{u, t} t`` subject to
   ``phi(u, w_j) <= t`` on a fixed grid of directions ``w_j`` and on
   ``n_slots`` exchange slots ``mask_k (phi(u, W_k) - t) <= 1 - mask_k``. The
@@ -25,6 +26,15 @@ dual, and/or given guesses) and keeps the best candidate: feasible ones by
 worst-case ``phi``, otherwise the least violating. The starts themselves are
 candidates too, so a failed solve never returns something worse than its
 guess. Nothing raises on solver failure.
+
+When the best candidate of a call is not converged, the warm-started
+solves are run again from their primal guess alone, and then, if a
+``fallback`` backend is given, with the fallback (compiled on its first
+use): warm from the same starts with their multipliers carried over to its
+form of the cone row, and from the iterate where the failed solve stopped,
+then cold from the warm-started starts. The result says when the fallback
+was needed (``NLPResult.fallback``), so that the caller can count the
+failure of its own backend.
 """
 from __future__ import annotations
 
@@ -38,12 +48,16 @@ import numpy as np
 
 from chase.models._validate import count, positive
 from chase.ocp.nlp.adversary import AdversarySearch, directions
-from chase.ocp.nlp.backend import Backend
+from chase.ocp.nlp.backend import Backend, as_backend
 from chase.ocp.nlp.batch_eval import BatchFunction, correctly_rounded
 from chase.ocp.nlp.compiled import CompiledOpti
 from chase.ocp.nlp.stage_problem import StageProblem
 
 log = logging.getLogger(__name__)
+
+_TAU_MIN = 1e-6
+"""Smallest ``tau`` of a primal guess carried from ``|a| <= tau`` to ``|a|^2 / tau <= tau``, where the
+quotient is not defined at ``tau = 0`` (the tracker's ``a`` is smoothed, ``|a| >= eps``; a lift need not be)."""
 
 
 def validate_settings(n_grid: int, n_dense: int, exchange_tol: float, max_rounds: int, eps: float) -> None:
@@ -82,6 +96,10 @@ class NLPResult:
         ``max(0, max g(u))`` at ``u``, in the constraints' own units.
     rounds : int
         Exchange rounds of the chosen candidate (1 for the closed form).
+    fallback : str or None
+        Set when the primary backend's best answer was not converged and the
+        fallback backend was run: the primary backend and its status, e.g.
+        ``"sqpmethod: Search_Direction_Becomes_Too_Small"``.
     """
 
     u: np.ndarray
@@ -93,6 +111,7 @@ class NLPResult:
     solve_time: float
     violation: float
     rounds: int
+    fallback: str | None = None
 
 
 @dataclass
@@ -108,6 +127,7 @@ class _Candidate:
     lam_g: np.ndarray | None = None
     slots: np.ndarray | None = None  # exchange directions of the final epigraph solve
     mask: np.ndarray | None = None
+    cone: float = 1.0  # scale of lam_g's cone-lift row: 1 for |a| <= tau, 1/2 for |a|^2 / tau <= tau
 
 
 class MinMaxNLP:
@@ -117,6 +137,8 @@ class MinMaxNLP:
     ----------
     problem : StageProblem
     backend : Backend or str
+    fallback : Backend or str, optional
+        The backend that solves a call again when the best answer of ``backend`` is not converged.
     n_grid : int
         Fixed epigraph directions (ignored with a closed form).
     n_slots : int
@@ -132,9 +154,10 @@ class MinMaxNLP:
         ``problem`` and ``n_dense`` if the epigraph needs one and none is given.
     """
 
-    def __init__(self, problem: StageProblem, backend: Backend | str = "ipopt", *, n_grid: int = 16,
-                 n_slots: int = 10, n_dense: int = 720, exchange_tol: float = 1e-6,
-                 feas_tol: float = 1e-6, search: AdversarySearch | None = None) -> None:
+    def __init__(self, problem: StageProblem, backend: Backend | str = "ipopt", *,
+                 fallback: Backend | str | None = None, n_grid: int = 16, n_slots: int = 10,
+                 n_dense: int = 720, exchange_tol: float = 1e-6, feas_tol: float = 1e-6,
+                 search: AdversarySearch | None = None) -> None:
         self.problem = problem
         self.exchange_tol, self.feas_tol = exchange_tol, feas_tol
         self.epigraph = problem.nw > 0 and problem.closed_form is None
@@ -156,41 +179,71 @@ class MinMaxNLP:
         if exact is not None and correctly_rounded(problem.constraints):
             us, ps = ca.SX.sym("u", problem.nu), ca.SX.sym("p", problem.layout.size)
             self._point = BatchFunction(ca.Function("point", [us, ps], [*exact(us, ps), problem.constraints(us, ps)]))
+        self.n_slots, self._n_grid = (n_slots if self.epigraph else 0), n_grid
+        if problem.lift is not None:
+            us, ps = ca.SX.sym("u", problem.nu), ca.SX.sym("p", problem.layout.size)
+            self._tau = ca.Function("lift_norm", [us, ps], [ca.norm_2(problem.lift(us, ps)[2])])
+        self._cone_row, self._cone_scale = -1, dict[int, float]()  # row of the lift's cone; by id(CompiledOpti)
+        self.compiled = self._compile(as_backend(backend))
+        self.fallback = None if fallback is None else as_backend(fallback)
+        self._fallback_compiled: CompiledOpti | None = None
+        self._previous: _Candidate | None = None
+        self._last: tuple[np.ndarray, _Candidate] | None = None  # p and result of the last solve
+
+    def _compile(self, backend: Backend) -> CompiledOpti:
+        """The Opti problem in the form ``backend`` solves best, compiled for it.
+
+        The cone of the lift is ``|a|^2 / tau <= tau`` for IPOPT (module docstring) and
+        ``|a| <= tau`` for sqpmethod: on the states of the chapter 3-5 closed loops the
+        quadratic-over-linear row, whose violation grows like ``1/tau`` at a warm start
+        next to the kink, stalled the SQP's line search in up to 45 of 600 solves and
+        the norm row in at most 1 (with qpOASES), while IPOPT failed 1-6 times per loop
+        on the norm row and never on the other. Both have the same variables and rows.
+        """
+        problem, sign = self.problem, self.problem.sign
         opti = ca.Opti()
         u = opti.variable(problem.nu)
         p = opti.parameter(problem.layout.size)
         opti.subject_to(problem.constraints(u, p) <= 0)
-        sign = problem.sign
         if self.epigraph:
-            self.n_slots = n_slots
             t = opti.variable()
-            grid = directions(problem.nw, n_grid).T
-            opti.subject_to(sign * problem.cost(ca.repmat(u, 1, n_grid), grid, p).T <= t)
-            slots, mask = opti.parameter(problem.nw, n_slots), opti.parameter(n_slots)
-            phi_slots = sign * problem.cost(ca.repmat(u, 1, n_slots), slots, p).T
+            grid = directions(problem.nw, self._n_grid).T
+            opti.subject_to(sign * problem.cost(ca.repmat(u, 1, self._n_grid), grid, p).T <= t)
+            slots, mask = opti.parameter(problem.nw, self.n_slots), opti.parameter(self.n_slots)
+            phi_slots = sign * problem.cost(ca.repmat(u, 1, self.n_slots), slots, p).T
             opti.subject_to(mask * (phi_slots - t) <= 1 - mask)
             opti.minimize(t)
-            self._slot_rows = slice(opti.ng - n_slots, opti.ng)
-            self.compiled = CompiledOpti(opti, [p, slots, mask], [u, t], [u, t], backend)
-        elif problem.lift is not None:
-            self.n_slots = 0
+            self._slot_rows = slice(opti.ng - self.n_slots, opti.ng)
+            return CompiledOpti(opti, [p, slots, mask], [u, t], [u, t], backend)
+        if problem.lift is not None:
             tau = opti.variable()
             base, k, a = problem.lift(u, p)
-            opti.subject_to(ca.sumsqr(a) / tau - tau <= 0)
+            self._cone_row = opti.ng
+            if backend.name == "sqpmethod":
+                opti.subject_to(ca.norm_2(a) - tau <= 0)
+            else:
+                opti.subject_to(ca.sumsqr(a) / tau - tau <= 0)
             opti.subject_to(-tau <= 0)
             opti.minimize(sign * (base + k * tau))
-            self._tau = ca.Function("lift_norm", [u, p], [ca.norm_2(a)])
-            self.compiled = CompiledOpti(opti, [p], [u, tau], [u], backend)
+            compiled = CompiledOpti(opti, [p], [u, tau], [u], backend)
+            # Where the cone is active (|a| = tau) the gradient of |a|^2 / tau - tau is twice that of
+            # |a| - tau, so its multiplier is half: the scale that carries duals from one form to the other.
+            self._cone_scale[id(compiled)] = 1.0 if backend.name == "sqpmethod" else 0.5
+            return compiled
+        if problem.closed_form is not None:
+            phi = sign * problem.closed_form(u, p)[0]
         else:
-            self.n_slots = 0
-            if problem.closed_form is not None:
-                phi = sign * problem.closed_form(u, p)[0]
-            else:
-                phi = sign * problem.cost(u, ca.DM.zeros(0, 1), p)
-            opti.minimize(phi)
-            self.compiled = CompiledOpti(opti, [p], [u], [u], backend)
-        self._previous: _Candidate | None = None
-        self._last: tuple[np.ndarray, _Candidate] | None = None  # p and result of the last solve
+            phi = sign * problem.cost(u, ca.DM.zeros(0, 1), p)
+        opti.minimize(phi)
+        return CompiledOpti(opti, [p], [u], [u], backend)
+
+    def fallback_compiled(self) -> CompiledOpti:
+        """The problem compiled for the fallback backend, on first use (most loops never need it)."""
+        if self.fallback is None:
+            raise RuntimeError(f"{self.problem.name}: no fallback backend")
+        if self._fallback_compiled is None:
+            self._fallback_compiled = self._compile(self.fallback)
+        return self._fallback_compiled
 
     def reset(self) -> None:
         """Forget the previous solution (the next solve is cold)."""
@@ -296,18 +349,55 @@ class MinMaxNLP:
         if not last.success and self._previous is not None:
             guesses.append((self._previous.u, self._previous))
         guesses += [(np.asarray(s, dtype=float).ravel(), None) for s in starts]
-        return self._solve(p, guesses, [last], clock, dual=last.lam_g)
+        return self._solve(p, guesses, [last], clock, dual=last)
 
     def _solve(self, p: np.ndarray, guesses: list[tuple[np.ndarray, _Candidate | None]],
-               candidates: list[_Candidate], clock: float, dual: np.ndarray | None = None) -> NLPResult:
-        iterations = 0
+               candidates: list[_Candidate], clock: float, dual: _Candidate | None = None) -> NLPResult:
+        iterations, primary = 0, None
+        starts = []
         for u0, prev in guesses:
             start = self._evaluate(u0, p, False, "start", 0)
             candidates.append(start)
+            starts.append((start, prev))
             found, its = self._run(p, start, prev, dual)
             candidates.append(found)
             iterations += its
         best = self._pick(candidates)
+        if not self._answered(best, candidates):
+            # A dual warm start can stall an SQP where the previous solution sits at a kink of the
+            # cone lift (ch3-straight's head-on pass: Search_Direction_Becomes_Too_Small at u = 0);
+            # the same primal guess without its multipliers converges.
+            for start, prev in starts:
+                if prev is not None or dual is not None:
+                    found, its = self._run(p, start, None)
+                    candidates.append(found)
+                    iterations += its
+            best = self._pick(candidates)
+        if not self._answered(best, candidates) and self.fallback is not None:
+            failed = best
+            status = failed.status if failed.x is not None else next(
+                (c.status for c in candidates if c.x is not None), "no solve")
+            primary = f"{self.compiled.backend.name}: {status}"
+            log.debug("%s: %s failed, solving with %s", self.problem.name, primary, self.fallback.name)
+            solver = self.fallback_compiled()
+            # Warm first, as a chain of the fallback's own would start: each start with the previous
+            # solution's primal and dual (carried over to the fallback's form of the cone row), and
+            # the primal-dual iterate where the failed solve stopped; then cold from the warm ones.
+            warm = list(starts)
+            if failed.x is not None and not failed.success:
+                warm.append((failed, failed))
+            for start, prev in warm:
+                found, its = self._run(p, start, prev, dual, solver)
+                candidates.append(found)
+                iterations += its
+            best = self._pick(candidates)
+            if not self._answered(best, candidates):
+                for start, prev in starts:
+                    if prev is not None or dual is not None:
+                        found, its = self._run(p, start, None, None, solver)
+                        candidates.append(found)
+                        iterations += its
+                best = self._pick(candidates)
         if best.x is not None:
             self._previous = best
         elif best.violation <= self.feas_tol and any(c.success for c in candidates):
@@ -316,7 +406,13 @@ class MinMaxNLP:
             best.success, best.status = True, "best_start"
         self._last = (p.copy(), best)
         return NLPResult(best.u, best.phi, best.w, best.success, best.status, iterations,
-                         time.perf_counter() - clock, best.violation, best.rounds)
+                         time.perf_counter() - clock, best.violation, best.rounds, primary)
+
+    def _answered(self, best: _Candidate, candidates: list[_Candidate]) -> bool:
+        """Whether ``best``, :meth:`_pick` of ``candidates``, counts as a success: a converged solve or a best start."""
+        if best.success:
+            return True
+        return best.x is None and best.violation <= self.feas_tol and any(c.success for c in candidates)
 
     def _pick(self, candidates: list[_Candidate]) -> _Candidate:
         """The best feasible candidate, a solved one unless a start is better beyond the solver's accuracy.
@@ -331,34 +427,63 @@ class MinMaxNLP:
         if solved:
             # A start can beat every solve only by the solver's accuracy: the exchange
             # tolerance of the epigraph, IPOPT's tolerance otherwise.
-            tie = self.exchange_tol if self.epigraph else 1e-8
+            # Within that accuracy a converged solve beats an unconverged one that ended a rounding
+            # error lower (ch5-climb: an SQP restarted at its own optimum, 1e-12 relative below it).
+            tie = (self.exchange_tol if self.epigraph else 1e-8) * max(1.0, abs(best.phi))
+            converged = [c for c in solved if c.success]
+            if converged:
+                best_converged = min(converged, key=lambda c: c.phi)
+                if best_converged.phi <= best.phi + tie:
+                    return best_converged
             best_solved = min(solved, key=lambda c: (c.phi, not c.success))
-            if best_solved.phi <= best.phi + tie * max(1.0, abs(best.phi)):
+            if best_solved.phi <= best.phi + tie:
                 return best_solved
         return best
 
-    def _run(self, p: np.ndarray, start: _Candidate, prev: _Candidate | None,
-             dual: np.ndarray | None = None) -> tuple[_Candidate, int]:
+    def _dual(self, source: _Candidate | None, solver: CompiledOpti) -> np.ndarray | None:
+        """The multipliers of ``source`` as a dual guess for ``solver`` (its form of the cone row)."""
+        if source is None or source.lam_g is None or self._cone_row < 0:
+            return None if source is None else source.lam_g
+        scale = self._cone_scale[id(solver)]
+        if scale == source.cone:
+            return source.lam_g
+        lam = source.lam_g.copy()
+        lam[self._cone_row] *= scale / source.cone
+        return lam
+
+    def _run(self, p: np.ndarray, start: _Candidate, prev: _Candidate | None, dual: _Candidate | None = None,
+             compiled: CompiledOpti | None = None) -> tuple[_Candidate, int]:
         """One start: a single solve (closed form) or the exchange loop (epigraph).
 
-        ``dual``: the multipliers to start a solve without ``prev`` from (ignored by the epigraph).
+        ``dual``: the candidate whose multipliers start a solve without ``prev`` (ignored by the
+        epigraph); ``compiled``: the solver, by default the primary backend's.
         """
-        lam = dual if prev is None else prev.lam_g
+        solver = self.compiled if compiled is None else compiled
+        lam = self._dual(dual if prev is None else prev, solver)
+        x0: np.ndarray | None
         if not self.epigraph:
-            if prev is not None:
+            if (prev is not None and prev.x is not None and self.problem.lift is not None
+                    and prev.cone != self._cone_scale[id(solver)]):
+                # From the other form of the cone row: tau on the cone or outside it (feasible for
+                # both forms, which a solution within its tolerance need not be) and positive.
+                u0, tau0 = solver.unpack(prev.x)
+                x0 = solver.pack([u0, max(float(tau0.item()), float(self._tau(u0.ravel(), p)), _TAU_MIN)])
+            elif prev is not None:
                 x0 = prev.x
             elif self.problem.lift is not None:
-                x0 = self.compiled.pack([start.u, float(self._tau(start.u, p)) + 1.0])
+                x0 = solver.pack([start.u, float(self._tau(start.u, p)) + 1.0])
             else:
-                x0 = self.compiled.pack([start.u])
-            raw = self.compiled.solve([p], x0, lam)
+                x0 = solver.pack([start.u])
+            raw = solver.solve([p], x0, lam)
             u = raw.outputs[0].ravel()
-            return self._evaluate(u, p, raw.success, raw.status, 1, raw.x, raw.lam_g), raw.iterations
+            found = self._evaluate(u, p, raw.success, raw.status, 1, raw.x, raw.lam_g)
+            found.cone = self._cone_scale.get(id(solver), 1.0)
+            return found, raw.iterations
         slots, mask, lam, k = self._seed(prev)
-        x0 = self.compiled.pack([start.u, start.phi]) if prev is None else prev.x
+        x0 = solver.pack([start.u, start.phi]) if prev is None else prev.x
         iterations = rounds = 0
         while True:
-            raw = self.compiled.solve([p, slots, mask], x0, lam)
+            raw = solver.solve([p, slots, mask], x0, lam)
             iterations += raw.iterations
             rounds += 1
             u, t = raw.outputs[0].ravel(), raw.outputs[1].item()

@@ -10,7 +10,9 @@ from scipy.optimize import minimize
 import tests.support.brute_force as bf
 from chase.models.params import FixedWingParams
 from chase.ocp.minmax.tracker import MinMaxTracker, TrackerParams, solve_minmax
+from chase.ocp.minmax.tracker_stage import TRACKER_BACKEND
 from chase.ocp.nlp.backend import Backend
+from chase.ocp.nlp.solution import FALLBACK_FROM
 
 N_KIM, N_FLEE = 200, 100  # flee: 100 states in the default suite, all 200 in the slow run
 REL_TOL = 1e-3  # 0.1 % of the brute-force optimum
@@ -227,10 +229,68 @@ def test_unreachable_speed_band_returns_least_violating(model):
 
 
 def test_iteration_limit_never_raises():
-    tracker = MinMaxTracker(TrackerParams(target_model="flee", backend=Backend(max_iter=1)))
+    tracker = MinMaxTracker(TrackerParams(target_model="flee", backend=Backend(max_iter=1), fallback=None))
     sol = tracker.solve([0, 0], [15.0, 0.0], [120.0, 90.0], [0, 0])
-    assert not sol.success
+    assert not sol.success and FALLBACK_FROM not in sol.extra
     assert np.all(np.isfinite(sol.u)) and np.isfinite(sol.cost)
+
+
+@pytest.mark.parametrize("model", ["kim", "flee"])
+def test_the_fallback_backend_solves_where_the_backend_fails_and_says_so(model):
+    state = ([0, 0], [15.0, 0.0], [120.0, 90.0], [0, 0])
+    failing = Backend("sqpmethod", max_iter=1)
+    tracker = MinMaxTracker(TrackerParams(target_model=model, backend=failing, warm_start=False))
+    reference = MinMaxTracker(TrackerParams(target_model=model, backend="ipopt", fallback=None, warm_start=False))
+    sol, ref = tracker.solve(*state), reference.solve(*state)
+    assert sol.success and sol.extra[FALLBACK_FROM].startswith("sqpmethod: ")
+    assert sol.cost == pytest.approx(ref.cost, rel=1e-7)
+    fine = MinMaxTracker(TrackerParams(target_model=model, warm_start=False)).solve(*state)
+    assert fine.success and FALLBACK_FROM not in fine.extra
+
+
+def test_the_fallback_starts_warm_from_the_sqp_solution_with_its_cone_multiplier_carried_over():
+    # kim's cone row is |a| <= tau for the SQP and |a|^2 / tau <= tau for IPOPT: at |a| = tau the second's
+    # gradient is twice the first's, so IPOPT's multiplier is half the SQP's
+    state = ([0, 0], [15.0, 0.0], [120.0, 90.0], [0, 0])
+    sqp = MinMaxTracker(TrackerParams(warm_start=False))
+    ipopt = MinMaxTracker(TrackerParams(backend="ipopt", fallback=None, warm_start=False))
+    a, b = sqp.solve(*state), ipopt.solve(*state)
+    assert a.success and b.success and FALLBACK_FROM not in a.extra
+    mine, theirs = sqp._nlp._previous, ipopt._nlp._previous
+    row = sqp._nlp._cone_row
+    assert row >= 0 and abs(mine.lam_g[row]) > 1.0
+    carried = sqp._nlp._dual(mine, sqp._nlp.fallback_compiled())
+    np.testing.assert_allclose(carried, theirs.lam_g, rtol=1e-4, atol=1e-6 * np.abs(theirs.lam_g).max())
+    assert sqp._nlp._dual(mine, sqp._nlp.compiled) is mine.lam_g  # the same form: as it is
+
+
+def test_a_failing_backend_is_answered_by_the_fallbacks_warm_chain():
+    # every SQP solve fails; IPOPT answers each update warm from the previous answer, as IPOPT alone would
+    failing = Backend("sqpmethod", "qpoases", max_iter=1, options=TRACKER_BACKEND.options)
+    tracker = MinMaxTracker(TrackerParams(backend=failing))
+    alone = MinMaxTracker(TrackerParams(backend="ipopt", fallback=None))
+    p_a, v_a, p_g, v_g = np.zeros(2), np.array([15.0, 0.0]), np.array([150.0, 80.0]), np.array([5.0, 3.0])
+    for _ in range(8):
+        sol, ref = tracker.solve(p_a, v_a, p_g, v_g), alone.solve(p_a, v_a, p_g, v_g)
+        assert sol.success and sol.extra[FALLBACK_FROM].startswith("sqpmethod: ")
+        assert sol.cost == pytest.approx(ref.cost, rel=1e-7)
+        p_a, v_a, p_g = p_a + v_a * 0.2 + 0.02 * sol.u, v_a + 0.2 * sol.u, p_g + 0.2 * v_g
+    assert True in tracker._nlp.fallback_compiled()._solvers  # IPOPT's warm-start solver was used
+
+
+def test_a_converged_solve_beats_an_unconverged_one_within_the_solvers_accuracy(trackers):
+    # ch5-climb: an SQP restarted at its own optimum stalled 1e-12 (relative) below it
+    from chase.ocp.nlp.minmax_nlp import _Candidate
+    nlp = trackers[("box", "kim")]._nlp
+    u, x, phi = np.array([-5.0, 0.013]), np.zeros(3), 570.5279302
+
+    def candidate(value: float, success: bool) -> _Candidate:
+        return _Candidate(u, value, None, 0.0, success, "Solve_Succeeded" if success else "stalled", 1, x=x)
+
+    done = candidate(phi, True)
+    assert nlp._pick([done, candidate(phi * (1 - 1e-12), False)]) is done
+    lower = candidate(phi * (1 - 1e-6), False)  # beyond the accuracy the better point is kept
+    assert nlp._pick([done, lower]) is lower
 
 
 def test_bounds_override_matches_a_rebuilt_tracker():
@@ -300,14 +360,22 @@ def test_r_min_override_needs_the_curvature_limit(trackers):
         trackers[("box", "kim")].solve([0, 0], [15, 0], [100, 0], [0, 0], bounds={"r_min": 50.0})
 
 
-@pytest.mark.parametrize("backend", ["sqpmethod", "sqpmethod:osqp"])
-def test_sqp_backends_agree_with_ipopt(trackers, backend):
+def test_the_default_backend_is_sqp_with_an_ipopt_fallback():
+    params = TrackerParams()
+    assert (params.backend.name, params.backend.qpsol) == ("sqpmethod", "qpoases")
+    assert params.fallback is not None and params.fallback.name == "ipopt"
+
+
+@pytest.mark.parametrize("backend", ["sqpmethod", "sqpmethod:osqp", TRACKER_BACKEND])
+def test_sqp_backends_agree_with_ipopt(backend):
     for model in ("kim", "flee"):
-        sqp = MinMaxTracker(TrackerParams(dt=bf.DT, v_gmax=bf.V_GMAX, target_model=model, backend=backend,
-                                          uav=uav_params(bf.TRACKER_SETS["curvature"]), warm_start=False))
+        kwargs = {"dt": bf.DT, "v_gmax": bf.V_GMAX, "target_model": model, "fallback": None, "warm_start": False,
+                  "uav": uav_params(bf.TRACKER_SETS["curvature"])}
+        sqp = MinMaxTracker(TrackerParams(backend=backend, **kwargs))
+        ipopt = MinMaxTracker(TrackerParams(backend="ipopt", **kwargs))
         for case in bf.tracker_cases(6, seed=9)[1::3]:
             a = sqp.solve(case.p_a, case.v_a, case.p_g, case.v_g)
-            b = trackers[("curvature", model)].solve(case.p_a, case.v_a, case.p_g, case.v_g)
+            b = ipopt.solve(case.p_a, case.v_a, case.p_g, case.v_g)
             assert a.success and a.cost == pytest.approx(b.cost, rel=1e-6)
 
 
