@@ -28,22 +28,17 @@ the machine and the checks of the performance targets (``benchmarks/README.md``)
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import os
-import platform
 import tempfile
 import time
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
-import tomllib
 
-from chase.models.discretise import zoh, zoh_matrices
+from chase.models.discretise import zoh
 from chase.ocp.horizon.nmpc import NMPCParams
 from chase.ocp.horizon.tracking import constant_velocity
 from chase.ocp.minmax.tracker import TrackerParams
@@ -51,52 +46,24 @@ from chase.ocp.nlp.backend import Backend
 from chase.scenarios.campaigns.executors import run_tasks
 from chase.scenarios.campaigns.runner import execute_task, plan_tasks
 from chase.scenarios.campaigns.task import run_engine
+from chase.scenarios.cli.bench_problems import (
+    NMPC_BACKENDS,
+    Row,
+    alone,
+    canonical_loop,
+    machine,
+    scenario_table,
+    update_costs,
+)
 from chase.scenarios.cli.errors import fail
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.campaign import CampaignSpec
-from chase.scenarios.config.scenario import load_scenario, resolve_path, scenario_from_table, scenario_names
-from chase.scenarios.report.machine import cpu_model
+from chase.scenarios.config.scenario import load_scenario, scenario_names
 from chase.solvers.nmpc_osqp import make_nmpc
 from chase.solvers.sampling import build_evader, build_tracker
 
-X0 = np.array([100.0, -50.0, 0.0, 0.0, 10.0, 0.0])  # canonical UAV start: p (m), v (m/s)
-NMPC_BACKENDS = ("ipopt", "fatrop", "sqpmethod:qrqp", "sqpmethod:hpipm", "sqpmethod:osqp", "osqp")
 # (full, quick); 40 short Monte Carlo runs so a hiccup of the other core does not set the rate
 _STEPS = {"canonical": (300, 40), "tracker": (200, 20), "evader": (100, 10), "mc_runs": (40, 3)}
-
-
-def circle_target(t: float) -> tuple[np.ndarray, np.ndarray]:
-    """Canonical target position (m) and velocity (m/s) at time ``t`` (s): 60 m circle at 30 m, 6 m/s."""
-    return (np.array([60.0 * np.cos(0.1 * t), 60.0 * np.sin(0.1 * t), 30.0]),
-            np.array([-6.0 * np.sin(0.1 * t), 6.0 * np.cos(0.1 * t), 0.0]))
-
-
-@dataclass
-class Row:
-    """One benchmark row; times in seconds."""
-
-    name: str
-    group: str
-    times: list[float] = field(default_factory=list)
-    cpu_times: list[float] = field(default_factory=list)
-    failures: int = 0
-    cost: float | None = None
-    max_du: float | None = None
-    wall: float | None = None
-    rate: float | None = None
-    note: str = ""
-
-    def summary(self, naive_median: float | None) -> dict[str, Any]:
-        t = np.asarray(self.times, dtype=float)
-        med = float(np.median(t)) if t.size else None
-        out = {k: v for k, v in asdict(self).items() if k not in ("times", "cpu_times")}
-        out.update(steps=int(t.size), median_ms=None if med is None else 1e3 * med,
-                   cpu_median_ms=float(1e3 * np.median(self.cpu_times)) if self.cpu_times else None,
-                   cpu_mean_ms=float(1e3 * np.mean(self.cpu_times)) if self.cpu_times else None,
-                   p90_ms=float(1e3 * np.percentile(t, 90)) if t.size else None,
-                   max_ms=float(1e3 * t.max()) if t.size else None,
-                   ratio=(naive_median / med) if naive_median and med and self.group == "canonical NMPC" else None)
-        return out
 
 
 # -- the canonical NMPC problem ----------------------------------------------------------------
@@ -124,33 +91,6 @@ class NaiveNMPC:
                     {"print_level": 0, "sb": "yes", "tol": 1e-8})
         sol = opti.solve()
         return np.asarray(sol.value(U[:, 0]), dtype=float).ravel(), bool(opti.stats()["success"])
-
-
-def closed_loop_cost(X: np.ndarray, U: np.ndarray, params: NMPCParams) -> float:
-    """``sum_k (w_pos |p_k - r(t_k)|^2 + w_u |u_k|^2) dt`` of an applied trajectory (true target)."""
-    t = np.arange(U.shape[0]) * params.dt
-    r = np.array([circle_target(tk)[0] for tk in t])
-    return float(np.sum(params.w_pos * np.sum((X[:-1, :3] - r) ** 2, axis=1)
-                        + params.w_u * np.sum(U**2, axis=1)) * params.dt)
-
-
-def canonical_loop(name: str, solve: Callable[[np.ndarray, tuple], tuple[np.ndarray, bool]], steps: int,
-                   params: NMPCParams) -> tuple[Row, np.ndarray]:
-    """``steps`` closed-loop steps of the canonical problem; the row and the applied controls."""
-    F, G = zoh_matrices(3, params.dt)
-    X, U = np.empty((steps + 1, 6)), np.empty((steps, 3))
-    X[0] = X0
-    row = Row(name, "canonical NMPC")
-    for k in range(steps):
-        start, cpu = time.perf_counter(), time.thread_time()
-        u, ok = solve(X[k], circle_target(k * params.dt))
-        row.times.append(time.perf_counter() - start)
-        row.cpu_times.append(time.thread_time() - cpu)
-        row.failures += not ok
-        U[k] = u
-        X[k + 1] = F @ X[k] + G @ u
-    row.cost = closed_loop_cost(X, U, params)
-    return row, U
 
 
 def bench_canonical(steps: int) -> list[Row]:
@@ -216,23 +156,6 @@ def bench_stage_problems(quick: bool) -> list[Row]:
     return rows + [_planar_loop("evader opti", "evader", build_evader(solver="opti"), n_ev)[0]]
 
 
-def _alone(table: dict[str, Any], k: int) -> dict[str, Any]:
-    """The scenario table with UAV ``k`` alone (its camera the team's only one)."""
-    out = copy.deepcopy(table)
-    out["uav"] = [out["uav"][k]]
-    cameras = out.get("team", {}).get("focal_lengths")
-    if cameras is not None:
-        out["team"]["focal_lengths"] = [cameras[k]]
-    return out
-
-
-def _update_costs(table: dict[str, Any], seed: int, quick: bool) -> np.ndarray:
-    """CPU time (s) of every control update of a run: the UAVs' solves plus the team's safety filter."""
-    result = run_scenario(scenario_from_table(table, seed=seed, quick=quick))
-    updates = result.control_update
-    return np.nansum(result.solve_time[updates], axis=1) + np.nan_to_num(result.extensions["team"].filter_time[updates])
-
-
 def bench_cooperative(quick: bool, name: str = "ch6-coop-single") -> list[Row]:
     """One control update of the ``name`` team, and of each of its UAVs flying the same scenario alone.
 
@@ -240,21 +163,19 @@ def bench_cooperative(quick: bool, name: str = "ch6-coop-single") -> list[Row]:
     flies the scenario's seed and two more (the quick form the seed only,
     over ``quick_duration``); the lone rows pool the UAVs' lone runs.
     """
-    with resolve_path(name).open("rb") as fh:
-        table = tomllib.load(fh)
-    table.pop("campaign", None)
+    table = scenario_table(name)
     n_uav, seed = len(table["uav"]), int(table["seed"])
     seeds = [seed] if quick else [seed, seed + 1, seed + 2]
-    team, alone = Row(f"cooperative update ({n_uav} UAVs)", "cooperative"), Row("cooperative update (1 UAV)",
-                                                                                 "cooperative")
+    team, lone = Row(f"cooperative update ({n_uav} UAVs)", "cooperative"), Row("cooperative update (1 UAV)",
+                                                                               "cooperative")
     for s in seeds:
-        team.cpu_times += _update_costs(table, s, quick).tolist()
+        team.cpu_times += update_costs(table, s, quick).tolist()
         for k in range(n_uav):
-            alone.cpu_times += _update_costs(_alone(table, k), s, quick).tolist()
-    for row in (team, alone):
+            lone.cpu_times += update_costs(alone(table, k), s, quick).tolist()
+    for row in (team, lone):
         row.times = row.cpu_times
         row.note = f"{name}, seeds {seeds[0]}-{seeds[-1]}: CPU mean {1e3 * np.mean(row.cpu_times):.3g} ms"
-    return [team, alone]
+    return [team, lone]
 
 
 # -- scenarios and campaigns ---------------------------------------------------------------------
@@ -294,14 +215,6 @@ def bench_campaign(runs: int, workers: int) -> Row:
 
 
 # -- the whole benchmark ---------------------------------------------------------------------------
-def machine() -> dict[str, Any]:
-    """nproc, CPU model (as the report finds it), load, Python and CasADi versions."""
-    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
-    casadi_version = ca.__version__  # type: ignore[attr-defined]  # casadi's stubs omit what its __init__ sets
-    return {"nproc": os.cpu_count(), "cpu": cpu_model(), "load_avg": [round(x, 2) for x in load],
-            "python": platform.python_version(), "casadi": casadi_version, "numpy": np.__version__}
-
-
 def checks(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The performance targets of ``benchmarks/README.md``, evaluated on this run."""
     by = {r["name"]: r for r in rows}

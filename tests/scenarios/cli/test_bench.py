@@ -10,7 +10,8 @@ import pytest
 
 from chase.models.discretise import zoh_matrices
 from chase.ocp.horizon.nmpc import NMPCParams
-from chase.scenarios.cli.bench import NMPC_BACKENDS, NaiveNMPC, circle_target, closed_loop_cost, format_table
+from chase.scenarios.cli.bench import NaiveNMPC, format_table
+from chase.scenarios.cli.bench_problems import NMPC_BACKENDS, circle_target, closed_loop_cost
 from chase.scenarios.cli.main import main
 
 ROW_KEYS = {"name", "group", "steps", "median_ms", "p90_ms", "max_ms", "cpu_median_ms", "cpu_mean_ms", "ratio",
