@@ -51,15 +51,17 @@ from chase.scenarios.cli.bench_problems import (
     Row,
     alone,
     canonical_loop,
+    fly,
     machine,
+    nmpc_loop,
     scenario_table,
     update_costs,
 )
 from chase.scenarios.cli.errors import fail
+from chase.scenarios.cli.scaling import FULL, QUICK, draw_scaling, format_scaling, run_scaling
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.campaign import CampaignSpec
 from chase.scenarios.config.scenario import load_scenario, scenario_names
-from chase.solvers.nmpc_osqp import make_nmpc
 from chase.solvers.sampling import build_evader, build_tracker
 
 # (full, quick); 40 short Monte Carlo runs so a hiccup of the other core does not set the rate
@@ -102,13 +104,7 @@ def bench_canonical(steps: int) -> list[Row]:
     # the codegen row pays its compile once per machine, here at build time, outside the timed loop
     variants = [(b, NMPCParams(backend=b)) for b in NMPC_BACKENDS] + [("ipopt (codegen)", NMPCParams(codegen=True))]
     for backend, variant in variants:
-        mpc = make_nmpc(variant)
-
-        def solve(x: np.ndarray, target: tuple, mpc=mpc) -> tuple[np.ndarray, bool]:
-            sol = mpc.solve(x, target)
-            return sol.u, sol.success
-
-        row, U = canonical_loop(f"nmpc {backend}", solve, steps, params)
+        row, U = nmpc_loop(f"nmpc {backend}", variant, steps)
         reference = U if reference is None else reference
         row.max_du = float(np.abs(U - reference).max())
         rows.append(row)
@@ -169,9 +165,9 @@ def bench_cooperative(quick: bool, name: str = "ch6-coop-single") -> list[Row]:
     team, lone = Row(f"cooperative update ({n_uav} UAVs)", "cooperative"), Row("cooperative update (1 UAV)",
                                                                                "cooperative")
     for s in seeds:
-        team.cpu_times += update_costs(table, s, quick).tolist()
+        team.cpu_times += update_costs(fly(table, s, quick)).tolist()
         for k in range(n_uav):
-            lone.cpu_times += update_costs(alone(table, k), s, quick).tolist()
+            lone.cpu_times += update_costs(fly(alone(table, k), s, quick)).tolist()
     for row in (team, lone):
         row.times = row.cpu_times
         row.note = f"{name}, seeds {seeds[0]}-{seeds[-1]}: CPU mean {1e3 * np.mean(row.cpu_times):.3g} ms"
@@ -266,6 +262,13 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
             "checks": checks(table)}
 
 
+def run_bench_scaling(quick: bool = False) -> dict[str, Any]:
+    """The scaling sweeps (:mod:`chase.scenarios.cli.scaling`) and the machine, as written to ``bench.json``."""
+    before = machine()["load_avg"]
+    scaling = run_scaling(QUICK if quick else FULL)
+    return {"quick": quick, "machine": {**machine(), "load_avg_start": before}, "scaling": scaling}
+
+
 _COLUMNS = (("median", "median_ms", 8, ".3f"), ("p90", "p90_ms", 8, ".3f"), ("max", "max_ms", 8, ".2f"),
             ("cpu med", "cpu_median_ms", 8, ".3f"), ("x naive", "ratio", 8, ".1f"), ("cost", "cost", 12, ".6g"),
             ("max|du|", "max_du", 9, ".1e"), ("fail", "failures", 4, "d"), ("wall s", "wall", 7, ".2f"))
@@ -294,6 +297,10 @@ def add_bench_parser(subparsers: Any) -> argparse.ArgumentParser:
                               "backend, the trackers, the evader, a cooperative update, the ch5/ch7 scenarios "
                               "and Monte Carlo throughput in this process; print the table and write bench.json.")
     p.add_argument("--quick", action="store_true", help="a reduced run (well under a minute), for tests")
+    p.add_argument("--scaling", action="store_true",
+                   help="instead of the table, the scaling sweeps (NMPC horizon, team size, altitude targets, "
+                        "campaign runs; some ten minutes, --quick well under a minute): bench.json's 'scaling' "
+                        "and the figures scaling_*.png beside it")
     p.add_argument("--out", metavar="FILE", type=Path, default=Path("bench.json"),
                    help="where to write the JSON (default: ./bench.json)")
     p.set_defaults(func=cmd_bench)
@@ -309,11 +316,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
             raise PermissionError(13, "not a writable file path")
     except OSError as exc:
         return fail(f"cannot write {out}: {exc.strerror or exc}")
-    result = run_bench(quick=args.quick)
-    print(format_table(result))
-    print(json.dumps(result["checks"], indent=1))
+    if args.scaling:
+        result = run_bench_scaling(quick=args.quick)
+        print(format_scaling(result["scaling"]))
+        print(json.dumps(result["scaling"]["checks"], indent=1))
+    else:
+        result = run_bench(quick=args.quick)
+        print(format_table(result))
+        print(json.dumps(result["checks"], indent=1))
     with tempfile.NamedTemporaryFile("w", dir=out.parent, suffix=".tmp", delete=False) as fh:
         json.dump(result, fh, indent=1)
     os.replace(fh.name, out)
     print(f"wrote {out}")
+    if args.scaling:
+        for path in draw_scaling(result["scaling"], out.parent):
+            print(f"wrote {path}")
     return 0

@@ -23,6 +23,8 @@ from chase.ocp.horizon.nmpc import NMPCParams
 from chase.scenarios.config.build import run_scenario
 from chase.scenarios.config.scenario import resolve_path, scenario_from_table
 from chase.scenarios.report.machine import cpu_model
+from chase.scenarios.sim.engine import ClosedLoopResult
+from chase.solvers.nmpc_osqp import make_nmpc
 
 X0 = np.array([100.0, -50.0, 0.0, 0.0, 10.0, 0.0])  # canonical UAV start: p (m), v (m/s)
 NMPC_BACKENDS = ("ipopt", "fatrop", "sqpmethod:qrqp", "sqpmethod:hpipm", "sqpmethod:osqp", "osqp")
@@ -100,6 +102,18 @@ def canonical_loop(name: str, solve: Callable[[np.ndarray, tuple], tuple[np.ndar
     return row, U
 
 
+def nmpc_loop(name: str, params: NMPCParams, steps: int) -> tuple[Row, np.ndarray]:
+    """:func:`canonical_loop` of the NMPC of ``params`` (:func:`chase.solvers.nmpc_osqp.make_nmpc`), built once
+    before the loop and warm started from its previous step at every step."""
+    mpc = make_nmpc(params)
+
+    def solve(x: np.ndarray, target: tuple) -> tuple[np.ndarray, bool]:
+        sol = mpc.solve(x, target)
+        return sol.u, sol.success
+
+    return canonical_loop(name, solve, steps, params)
+
+
 def scenario_table(name: str) -> dict[str, Any]:
     """A bundled scenario's table without its ``[campaign]`` (its randomised keys name the file's own UAVs)."""
     with resolve_path(name).open("rb") as fh:
@@ -118,9 +132,13 @@ def alone(table: dict[str, Any], k: int) -> dict[str, Any]:
     return out
 
 
-def update_costs(table: dict[str, Any], seed: int, quick: bool) -> np.ndarray:
-    """CPU time (s) of every control update of a run: the UAVs' solves plus the team's safety filter."""
-    result = run_scenario(scenario_from_table(table, seed=seed, quick=quick))
+def fly(table: dict[str, Any], seed: int, quick: bool) -> ClosedLoopResult:
+    """The closed loop of a scenario table at ``seed``."""
+    return run_scenario(scenario_from_table(table, seed=seed, quick=quick))
+
+
+def update_costs(result: ClosedLoopResult) -> np.ndarray:
+    """CPU time (s) of every control update of a team's run: the UAVs' solves plus the team's safety filter."""
     updates = result.control_update
     return np.nansum(result.solve_time[updates], axis=1) + np.nan_to_num(result.extensions["team"].filter_time[updates])
 
