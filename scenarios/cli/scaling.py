@@ -41,8 +41,9 @@ from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.axis import Axis
 from matplotlib.figure import Figure
-from matplotlib.ticker import FormatStrFormatter, NullFormatter
+from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
 
 from chase.ocp.altitude.multi_target import MultiTargetAltitude
 from chase.ocp.horizon.nmpc import NMPCParams
@@ -114,8 +115,8 @@ class ScalingSizes:
 
 FULL = ScalingSizes()
 # the tests' form: every sweep at its two smallest sizes (at least two points for a growth ratio)
-QUICK = ScalingSizes(horizons=(10, 20), nmpc_steps=10, team_sizes=(2, 3), team_duration=2.0, target_counts=(3, 7),
-                     altitude_steps=20, campaign_runs=(10, 30), real_runs=2)
+QUICK = ScalingSizes(horizons=(10, 20), nmpc_steps=10, team_sizes=(2, 3), team_duration=1.0, target_counts=(3, 7),
+                     altitude_steps=20, campaign_runs=(10, 30), real_runs=1)
 
 _TIMING_UNITS = {"steps": "1", "median_ms": "ms", "p90_ms": "ms", "max_ms": "ms", "cpu_median_ms": "ms",
                  "cpu_mean_ms": "ms"}
@@ -251,19 +252,23 @@ def _rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / _MIB
 
 
-def campaign_cost(real: Sequence[RunRecord], runs: int, folder: Path, identity: dict[str, Any]) -> dict[str, Any]:
-    """Store ``runs`` rows into ``folder/runs.sqlite`` as a campaign does, then write its summary and reports.
+def campaign_cost(real: Sequence[RunRecord], runs: int, folder: Path, spec: CampaignSpec,
+                  identity: dict[str, Any]) -> dict[str, Any]:
+    """Store ``runs`` runs of every variant of ``spec`` into ``folder/runs.sqlite`` as a campaign does, then write
+    its summary and reports.
 
-    Row ``i`` is ``real[i % len(real)]`` with run index ``i``. Meant for a fresh process, whose
-    peak resident memory it reports (before, after the store, after everything). Times are wall
-    and this process's CPU time, s: ``store`` (one committed transaction per run, as
-    :func:`chase.scenarios.campaigns.runner.run_campaign` stores them), ``summary`` (reading the rows
-    back and :func:`chase.scenarios.campaigns.summary.write_report`: ``runs.csv``, ``summary.json``,
+    Run ``i`` of a variant is its ``i % k``-th run in ``real`` (``k`` real runs of each variant) under run
+    index ``i``. Meant for a fresh process, whose peak resident memory it reports (at its start,
+    after the store, after everything). Times are wall and this process's CPU time, s: ``store``
+    (one committed transaction per run, as :func:`chase.scenarios.campaigns.runner.run_campaign`
+    stores them), ``summary`` (reading the rows back and
+    :func:`chase.scenarios.campaigns.summary.write_report`: ``runs.csv``, ``summary.json``,
     ``timing.json``, histograms) and ``report`` (:func:`chase.scenarios.campaigns.reports.campaign_reports`).
     """
     rss_start = _rss_mib()
-    spec = CampaignSpec.from_table(CAMPAIGN_TABLE)
-    records = [dataclasses.replace(real[i % len(real)], index=i) for i in range(runs)]
+    variants = spec.variant_names()
+    own = {v: [r for r in real if r.variant == v] for v in variants}
+    records = [dataclasses.replace(own[v][i % len(own[v])], index=i) for i in range(runs) for v in variants]
     clocks = [(time.perf_counter(), time.process_time())]
     with RunStore(folder / "runs.sqlite") as store:
         store.set_identity(identity)
@@ -272,48 +277,59 @@ def campaign_cost(real: Sequence[RunRecord], runs: int, folder: Path, identity: 
         clocks.append((time.perf_counter(), time.process_time()))
         rss_store = _rss_mib()
         stored = list(store.records())
-    summary = write_report(folder, stored, variants=spec.variant_names(), identity=identity, runs=runs,
+    summary = write_report(folder, stored, variants=variants, identity=identity, runs=runs,
                            histograms=spec.histograms, preferred=MAIN_METRICS, unit=unit)
     clocks.append((time.perf_counter(), time.process_time()))
     reports = campaign_reports(folder, summary)
     clocks.append((time.perf_counter(), time.process_time()))
     wall, cpu = np.diff(np.array(clocks), axis=0).T
     ok = sum(v["ok"] for v in summary["variants"].values())
-    return {"runs": runs, "real_runs": len(real), "ok": ok, "files": len(list(folder.iterdir())),
-            "reports": len(reports), "store_s": wall[0], "summary_s": wall[1], "report_s": wall[2],
-            "summary_report_s": wall[1] + wall[2], "store_cpu_s": cpu[0], "summary_cpu_s": cpu[1],
-            "report_cpu_s": cpu[2], "summary_report_cpu_s": cpu[1] + cpu[2], "rss_start_mib": rss_start,
-            "rss_after_store_mib": rss_store, "rss_peak_mib": _rss_mib()}
+    return {"runs": runs, "variants": len(variants), "rows": len(records), "real_runs": min(map(len, own.values())),
+            "ok": ok, "files": len(list(folder.iterdir())), "reports": len(reports), "store_s": wall[0],
+            "summary_s": wall[1], "report_s": wall[2], "summary_report_s": wall[1] + wall[2], "store_cpu_s": cpu[0],
+            "summary_cpu_s": cpu[1], "report_cpu_s": cpu[2], "summary_report_cpu_s": cpu[1] + cpu[2],
+            "rss_start_mib": rss_start, "rss_after_store_mib": rss_store, "rss_peak_mib": _rss_mib()}
 
 
-def sweep_campaign(campaign_runs: Sequence[int], real_runs: int) -> dict[str, Any]:
-    """``real_runs`` real runs of :data:`CAMPAIGN_SCENARIO` (quick), then :func:`campaign_cost` of each campaign
-    size in a child process of its own (spawned, so its memory is the campaign's alone)."""
-    spec = CampaignSpec.from_table(CAMPAIGN_TABLE)
-    tasks = plan_tasks(run_engine, CAMPAIGN_SCENARIO, spec, runs=real_runs, seed=spec.seed, quick=True)
+def campaign_points(source: str, spec: CampaignSpec, campaign_runs: Sequence[int], real_runs: int
+                    ) -> tuple[list[dict[str, Any]], list[RunRecord], float]:
+    """``real_runs`` real runs of every variant of scenario ``source`` (quick), then :func:`campaign_cost` of each
+    campaign size in a child process of its own (spawned, so its memory is that campaign's alone).
+
+    Returns the points, the real runs and their wall time (s).
+    """
+    tasks = plan_tasks(run_engine, source, spec, runs=real_runs, seed=spec.seed, quick=True)
     start = time.perf_counter()
     real = [execute_task(task) for task in tasks]
     real_wall = time.perf_counter() - start
-    identity = {"scenario": CAMPAIGN_SCENARIO, "seed": spec.seed, "quick": True, **spec.describe(),
-                "bench": f"rows beyond the first {real_runs} repeat those real runs under new run indices"}
+    identity = {"scenario": source, "seed": spec.seed, "quick": True, **spec.describe(),
+                "bench": f"runs beyond the first {real_runs} repeat those real runs under new run indices"}
     points = []
     for runs in campaign_runs:
         with tempfile.TemporaryDirectory(prefix="chase-scaling-") as folder, \
                 ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
-            point = pool.submit(campaign_cost, real, runs, Path(folder), identity).result()
+            point = pool.submit(campaign_cost, real, runs, Path(folder), spec, identity).result()
         point["replicated"] = runs > real_runs
-        log.info("campaign %d runs: summary and report %.2f s, peak %.0f MiB", runs, point["summary_report_s"],
-                 point["rss_peak_mib"])
+        log.info("campaign %s, %d runs: summary and report %.2f s, peak %.0f MiB", source, runs,
+                 point["summary_report_s"], point["rss_peak_mib"])
         points.append(point)
+    return points, real, real_wall
+
+
+def sweep_campaign(campaign_runs: Sequence[int], real_runs: int) -> dict[str, Any]:
+    """:func:`campaign_points` of :data:`CAMPAIGN_SCENARIO` with :data:`CAMPAIGN_TABLE`."""
+    points, real, real_wall = campaign_points(CAMPAIGN_SCENARIO, CampaignSpec.from_table(CAMPAIGN_TABLE),
+                                              campaign_runs, real_runs)
     failed = sum(r.status != "ok" for r in real)
-    return {"what": f"{CAMPAIGN_SCENARIO} --quick campaign (target start and velocity randomised): store, summary "
-                    f"and reports, each size in a fresh process; {real_runs} real runs ({real_wall:.1f} s, "
-                    f"{failed} failed), larger campaigns repeat their rows under new run indices",
+    return {"what": f"{CAMPAIGN_SCENARIO} --quick campaign (one variant; the target's start and velocity "
+                    f"randomised): store, summary and reports, each size in a fresh process; {real_runs} real runs "
+                    f"({real_wall:.1f} s, {failed} failed), larger campaigns repeat their rows under new run indices",
             "size": "runs", "real_runs": real_runs, "real_runs_wall_s": real_wall, "points": points,
-            "units": {"runs": "1", "real_runs": "1", "ok": "1", "files": "1", "reports": "1",
+            "units": {"runs": "1 (per variant)", "variants": "1", "rows": "1", "real_runs": "1 (per variant)",
+                      "ok": "1", "files": "1", "reports": "1 (files of the chapter reports)",
                       **{k: "s" for k in ("store_s", "summary_s", "report_s", "summary_report_s", "store_cpu_s",
                                           "summary_cpu_s", "report_cpu_s", "summary_report_cpu_s")},
-                      "rss_start_mib": "MiB (peak resident memory of the child after its imports)",
+                      "rss_start_mib": "MiB (peak resident memory of the child at its start, after its imports)",
                       "rss_after_store_mib": "MiB", "rss_peak_mib": "MiB", "replicated": "-"}}
 
 
@@ -396,11 +412,16 @@ def _panel(ax: Axes, curves: Mapping[str, Mapping[int, float]], *, xlabel: str, 
     if limit is not None:
         ax.axhline(limit, color="C3", linestyle=":", linewidth=1.2, label="acceptance limit")
     ax.set_xscale("log")
+    ax.set_xticks(sizes)
+    axes: list[Axis] = [ax.xaxis]
     if logy:
         ax.set_yscale("log")
-    ax.set_xticks(sizes)
-    ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))
-    ax.xaxis.set_minor_formatter(NullFormatter())
+        # plain numbers at 1, 2, 3, 5, 7 per decade: a curve spanning less than a decade still gets labels
+        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 3.0, 5.0, 7.0)))
+        axes.append(ax.yaxis)
+    for axis in axes:
+        axis.set_major_formatter(FormatStrFormatter("%g"))
+        axis.set_minor_formatter(NullFormatter())
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3, linewidth=0.6)
