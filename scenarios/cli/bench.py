@@ -1,4 +1,4 @@
-"""``chase bench [--quick]``: solve times of every solver in one process (``benchmarks/README.md``).
+"""``chase bench [--quick] [--scaling]``: solve times of every solver in one process (``benchmarks/README.md``).
 
 Runs, in this order and in this process:
 
@@ -24,6 +24,8 @@ closed-loop cost ``sum_k (|p_k - r(t_k)|^2 + 0.1 |u_k|^2) dt`` of the applied
 controls and the largest deviation of its controls from IPOPT's loop.
 Timings are wall times of the solver calls; ``bench.json`` holds the table,
 the machine and the checks of the performance targets (``benchmarks/README.md``).
+With ``--scaling`` it holds, instead of the table, the scaling sweeps of
+:mod:`chase.scenarios.cli.scaling` under ``scaling``, whose figures are written beside it.
 """
 from __future__ import annotations
 
