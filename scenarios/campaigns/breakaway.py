@@ -18,6 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from chase.scenarios.campaigns.columns import RunColumns
 from chase.scenarios.campaigns.summary import write_json
 
 _INTERCEPTED = "breakaway_intercepted"
@@ -56,8 +57,11 @@ def _markdown(table: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def breakaway_report(out: Path, summary: dict[str, Any]) -> list[Path]:
-    """Write ``breakaway.json`` and ``breakaway.md`` into ``out``; ``[]`` when the runs have no break-away metrics."""
+def breakaway_report(out: Path, summary: dict[str, Any], columns: RunColumns | None = None) -> list[Path]:
+    """Write ``breakaway.json`` and ``breakaway.md`` into ``out``; ``[]`` when the runs have no break-away metrics.
+
+    Everything it reports is in the summary; ``columns``, the runs the other reports read, is not needed.
+    """
     out = Path(out)
     table = {variant: _figures(entry["metrics"], entry["ok"]) for variant, entry in summary["variants"].items()
              if entry["metrics"].get(_INTERCEPTED, {}).get("n")}

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from chase.scenarios.analysis.metrics import unit
+from chase.scenarios.campaigns.columns import RunColumns
 from chase.scenarios.campaigns.reports import campaign_reports
 from chase.scenarios.campaigns.runner import run_campaign
 from chase.scenarios.campaigns.task import MAIN_METRICS, check_variants, read_scenario_file, run_engine
@@ -83,7 +84,12 @@ def run_plan(plan: CampaignPlan, out: str | Path | None = None, *, runs: int | N
              progress: bool = False) -> tuple[dict[str, Any], list[Path]]:
     """:func:`monte_carlo` of a campaign already planned (:func:`plan_campaign`)."""
     folder = Path(out) if out is not None else plan.default_out
+    written: list[Path] = []
+
+    def reports(campaign: Path, summary: dict[str, Any], columns: RunColumns) -> None:
+        written.extend(campaign_reports(campaign, summary, columns))
+
     summary = run_campaign(plan.source, plan.spec, run_engine, folder, runs=runs, seed=plan.seed, executor=executor,
                            workers=workers, scheduler=scheduler, resume=resume, quick=plan.quick,
-                           progress=progress, preferred_histograms=MAIN_METRICS, unit=unit)
-    return summary, campaign_reports(folder, summary)
+                           progress=progress, preferred_histograms=MAIN_METRICS, unit=unit, reports=reports)
+    return summary, written

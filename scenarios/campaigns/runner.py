@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from chase.scenarios.campaigns.columns import RunColumns
 from chase.scenarios.campaigns.executors import check_executor, run_tasks
 from chase.scenarios.campaigns.store import CampaignError, RunRecord, RunStore, dumps
 from chase.scenarios.campaigns.summary import write_report
@@ -160,6 +161,7 @@ def run_campaign(
     progress: bool = False,
     preferred_histograms: tuple[str, ...] = (),
     unit: Callable[[str], str | None] = lambda metric: None,
+    reports: Callable[[Path, dict[str, Any], RunColumns], object] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) a campaign and write its files; return the summary.
 
@@ -189,6 +191,10 @@ def run_campaign(
     unit : callable
         ``unit(metric)``, its SI unit (``"1"``: dimensionless, ``None``: not known), for the ``units`` map of
         ``summary.json`` and the histogram axes.
+    reports : callable, optional
+        ``reports(out, summary, columns)``, called once the summary is written, with the runs it was
+        computed from (the chapter reports, :func:`chase.scenarios.campaigns.reports.campaign_reports`):
+        the store is read once for both.
 
     Raises
     ------
@@ -229,13 +235,16 @@ def run_campaign(
                     bar.update()
             if lost:
                 raise RunsLost(lost, store.path)
-            records = list(store.records())
+            columns = RunColumns.from_store(store, spec.variant_names(), runs)
     except BaseException:
         if fresh_store and stored == 0:
             _remove_empty_store(out, fresh_out)
         raise
-    failed = sum(r.status == "failed" for r in records if r.index < runs)
+    failed = sum(v.size - int(np.count_nonzero(v.ok)) for v in columns.variants.values())
     if failed:
         log.warning("%d of %d runs failed; their errors are in %s", failed, total, out / "runs.csv")
-    return write_report(out, records, variants=spec.variant_names(), identity=identity, runs=runs,
-                        histograms=spec.histograms, preferred=preferred_histograms, unit=unit)
+    summary = write_report(out, columns, identity=identity, runs=runs, histograms=spec.histograms,
+                           preferred=preferred_histograms, unit=unit)
+    if reports is not None:
+        reports(out, summary, columns)
+    return summary

@@ -176,6 +176,24 @@ class RunStore:
             yield RunRecord(variant, int(index), int(seed), status, error,
                             tuple((k, v) for k, v in json.loads(overrides)), json.loads(metrics), float(wall_time))
 
+    def count(self, variant: str, runs: int) -> int:
+        """How many runs of ``variant`` with an index below ``runs`` are stored."""
+        row = self._db.execute("SELECT COUNT(*) FROM runs WHERE variant = ? AND run_index < ?", (variant, runs))
+        return int(row.fetchone()[0])
+
+    def chunks(self, variant: str, runs: int, size: int) -> Iterator[list[tuple[Any, ...]]]:
+        """The raw rows ``(run_index, seed, status, error, overrides, metrics, wall_time)`` of ``variant``'s runs
+        below index ``runs``, by index, ``size`` at a time (``overrides`` and ``metrics`` as their JSON text).
+
+        One pass over the primary key's range of the variant: a reader that decodes as it goes holds one
+        chunk, not the campaign.
+        """
+        rows = self._db.execute(
+            "SELECT run_index, seed, status, error, overrides, metrics, wall_time FROM runs"
+            " WHERE variant = ? AND run_index < ? ORDER BY run_index", (variant, runs))
+        while chunk := rows.fetchmany(size):
+            yield chunk
+
     @contextmanager
     def _transaction(self) -> Iterator[None]:
         """``BEGIN IMMEDIATE`` ... ``COMMIT``, or ``ROLLBACK`` if the body raises."""

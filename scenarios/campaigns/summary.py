@@ -9,21 +9,20 @@ a half-written one.
 from __future__ import annotations
 
 import csv
-import io
 import json
 import logging
-import math
 import os
 import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, TypeGuard
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from chase.scenarios.campaigns.store import RunRecord, dumps
+from chase.scenarios.campaigns.columns import ABSENT, CHUNK, FLOAT, INT, STR, RunColumns
+from chase.scenarios.campaigns.store import dumps
 
 log = logging.getLogger(__name__)
 
@@ -42,29 +41,7 @@ def _atomic_write(path: Path, write: Any) -> None:
     os.replace(tmp, path)
 
 
-def _numeric(value: Any) -> TypeGuard[float]:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def metric_names(records: Sequence[RunRecord]) -> list[str]:
-    """Metric names in first-seen order over the sorted successful runs."""
-    names: dict[str, None] = {}
-    for record in records:
-        names.update(dict.fromkeys(record.metrics))
-    return list(names)
-
-
-def _values(records: Sequence[RunRecord], variant: str, metric: str) -> dict[int, float]:
-    """Run index -> finite value of one numeric metric for one variant's successful runs."""
-    out = {}
-    for r in records:
-        value = r.metrics.get(metric)
-        if r.variant == variant and r.status == "ok" and _numeric(value) and math.isfinite(value):
-            out[r.index] = float(value)
-    return out
-
-
-def _stats(values: Sequence[float]) -> dict[str, float | int | None]:
+def _stats(values: Sequence[float] | np.ndarray) -> dict[str, float | int | None]:
     x = np.asarray(values, dtype=float)
     if x.size == 0:
         return {"n": 0, "mean": None, "std": None, "min": None, "median": None, "max": None}
@@ -78,34 +55,45 @@ def _stats(values: Sequence[float]) -> dict[str, float | int | None]:
     }
 
 
-def _metric_summary(records: Sequence[RunRecord], variant: str, metric: str) -> dict[str, Any]:
-    raw = [r.metrics.get(metric) for r in records if r.variant == variant and r.status == "ok"]
-    present = [v for v in raw if v is not None]
-    words = [v for v in present if isinstance(v, str)]
-    if present and len(words) == len(present):
-        counts: dict[str, int] = {}
-        for v in words:
-            counts[v] = counts.get(v, 0) + 1
-        return {"n": len(present), "counts": dict(sorted(counts.items()))}
-    return _stats(list(_values(records, variant, metric).values()))
+def _metric_summary(columns: RunColumns, variant: str, metric: str) -> dict[str, Any]:
+    """The counts of each value of a metric whose ok runs all give strings, else the statistics of its numbers."""
+    runs = columns.variants[variant]
+    column = runs.metrics.get(metric)
+    if column is not None:
+        kinds = column.kinds[runs.ok]
+        present = int(np.count_nonzero(kinds != ABSENT))
+        if present and present == np.count_nonzero(kinds == STR):
+            words = [column.exact[i] for i in np.flatnonzero(runs.ok & (column.kinds == STR)).tolist()]
+            counts: dict[str, int] = {}
+            for v in words:
+                counts[v] = counts.get(v, 0) + 1
+            return {"n": present, "counts": dict(sorted(counts.items()))}
+    return _stats(columns.values(variant, metric))
 
 
-def summarise(records: Sequence[RunRecord], *, variants: Sequence[str], identity: dict[str, Any],
-              runs: int) -> dict[str, Any]:
+def paired_differences(columns: RunColumns, variant: str, reference: str, metric: str) -> np.ndarray:
+    """``variant - reference`` of a metric over the run indices where both have a finite number, by index."""
+    a_index, a = columns.numbers(reference, metric)
+    b_index, b = columns.numbers(variant, metric)
+    _, in_a, in_b = np.intersect1d(a_index, b_index, assume_unique=True, return_indices=True)
+    return b[in_b] - a[in_a]
+
+
+def summarise(columns: RunColumns, *, identity: dict[str, Any], runs: int) -> dict[str, Any]:
     """Per variant and metric: n, mean, std (sample), min, median, max; ok and failed counts.
 
     String metrics are summarised by the count of each value. With several variants, ``paired``
     gives, per metric, the statistics of ``variant - first variant`` over the run indices where
     both succeeded: the paired comparison that shared seeds make possible.
     """
-    names = [m for m in metric_names(records) if not is_timing(m)]
+    variants = list(columns.variants)
+    names = [m for m in columns.names if not is_timing(m)]
     summary: dict[str, Any] = {**identity, "runs": runs, "variants": {}}
-    for variant in variants:
-        mine = [r for r in records if r.variant == variant]
+    for variant, mine in columns.variants.items():
         summary["variants"][variant] = {
-            "ok": sum(r.status == "ok" for r in mine),
-            "failed": sum(r.status == "failed" for r in mine),
-            "metrics": {m: _metric_summary(records, variant, m) for m in names},
+            "ok": int(np.count_nonzero(mine.ok)),
+            "failed": mine.size - int(np.count_nonzero(mine.ok)),
+            "metrics": {m: _metric_summary(columns, variant, m) for m in names},
         }
     if len(variants) > 1:
         base = variants[0]
@@ -113,23 +101,19 @@ def summarise(records: Sequence[RunRecord], *, variants: Sequence[str], identity
         for variant in variants[1:]:
             diffs = {}
             for m in names:
-                a, b = _values(records, base, m), _values(records, variant, m)
-                common = sorted(a.keys() & b.keys())
-                if common:
-                    diffs[m] = _stats([b[i] - a[i] for i in common])
+                d = paired_differences(columns, variant, base, m)
+                if d.size:
+                    diffs[m] = _stats(d)
             summary["paired"][f"{variant} - {base}"] = diffs
     return summary
 
 
-def summarise_timing(records: Sequence[RunRecord], *, variants: Sequence[str]) -> dict[str, Any]:
+def summarise_timing(columns: RunColumns) -> dict[str, Any]:
     """Per variant: statistics of each run's wall time (s) and of every timing metric."""
-    names = [m for m in metric_names(records) if is_timing(m)]
-    out: dict[str, Any] = {}
-    for variant in variants:
-        walls = [r.wall_time for r in records if r.variant == variant and r.status == "ok"]
-        out[variant] = {"wall_time": _stats(walls),
-                        **{m: _stats(list(_values(records, variant, m).values())) for m in names}}
-    return out
+    names = [m for m in columns.names if is_timing(m)]
+    return {variant: {"wall_time": _stats(runs.wall_time[runs.ok]),
+                      **{m: _stats(columns.values(variant, m)) for m in names}}
+            for variant, runs in columns.variants.items()}
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
@@ -137,23 +121,41 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
     _atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
-def write_csv(path: Path, records: Sequence[RunRecord]) -> None:
-    """One row per run: identification, status, error, wall time, overrides (JSON), then every metric."""
-    names = metric_names(records)
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["variant", "run_index", "seed", "status", "error", "wall_time", "overrides", *names])
-    for r in records:
-        overrides = dumps({k: v for k, v in r.overrides})
-        writer.writerow([r.variant, r.index, r.seed, r.status, r.error or "", f"{r.wall_time:.6g}", overrides,
-                         *("" if r.metrics.get(m) is None else r.metrics[m] for m in names)])
-    _atomic_write(path, lambda tmp: tmp.write_text(buf.getvalue()))
+def write_csv(path: Path, columns: RunColumns) -> None:
+    """One row per run: identification, status, error, wall time, overrides (JSON), then every metric.
+
+    Written :data:`~chase.scenarios.campaigns.columns.CHUNK` rows at a time straight to the file, so
+    the text of a 60,000-row campaign is never held whole.
+    """
+    def write(tmp: Path) -> None:
+        with tmp.open("w") as fh:
+            writer = csv.writer(fh, lineterminator="\n")
+            writer.writerow(["variant", "run_index", "seed", "status", "error", "wall_time", "overrides",
+                             *columns.names])
+            for variant, runs in columns.variants.items():
+                for start in range(0, runs.size, CHUNK):
+                    stop = min(start + CHUNK, runs.size)
+                    n = stop - start
+                    blank = [""] * n
+                    cells = [[variant] * n, runs.index[start:stop].tolist(), runs.seed[start:stop].tolist(),
+                             ["ok" if ok else "failed" for ok in runs.ok[start:stop].tolist()],
+                             [runs.errors.get(i, "") for i in range(start, stop)],
+                             [f"{w:.6g}" for w in runs.wall_time[start:stop].tolist()],
+                             runs.overrides[start:stop],
+                             *(blank if runs.metrics.get(m) is None else runs.metrics[m].cells(start, stop)
+                               for m in columns.names)]
+                    writer.writerows(zip(*cells))
+
+    _atomic_write(path, write)
 
 
-def default_histograms(records: Sequence[RunRecord], preferred: Sequence[str]) -> list[str]:
+def default_histograms(columns: RunColumns, preferred: Sequence[str]) -> list[str]:
     """The numeric metrics to plot: ``preferred`` ones that exist, else the first few numeric ones."""
-    names = [m for m in metric_names(records)
-             if not is_timing(m) and any(_numeric(r.metrics.get(m)) for r in records)]
+    def numeric(metric: str) -> bool:
+        return any(np.any((c.kinds == INT) | (c.kinds == FLOAT))
+                   for runs in columns.variants.values() if (c := runs.metrics.get(metric)) is not None)
+
+    names = [m for m in columns.names if not is_timing(m) and numeric(m)]
     chosen = [m for m in preferred if m in names]
     return chosen or names[:MAX_DEFAULT_HISTOGRAMS]
 
@@ -167,14 +169,14 @@ def format_number(x: float) -> str:
     return f"{x:.0f}" if 1e3 <= abs(x) < 1e7 else f"{x:.4g}"
 
 
-def plot_histogram(path: Path, records: Sequence[RunRecord], *, metric: str, variants: Sequence[str],
-                   title: str, unit: str = "") -> bool:
+def plot_histogram(path: Path, columns: RunColumns, *, metric: str, title: str, unit: str = "") -> bool:
     """Histogram of one metric with the variants overlaid on shared bins, mean marked per variant.
 
     Returns whether there was anything to plot (a finite value of ``metric`` in some run).
     """
-    per_variant = {v: list(_values(records, v, metric).values()) for v in variants}
-    every = np.concatenate([np.asarray(x, dtype=float) for x in per_variant.values()] + [np.zeros(0)])
+    variants = list(columns.variants)
+    per_variant = {v: columns.values(v, metric) for v in variants}
+    every = np.concatenate([*per_variant.values(), np.zeros(0)])
     if every.size == 0:
         return False
     lo, hi = float(every.min()), float(every.max())
@@ -190,7 +192,7 @@ def plot_histogram(path: Path, records: Sequence[RunRecord], *, metric: str, var
     colours = [f"C{i % 10}" for i in range(len(variants))]
     for variant, colour in zip(variants, colours):
         x = per_variant[variant]
-        if not x:
+        if not x.size:
             continue
         mean = float(np.mean(x))
         spread = f" \u00b1 {format_number(float(np.std(x, ddof=1)))}" if len(x) > 1 else ""
@@ -210,26 +212,25 @@ def plot_histogram(path: Path, records: Sequence[RunRecord], *, metric: str, var
     return True
 
 
-def write_report(out: Path, records: Sequence[RunRecord], *, variants: Sequence[str], identity: dict[str, Any],
-                 runs: int, histograms: Sequence[str], preferred: Sequence[str] = (),
+def write_report(out: Path, columns: RunColumns, *, identity: dict[str, Any], runs: int,
+                 histograms: Sequence[str], preferred: Sequence[str] = (),
                  unit: Callable[[str], str | None] = lambda metric: None) -> dict[str, Any]:
     """Write ``runs.csv``, ``summary.json``, ``timing.json`` and the histograms into ``out``.
 
-    Returns the summary. ``histograms`` empty: :func:`default_histograms` with ``preferred``.
-    ``unit(metric)`` is a metric's SI unit (``"1"``: dimensionless; ``None``: not known), for the
-    ``units`` map of ``summary.json`` (every metric it summarises) and the histograms' axes.
+    ``columns`` holds the campaign's runs ``0 .. runs - 1`` of each variant, in the campaign's
+    order (:meth:`~chase.scenarios.campaigns.columns.RunColumns.from_store`). Returns the summary.
+    ``histograms`` empty: :func:`default_histograms` with ``preferred``. ``unit(metric)`` is a
+    metric's SI unit (``"1"``: dimensionless; ``None``: not known), for the ``units`` map of
+    ``summary.json`` (every metric it summarises) and the histograms' axes.
     """
-    order = {v: i for i, v in enumerate(variants)}
-    records = sorted((r for r in records if r.variant in order and r.index < runs),
-                     key=lambda r: (order[r.variant], r.index))
-    write_csv(out / "runs.csv", records)
-    summary = summarise(records, variants=variants, identity=identity, runs=runs)
-    summary["units"] = {m: unit(m) for m in metric_names(records) if not is_timing(m)}
+    write_csv(out / "runs.csv", columns)
+    summary = summarise(columns, identity=identity, runs=runs)
+    summary["units"] = {m: unit(m) for m in columns.names if not is_timing(m)}
     write_json(out / "summary.json", summary)
-    write_json(out / "timing.json", summarise_timing(records, variants=variants))
-    for metric in histograms or default_histograms(records, preferred):
+    write_json(out / "timing.json", summarise_timing(columns))
+    for metric in histograms or default_histograms(columns, preferred):
         u = unit(metric)
-        drawn = plot_histogram(out / _file_name(metric), records, metric=metric, variants=variants,
+        drawn = plot_histogram(out / _file_name(metric), columns, metric=metric,
                                title=f"{Path(identity['scenario']).stem}: {metric} over {runs} runs",
                                unit="" if u in (None, "1") else u)
         if not drawn:

@@ -40,8 +40,8 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from chase.scenarios.analysis.plots import save_figure
-from chase.scenarios.campaigns.store import RunRecord, RunStore
-from chase.scenarios.campaigns.summary import _values, write_json
+from chase.scenarios.campaigns.columns import RunColumns
+from chase.scenarios.campaigns.summary import paired_differences, write_json
 
 BASE = "original"
 LAYERS = ("heuristic", "pd")
@@ -56,7 +56,7 @@ ALPHA = 0.05
 VERDICTS = ("agrees", "disagrees", "not significant")
 
 
-def _mean_std(x: Sequence[float]) -> dict[str, float | int | None]:
+def _mean_std(x: Sequence[float] | np.ndarray) -> dict[str, float | int | None]:
     a = np.asarray(x, dtype=float)
     return {"n": int(a.size), "mean": float(a.mean()) if a.size else None,
             "std": float(a.std(ddof=1)) if a.size > 1 else None}
@@ -103,8 +103,7 @@ def verdict(mean_diff: float | None, p: float | None, thesis_sign: float, alpha:
     return "agrees" if np.sign(mean_diff) == np.sign(thesis_sign) else "disagrees"
 
 
-def paired(records: Sequence[RunRecord], variant: str, reference: str, metric: str,
-           thesis_sign: float) -> dict[str, Any]:
+def paired(columns: RunColumns, variant: str, reference: str, metric: str, thesis_sign: float) -> dict[str, Any]:
     """``variant - reference`` over the runs both finished: mean, standard error, paired t-test, verdict.
 
     ``thesis_sign`` is the sign of Table 5.1's ``adaptive - original`` for
@@ -112,10 +111,8 @@ def paired(records: Sequence[RunRecord], variant: str, reference: str, metric: s
     than two pairs there is no test (``t``, ``p`` and, with none, ``mean_diff``
     are ``None``) and the verdict is *not significant*.
     """
-    a, b = _values(records, reference, metric), _values(records, variant, metric)
-    common = sorted(a.keys() & b.keys())
-    d = np.array([b[i] - a[i] for i in common])
-    out: dict[str, Any] = {"n": len(common), "mean_diff": None, "se": None, "t": None, "p": None, "p_thesis": None}
+    d = paired_differences(columns, variant, reference, metric)
+    out: dict[str, Any] = {"n": int(d.size), "mean_diff": None, "se": None, "t": None, "p": None, "p_thesis": None}
     if d.size:
         out["mean_diff"] = float(d.mean())
         out["se"] = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else math.inf
@@ -131,9 +128,9 @@ def applies(variants: Sequence[str]) -> bool:
     return BASE in variants and any(layer in variants for layer in LAYERS)
 
 
-def table_5_1(records: Sequence[RunRecord], variants: Sequence[str]) -> dict[str, Any]:
+def table_5_1(columns: RunColumns, variants: Sequence[str]) -> dict[str, Any]:
     """Table 5.1's analogue and the paired verdicts as data (see the module docstring)."""
-    rows = {v: {column: {**_mean_std(list(_values(records, v, metric).values())), "metric": metric, "unit": unit}
+    rows = {v: {column: {**_mean_std(columns.values(v, metric)), "metric": metric, "unit": unit}
                 for metric, column, unit in METRICS} for v in variants}
     comparisons: dict[str, Any] = {}
     for v in variants:
@@ -144,7 +141,7 @@ def table_5_1(records: Sequence[RunRecord], variants: Sequence[str]) -> dict[str
         comparisons[v] = {"reference": reference}
         for metric, column, _ in METRICS:
             thesis_sign = float(np.sign(THESIS["adaptive"][column] - THESIS["original"][column]))
-            comparisons[v][column] = paired(records, v, reference, metric, thesis_sign)
+            comparisons[v][column] = paired(columns, v, reference, metric, thesis_sign)
     return {"thesis": THESIS, "rows": rows, "comparisons": comparisons}
 
 
@@ -185,17 +182,17 @@ def table_markdown(table: dict[str, Any], runs: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _histograms(path: Path, records: Sequence[RunRecord], panels: Sequence[tuple[str, Sequence[str]]],
+def _histograms(path: Path, columns: RunColumns, panels: Sequence[tuple[str, Sequence[str]]],
                 metric: str, label: str, title: str) -> Path:
     """One panel per ``(panel title, variants)``, shared bins, each variant's mean dashed."""
-    every = np.array([x for _, vs in panels for v in vs for x in _values(records, v, metric).values()])
+    every = np.concatenate([columns.values(v, metric) for _, vs in panels for v in vs] + [np.zeros(0)])
     edges = np.linspace(every.min(), every.max(), 16) if every.size and np.ptp(every) > 0 else 10
     fig = Figure(figsize=(4.2 * len(panels), 3.6), layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, len(panels), sharey=True))
     for ax, (heading, variants) in zip(axes, panels):
         for k, variant in enumerate(variants):
-            x = list(_values(records, variant, metric).values())
-            if not x:
+            x = columns.values(variant, metric)
+            if not x.size:
                 continue
             colour = f"C{k}"
             ax.hist(x, bins=edges, histtype="stepfilled", alpha=0.25, color=colour)
@@ -212,31 +209,32 @@ def _histograms(path: Path, records: Sequence[RunRecord], panels: Sequence[tuple
     return save_figure(fig, path)
 
 
-def write_figures(out: Path, records: Sequence[RunRecord], variants: Sequence[str]) -> list[Path]:
+def write_figures(out: Path, columns: RunColumns, variants: Sequence[str]) -> list[Path]:
     """Figs. 5.3-5.5 (see the module docstring) of the variants present."""
     calm = [v for v in (BASE, *LAYERS) if v in variants]
     gusty = [v + GUST for v in calm if v + GUST in variants]
     paths = [
-        _histograms(out / "fig_5_3_energy.png", records, [(v, [v]) for v in calm], "thesis_energy_mean",
+        _histograms(out / "fig_5_3_energy.png", columns, [(v, [v]) for v in calm], "thesis_energy_mean",
                     "energy (5.30-5.34) per sample [J/kg]", "Fig. 5.3 analogue: energy, original vs adaptive"),
-        _histograms(out / "fig_5_4_score.png", records, [(v, [v]) for v in calm], "thesis_score",
+        _histograms(out / "fig_5_4_score.png", columns, [(v, [v]) for v in calm], "thesis_score",
                     "score (5.35)", "Fig. 5.4 analogue: score, original vs adaptive"),
     ]
     area_panels = [("(a) no wind", calm)] + ([("(b) 5 s gust", gusty)] if gusty else [])
-    paths.append(_histograms(out / "fig_5_5_area.png", records, area_panels, "dist_area",
+    paths.append(_histograms(out / "fig_5_5_area.png", columns, area_panels, "dist_area",
                              "area under the relative distance [m s]", "Fig. 5.5 analogue: area without and with wind"))
     return paths
 
 
-def table_5_1_report(out: Path, summary: dict[str, Any]) -> list[Path]:
-    """Write the files of the module docstring into the campaign folder ``out``; ``[]`` when it does not apply."""
+def table_5_1_report(out: Path, summary: dict[str, Any], columns: RunColumns) -> list[Path]:
+    """Write the files of the module docstring into the campaign folder ``out``; ``[]`` when it does not apply.
+
+    ``columns`` are the campaign's runs as its summary read them (the rows are not read again).
+    """
     out = Path(out)
     variants = list(summary["variants"])
     if not applies(variants):
         return []
-    with RunStore(out / "runs.sqlite") as store:
-        records = [r for r in store.records() if r.index < summary["runs"]]
-    table = table_5_1(records, variants)
+    table = table_5_1(columns, variants)
     write_json(out / "table_5_1.json", table)
     (out / "table_5_1.md").write_text(table_markdown(table, summary["runs"]))
-    return [out / "table_5_1.md", out / "table_5_1.json", *write_figures(out, records, variants)]
+    return [out / "table_5_1.md", out / "table_5_1.json", *write_figures(out, columns, variants)]

@@ -48,6 +48,7 @@ from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
 from chase.ocp.altitude.multi_target import MultiTargetAltitude
 from chase.ocp.horizon.nmpc import NMPCParams
 from chase.scenarios.analysis.metrics import unit
+from chase.scenarios.campaigns.columns import RunColumns
 from chase.scenarios.campaigns.reports import campaign_reports
 from chase.scenarios.campaigns.runner import execute_task, plan_tasks
 from chase.scenarios.campaigns.store import RunRecord, RunStore
@@ -261,9 +262,11 @@ def campaign_cost(real: Sequence[RunRecord], runs: int, folder: Path, spec: Camp
     index ``i``. Meant for a fresh process, whose peak resident memory it reports (at its start,
     after the store, after everything). Times are wall and this process's CPU time, s: ``store``
     (one committed transaction per run, as :func:`chase.scenarios.campaigns.runner.run_campaign`
-    stores them), ``summary`` (reading the rows back and
+    stores them), ``summary`` (reading the rows back into columns,
+    :class:`chase.scenarios.campaigns.columns.RunColumns`, and
     :func:`chase.scenarios.campaigns.summary.write_report`: ``runs.csv``, ``summary.json``,
-    ``timing.json``, histograms) and ``report`` (:func:`chase.scenarios.campaigns.reports.campaign_reports`).
+    ``timing.json``, histograms) and ``report`` (:func:`chase.scenarios.campaigns.reports.campaign_reports` on
+    the same columns).
     """
     rss_start = _rss_mib()
     variants = spec.variant_names()
@@ -276,11 +279,11 @@ def campaign_cost(real: Sequence[RunRecord], runs: int, folder: Path, spec: Camp
             store.add(record)
         clocks.append((time.perf_counter(), time.process_time()))
         rss_store = _rss_mib()
-        stored = list(store.records())
-    summary = write_report(folder, stored, variants=variants, identity=identity, runs=runs,
-                           histograms=spec.histograms, preferred=MAIN_METRICS, unit=unit)
+        columns = RunColumns.from_store(store, variants, runs)
+    summary = write_report(folder, columns, identity=identity, runs=runs, histograms=spec.histograms,
+                           preferred=MAIN_METRICS, unit=unit)
     clocks.append((time.perf_counter(), time.process_time()))
-    reports = campaign_reports(folder, summary)
+    reports = campaign_reports(folder, summary, columns)
     clocks.append((time.perf_counter(), time.process_time()))
     wall, cpu = np.diff(np.array(clocks), axis=0).T
     ok = sum(v["ok"] for v in summary["variants"].values())

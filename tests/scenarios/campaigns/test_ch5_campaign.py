@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import tomllib
 
+from chase.scenarios.campaigns.columns import RunColumns
 from chase.scenarios.campaigns.runner import run_campaign
 from chase.scenarios.campaigns.store import RunRecord
 from chase.scenarios.campaigns.table_5_1 import (
@@ -99,7 +100,7 @@ def _pairs(diffs: list[float], metric: str = "thesis_score") -> list[RunRecord]:
 
 def test_table_5_1_pairs_runs_and_gives_verdicts_against_the_thesis_direction():
     records = _records()
-    table = table_5_1(records, ["original", "pd"])
+    table = table_5_1(RunColumns.from_records(records), ["original", "pd"])
     energy = table["comparisons"]["pd"]["energy"]
     assert energy["n"] == 6 and energy["verdict"] == "agrees" and energy["p"] < 1e-6  # lower, as the thesis'
     assert energy["mean_diff"] == pytest.approx(np.mean([r.metrics["thesis_energy_mean"] for r in records[1::2]])
@@ -131,7 +132,7 @@ def test_table_5_1_pairs_runs_and_gives_verdicts_against_the_thesis_direction():
 ])
 def test_verdict_rule_on_constructed_records(diffs, metric, expected):
     sign = {"thesis_score": 1.0, "thesis_energy_mean": -1.0, "dist_area": 1.0}[metric]
-    e = paired(_pairs(diffs, metric), "pd", "original", metric, sign)
+    e = paired(RunColumns.from_records(_pairs(diffs, metric)), "pd", "original", metric, sign)
     assert e["verdict"] == expected and e["verdict"] in VERDICTS
     assert e["n"] == len(diffs) and e["mean_diff"] == pytest.approx(np.mean(diffs))
     # the claims' number: below ALPHA / 2 exactly when the verdict agrees (a claim cannot read the word)
@@ -157,11 +158,11 @@ def test_paired_t_matches_the_textbook_statistic():
 def test_table_5_1_pairs_only_shared_runs_and_skips_failures():
     records = _records(4)
     records[1] = RunRecord("pd", 0, 0, "failed", "ValueError: x", (), {}, 0.0)
-    e = paired(records, "pd", "original", "thesis_energy_mean", -1)
+    e = paired(RunColumns.from_records(records), "pd", "original", "thesis_energy_mean", -1)
     assert e["n"] == 3
-    assert paired(records[:2], "pd", "original", "thesis_energy_mean", -1) == {
+    assert paired(RunColumns.from_records(records[:2]), "pd", "original", "thesis_energy_mean", -1) == {
         "n": 0, "mean_diff": None, "se": None, "t": None, "p": None, "p_thesis": None, "verdict": "not significant"}
-    one = paired(records[:4], "pd", "original", "thesis_energy_mean", -1)
+    one = paired(RunColumns.from_records(records[:4]), "pd", "original", "thesis_energy_mean", -1)
     assert one["n"] == 1 and math.isinf(one["se"]) and one["p"] is None and one["p_thesis"] is None
     assert one["verdict"] == "not significant"
     assert applies(["original", "heuristic_gust", "heuristic"]) and not applies(["safety", "no_safety"])

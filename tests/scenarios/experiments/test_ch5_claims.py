@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from chase.scenarios.campaigns.columns import RunColumns
 from chase.scenarios.campaigns.store import RunRecord
 from chase.scenarios.campaigns.table_5_1 import table_5_1
 from chase.scenarios.config.claims import judge
@@ -39,7 +40,7 @@ def test_table_5_1_claims_resolve_in_the_campaign_table():
                 "thesis_energy_mean": 160.0 - (5.0 + i if better else 0.0) + 0.1 * i,
                 "thesis_score": 0.5 + (0.05 + 0.01 * i if better else 0.0),
                 "dist_area": 500.0 + (50.0 + i if better else 0.0)}, 1.0))
-    table = table_5_1(records, list(VARIANTS))
+    table = table_5_1(RunColumns.from_records(records), list(VARIANTS))
     claims = load_claims("ch5-adaptive")
     assert claims and all(c.file == "table_5_1.json" and c.thesis.startswith("5.") for c in claims)
     verdicts = {c.metric: judge(c, table).verdict for c in claims}
