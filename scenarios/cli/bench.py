@@ -9,7 +9,7 @@ Runs, in this order and in this process:
   UAV from ``p = [100, -50, 0]``, ``v = [0, 10, 0]``) in closed loop with the
   exact ZOH plant, for the naive baseline (the Opti problem rebuilt and solved
   cold at every step) and every NMPC backend;
-- the min-max tracker (Opti with IPOPT and with sqpmethod/qrqp, and the
+- the min-max tracker (Opti with IPOPT, with its default sqpmethod/qpOASES and with sqpmethod/qrqp, and the
   sampling reference) and the evader maximiser (Opti) on a short closed loop
   of the planar problem;
 - the control updates of the ``ch6-coop-single`` team (three solves and the safety filter) and of
@@ -139,15 +139,16 @@ def _planar_loop(name: str, group: str, solver: Any, steps: int, h: float = 0.2)
 
 
 def bench_stage_problems(quick: bool) -> list[Row]:
-    """Tracker (Opti with IPOPT and with sqpmethod, sampling) and evader (Opti) per-solve times.
+    """Tracker (Opti with IPOPT, its default SQP and qrqp's, sampling) and evader (Opti) per-solve times.
 
     ``max_du`` of the tracker rows is the largest control difference from the IPOPT tracker's loop.
     """
     n_trk, n_ev = (_STEPS["tracker"][quick], _STEPS["evader"][quick])
     # trial steps of the SQP line search reach tau = 0 of the cone lift, where g is inf: not an error
-    sqp = Backend("sqpmethod", "qrqp", options={"show_eval_warnings": False})
-    trackers = [("tracker opti ipopt", build_tracker(solver="opti")),
-                ("tracker opti sqpmethod:qrqp", build_tracker(TrackerParams(backend=sqp), solver="opti")),
+    qrqp = Backend("sqpmethod", "qrqp", options={"show_eval_warnings": False})
+    trackers = [("tracker opti ipopt", build_tracker(TrackerParams(backend=Backend("ipopt"), fallback=None))),
+                ("tracker opti sqpmethod:qpoases (default)", build_tracker(solver="opti")),
+                ("tracker opti sqpmethod:qrqp", build_tracker(TrackerParams(backend=qrqp, fallback=None))),
                 ("tracker sampling", build_tracker(solver="sampling"))]
     rows, reference = [], None
     for name, tracker in trackers:

@@ -33,8 +33,9 @@ def test_quick_bench_writes_the_table(quick_bench, capsys):
     assert {"nproc", "cpu", "python", "casadi", "load_avg", "load_avg_start"} <= set(result["machine"])
     rows = {r["name"]: r for r in result["rows"]}
     expected = {"naive (Opti rebuilt)", *(f"nmpc {b}" for b in NMPC_BACKENDS), "nmpc ipopt (codegen)",
-                "tracker opti ipopt",
+                "tracker opti ipopt", "tracker opti sqpmethod:qpoases (default)",
                 "tracker opti sqpmethod:qrqp", "tracker sampling",
+                "ch3-zigzag-jsbsim 30 s (JSBSim)", "ch3-zigzag-jsbsim 30 s (point mass)",
                 "evader opti", "cooperative update (3 UAVs)", "ch5-evasive", "ch7-countermeasure",
                 "monte carlo 1 worker", "monte carlo 2 workers"}
     assert expected <= set(rows)
@@ -68,6 +69,12 @@ def test_quick_bench_backends_agree_with_ipopt(quick_bench, backend):
     assert row["steps"] == 40 and row["failures"] == 0
     assert row["max_du"] <= 1e-4
     assert math.isclose(row["cost"], ipopt["cost"], rel_tol=1e-4)
+
+
+def test_the_default_tracker_flies_ipopts_loop(quick_bench):
+    """The tracker's default SQP gives IPOPT's controls at every step of the bench's closed loop (measured 1e-8)."""
+    row = {r["name"]: r for r in quick_bench["rows"]}["tracker opti sqpmethod:qpoases (default)"]
+    assert row["failures"] == 0 and row["max_du"] <= 1e-6
 
 
 def test_naive_baseline_matches_ipopt_loop(quick_bench):
