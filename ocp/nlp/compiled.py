@@ -15,6 +15,7 @@ builder that shifts a plan by one stage knows where each entry lives.
 from __future__ import annotations
 
 import contextlib
+import io
 import logging
 import os
 import sys
@@ -108,6 +109,8 @@ def _stdout_silenced(silence: bool) -> Iterator[None]:
 
     qpOASES prints its licence banner from C, past every option, on each solver it
     builds; on stdout it would corrupt ``chase solve``'s JSON and the run summaries.
+    CasADi's Python module sends its C++ output through ``sys.stdout`` (so that it shows
+    in notebooks), so ``sys.stdout`` is replaced for the block as well as descriptor 1.
     """
     if not silence:
         yield
@@ -118,7 +121,8 @@ def _stdout_silenced(silence: bool) -> Iterator[None]:
     try:
         with open(os.devnull, "w") as null:
             os.dup2(null.fileno(), 1)
-        yield
+        with contextlib.redirect_stdout(io.StringIO()):
+            yield
     finally:
         os.dup2(saved, 1)
         os.close(saved)

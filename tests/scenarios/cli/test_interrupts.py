@@ -104,11 +104,18 @@ def test_a_ctrl_c_that_casadi_swallows_still_stops_the_run(tmp_path, monkeypatch
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
+RUNS = 8  # of the interrupted campaign: two variants
+
+
 def _campaign_file(folder: Path) -> Path:
-    """ch5-evasive shortened to 5 s runs, three of each of its two variants."""
+    """ch5-evasive shortened to 15 s runs, four of each of its two variants.
+
+    Long enough that 0.7 s after the second committed run most are still to come: with the SQP tracker a 5 s run
+    took 0.2 s, and two workers finished all six before the signal.
+    """
     table = tomllib.loads((ROOT / "scenarios" / "data" / "ch5-evasive.toml").read_text())
-    table.update(name="short-evasive", duration=5.0)
-    table["campaign"]["runs"] = 3
+    table.update(name="short-evasive", duration=15.0)
+    table["campaign"]["runs"] = RUNS // 2
     path = folder / "short-evasive.toml"
     path.write_text(dumps(table))
     return path
@@ -133,7 +140,7 @@ def reference(tmp_path_factory) -> dict[tuple[str, int], tuple]:
                           cwd=folder, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     rows = _rows(folder / "mc" / "runs.sqlite")
-    assert len(rows) == 6 and all(r[1] == "ok" for r in rows.values())
+    assert len(rows) == RUNS and all(r[1] == "ok" for r in rows.values())
     return rows
 
 
@@ -157,7 +164,7 @@ def test_an_interrupted_campaign_commits_no_interrupted_run_and_resumes_equal(tm
     assert proc.returncode == 130, err
     assert "interrupted (SIGINT)" in err.strip().splitlines()[-1]
     committed = _rows(db)
-    assert 2 <= len(committed) < 6
+    assert 2 <= len(committed) < RUNS
     for key, row in committed.items():  # every committed run is the uninterrupted campaign's run
         assert row == reference[key], key
     if workers > 1:
