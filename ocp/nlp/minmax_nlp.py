@@ -351,6 +351,19 @@ class MinMaxNLP:
         guesses += [(np.asarray(s, dtype=float).ravel(), None) for s in starts]
         return self._solve(p, guesses, [last], clock, dual=last)
 
+    def _without_multipliers(self, p: np.ndarray, starts: list[tuple[_Candidate, _Candidate | None]],
+                             dual: _Candidate | None, candidates: list[_Candidate],
+                             solver: CompiledOpti | None = None) -> int:
+        """Solve again from every start that was warm-started with multipliers, now without them (cold duals);
+        the results join ``candidates``. Returns the iterations spent."""
+        iterations = 0
+        for start, prev in starts:
+            if prev is not None or dual is not None:
+                found, its = self._run(p, start, None, None, solver)
+                candidates.append(found)
+                iterations += its
+        return iterations
+
     def _solve(self, p: np.ndarray, guesses: list[tuple[np.ndarray, _Candidate | None]],
                candidates: list[_Candidate], clock: float, dual: _Candidate | None = None) -> NLPResult:
         iterations, primary = 0, None
@@ -367,11 +380,7 @@ class MinMaxNLP:
             # A dual warm start can stall an SQP where the previous solution sits at a kink of the
             # cone lift (ch3-straight's head-on pass: Search_Direction_Becomes_Too_Small at u = 0);
             # the same primal guess without its multipliers converges.
-            for start, prev in starts:
-                if prev is not None or dual is not None:
-                    found, its = self._run(p, start, None)
-                    candidates.append(found)
-                    iterations += its
+            iterations += self._without_multipliers(p, starts, dual, candidates)
             best = self._pick(candidates)
         if not self._answered(best, candidates) and self.fallback is not None:
             failed = best
@@ -392,11 +401,7 @@ class MinMaxNLP:
                 iterations += its
             best = self._pick(candidates)
             if not self._answered(best, candidates):
-                for start, prev in starts:
-                    if prev is not None or dual is not None:
-                        found, its = self._run(p, start, None, None, solver)
-                        candidates.append(found)
-                        iterations += its
+                iterations += self._without_multipliers(p, starts, dual, candidates, solver)
                 best = self._pick(candidates)
         if best.x is not None:
             self._previous = best
