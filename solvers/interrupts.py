@@ -8,9 +8,11 @@ raises it again at the next safe point: right after a controller's solve (before
 counts anything) and at every step of the closed loop. So one Ctrl-C stops a run within one
 solve, the interrupted solve is not counted, and nothing the run computed is kept.
 
-Inside :func:`deferred` (the driver's solves) the first request is only recorded: the solve ends
-as it would have, a few milliseconds later, and CasADi has nothing to swallow or to print; a
-second request raises at once, for a solve that would not end.
+Inside :func:`deferred` (every sample of the closed loop, and the driver's solves within it) the
+first request is only recorded: the sample ends as it would have, a few milliseconds later, and
+CasADi has nothing to swallow or to print; a second request raises at once, for a solve that would
+not end. Raised inside a library's Python callback (CasADi's ``DM.__array__``), it may come back as
+that library's ``SystemError`` with the request as its cause: :func:`origin` finds it.
 """
 from __future__ import annotations
 
@@ -55,6 +57,18 @@ def check() -> None:
     """Raise :class:`Interrupted` if a stop was requested (after a solve that may have swallowed it)."""
     if _requested:
         raise Interrupted(_requested[0])
+
+
+def origin(exc: BaseException) -> Interrupted | None:
+    """The :class:`Interrupted` that ``exc`` is, or was raised from (its ``__cause__`` / ``__context__`` chain)."""
+    seen: set[int] = set()
+    current: BaseException | None = exc
+    while current is not None and id(current) not in seen:
+        if isinstance(current, Interrupted):
+            return current
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return None
 
 
 @contextmanager

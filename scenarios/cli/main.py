@@ -158,14 +158,23 @@ def main(argv: list[str] | None = None) -> int:
         with interrupts.handled():
             return args.func(args)
     except KeyboardInterrupt as exc:
-        signum = getattr(exc, "signum", signal.SIGINT)
-        print(f"chase: interrupted ({signal.Signals(signum).name}); no output written", file=sys.stderr)
-        return 128 + signum
+        return _interrupted(getattr(exc, "signum", signal.SIGINT))
     except BrokenPipeError:
         # The reader went away (`chase solve ... | head -c1`): exit as a process killed by SIGPIPE would, quietly;
         # stdout is pointed at /dev/null so that flushing it at exit raises nothing more.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 128 + signal.SIGPIPE
+    except Exception as exc:
+        stop = interrupts.origin(exc)  # a second Ctrl-C inside a library's callback comes back as its error
+        if stop is None:
+            raise
+        return _interrupted(stop.signum)
+
+
+def _interrupted(signum: int) -> int:
+    """The one line and the exit status of a command stopped by signal ``signum``."""
+    print(f"chase: interrupted ({signal.Signals(signum).name}); no output written", file=sys.stderr)
+    return 128 + signum
 
 
 if __name__ == "__main__":

@@ -267,54 +267,59 @@ class ClosedLoop:
         stop = self._sample(0, 0.0, uavs, targets, None)
         termination = stop or termination
         for k in range(self.n_steps + 1):
-            interrupts.check()  # a behaviour's or a plant's CasADi call may have swallowed a Ctrl-C
-            t = k * self.dt_sim
-            up, uv = self._states(uavs)
-            qp, qv = self._states(targets)
-            log.t[k], log.uav_pos[k], log.uav_vel[k], log.target_pos[k], log.target_vel[k] = t, up, uv, qp, qv
-            log.target_active[k] = arrived_active
-            if k == self.n_steps or stop is not None:
-                break
-            if k % self.every == 0:
-                log.control_update[k] = True
-                est_p, est_v = self.sensor.observe(t, qp, qv)
-                active = self.monitor.active.copy()
-                for ext in self.extensions:
-                    active = ext.opponents_seen(active)
-                decisions = []
-                for i, pursuer in enumerate(self.pursuers):
-                    decision = pursuer.driver.step(Observation(t, i, up, uv, est_p, est_v, active))
-                    cmd_u[i] = decision.u
-                    log.solve_time[k, i] = decision.cpu_time
-                    success[i], source[i] = decision.success, SOURCES.index(decision.source)
-                    decisions.append(decision)
-                for ext in self.extensions:
-                    cmd_u = ext.commands(k, t, up, uv, est_p, est_v, active, cmd_u, decisions)
-                for j, evader in enumerate(self.evaders):
-                    if self.monitor.active[j]:
-                        cmd_q[j] = evader.behaviour.command(Observation(t, j, qp, qv, up, uv, np.ones(nu, bool)))
-            log.uav_cmd[k], log.success[k], log.source[k] = cmd_u, success, source
-            log.target_est_pos[k], log.target_est_vel[k] = est_p, est_v
-            for i, agent in enumerate(uavs):
-                log.uav_acc[k, i] = agent.step(cmd_u[i], self.dt_sim)
-                for ext in self.extensions:
-                    ext.after_uav_step(k, agent, self.dt_sim)
-                self._check(agent, "uav", i, k)
-            for j, agent in enumerate(targets):
-                if self.monitor.active[j]:
-                    log.target_acc[k, j] = agent.step(cmd_q[j], self.dt_sim)
-                    self._check(agent, "target", j, k)
-                else:
-                    log.target_acc[k, j] = 0.0
+            # A first stop request waits for this check: raised inside a plant's, a behaviour's or an extension's
+            # CasADi or numpy call it surfaces as that library's error (a SystemError from DM.__array__ in the
+            # quadrotor's RK4), not as the stop it is; a solve may also have swallowed it.
+            interrupts.check()
+            with interrupts.deferred():
+                t = k * self.dt_sim
+                up, uv = self._states(uavs)
+                qp, qv = self._states(targets)
+                log.t[k], log.uav_pos[k], log.uav_vel[k], log.target_pos[k], log.target_vel[k] = t, up, uv, qp, qv
+                log.target_active[k] = arrived_active
+                if k == self.n_steps or stop is not None:
+                    break
+                if k % self.every == 0:
+                    log.control_update[k] = True
+                    est_p, est_v = self.sensor.observe(t, qp, qv)
+                    active = self.monitor.active.copy()
                     for ext in self.extensions:
-                        ext.inactive_target_step(j, agent, self.dt_sim)
-            arrived_active = self.monitor.active.copy()
-            stop = self.monitor.check(k + 1, t + self.dt_sim, self.dt_sim,
-                                      self._states(uavs)[0], self._states(targets)[0])
-            stop = self._sample(k + 1, t + self.dt_sim, uavs, targets, stop)
-            termination = stop or termination
-            if progress is not None:
-                progress(t + self.dt_sim, self.n_steps * self.dt_sim)
+                        active = ext.opponents_seen(active)
+                    decisions = []
+                    for i, pursuer in enumerate(self.pursuers):
+                        decision = pursuer.driver.step(Observation(t, i, up, uv, est_p, est_v, active))
+                        cmd_u[i] = decision.u
+                        log.solve_time[k, i] = decision.cpu_time
+                        success[i], source[i] = decision.success, SOURCES.index(decision.source)
+                        decisions.append(decision)
+                    for ext in self.extensions:
+                        cmd_u = ext.commands(k, t, up, uv, est_p, est_v, active, cmd_u, decisions)
+                    for j, evader in enumerate(self.evaders):
+                        if self.monitor.active[j]:
+                            cmd_q[j] = evader.behaviour.command(Observation(t, j, qp, qv, up, uv, np.ones(nu, bool)))
+                log.uav_cmd[k], log.success[k], log.source[k] = cmd_u, success, source
+                log.target_est_pos[k], log.target_est_vel[k] = est_p, est_v
+                for i, agent in enumerate(uavs):
+                    log.uav_acc[k, i] = agent.step(cmd_u[i], self.dt_sim)
+                    for ext in self.extensions:
+                        ext.after_uav_step(k, agent, self.dt_sim)
+                    self._check(agent, "uav", i, k)
+                for j, agent in enumerate(targets):
+                    if self.monitor.active[j]:
+                        log.target_acc[k, j] = agent.step(cmd_q[j], self.dt_sim)
+                        self._check(agent, "target", j, k)
+                    else:
+                        log.target_acc[k, j] = 0.0
+                        for ext in self.extensions:
+                            ext.inactive_target_step(j, agent, self.dt_sim)
+                arrived_active = self.monitor.active.copy()
+                stop = self.monitor.check(k + 1, t + self.dt_sim, self.dt_sim,
+                                          self._states(uavs)[0], self._states(targets)[0])
+                stop = self._sample(k + 1, t + self.dt_sim, uavs, targets, stop)
+                termination = stop or termination
+                if progress is not None:
+                    progress(t + self.dt_sim, self.n_steps * self.dt_sim)
+        interrupts.check()  # a request during the last sample
         T = k + 1
         arrays = log.truncated(T)
         # The sample after the last step has no command of its own: carry the one in force.

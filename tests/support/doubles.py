@@ -3,6 +3,8 @@ whose every solve is a long IPOPT solve, and a behaviour whose command turns NaN
 otherwise (PN guidance, real plants, real IPOPT)."""
 from __future__ import annotations
 
+import os
+import signal
 import time
 from dataclasses import dataclass
 from typing import Literal
@@ -93,10 +95,35 @@ class SlowIpopt:
         return self.inner.solve(obs, time_limit)
 
 
+@dataclass(frozen=True)
+class SelfInterruptingParams:
+    at: float = 0.5  # s, when the behaviour sends the process a SIGINT from inside its command
+
+
+FINISHED_AFTER_SIGNAL: list[float] = []
+"""Times at which :class:`SelfInterrupting` finished a command it had sent the SIGINT from (a test clears it)."""
+
+
+class SelfInterrupting:
+    """Coasts, and once at ``at`` sends SIGINT to its own process in the middle of its command, then finishes it."""
+
+    def __init__(self, params: SelfInterruptingParams) -> None:
+        self.params, self.sent = params, False
+
+    def command(self, obs):
+        if obs.t >= self.params.at and not self.sent:
+            self.sent = True
+            os.kill(os.getpid(), signal.SIGINT)
+            FINISHED_AFTER_SIGNAL.append(obs.t)
+        return np.zeros(3)
+
+
 def register(monkeypatch) -> None:
-    """Add ``flaky``, ``slow_ipopt`` and ``diverging`` to the registry for one test."""
+    """Add ``flaky``, ``slow_ipopt``, ``diverging`` and ``self_interrupting`` to the registry for one test."""
     monkeypatch.setitem(registry.CONTROLLERS, "flaky",
                         registry.Entry(FlakyParams, lambda p, ctx: Flaky(p, ctx.model, ctx.dt_ctrl)))
     monkeypatch.setitem(registry.CONTROLLERS, "slow_ipopt",
                         registry.Entry(SlowIpoptParams, lambda p, ctx: SlowIpopt(p, ctx.model, ctx.dt_ctrl)))
     monkeypatch.setitem(registry.BEHAVIOURS, "diverging", registry.Entry(DivergingParams, lambda p, ctx: Diverging(p)))
+    monkeypatch.setitem(registry.BEHAVIOURS, "self_interrupting",
+                        registry.Entry(SelfInterruptingParams, lambda p, ctx: SelfInterrupting(p)))

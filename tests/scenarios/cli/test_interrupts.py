@@ -21,8 +21,9 @@ import tomllib
 
 from chase.scenarios.cli.main import main
 from chase.scenarios.config.toml_writer import dumps
+from chase.solvers.interrupts import Interrupted, origin
 from tests.support import ROOT
-from tests.support.doubles import SLOW_SOLVES, register
+from tests.support.doubles import FINISHED_AFTER_SIGNAL, SLOW_SOLVES, register
 
 STARTED = "closed loop:"
 
@@ -102,6 +103,29 @@ def test_a_ctrl_c_that_casadi_swallows_still_stops_the_run(tmp_path, monkeypatch
     assert len([t for t in SLOW_SOLVES if t > signalled[0]]) <= 1
     assert "interrupted (SIGINT)" in capsys.readouterr().err
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_a_ctrl_c_inside_a_behaviour_waits_for_the_end_of_the_sample(tmp_path, monkeypatch, capsys):
+    """The signal lands in the middle of a target's command (as it may inside a plant's CasADi call, where a raise
+    came back as CasADi's SystemError and exit 1): the command finishes, the run stops at the next sample."""
+    register(monkeypatch)
+    FINISHED_AFTER_SIGNAL.clear()
+    out = tmp_path / "run"
+    code = main(["run", "demo-pursuit", "--out", str(out), "--set", "duration=2.0",
+                 "--set", "target.behaviour={type = 'self_interrupting'}"])
+    assert code == 130 and FINISHED_AFTER_SIGNAL == [0.5]
+    assert "interrupted (SIGINT)" in capsys.readouterr().err and not out.exists()
+
+
+def test_an_interrupt_that_a_library_wrapped_is_still_an_interrupt():
+    try:
+        try:
+            raise Interrupted(signal.SIGINT)
+        except Interrupted as stop:
+            raise SystemError("<function DM.__array__> returned a result with an exception set") from stop
+    except SystemError as wrapped:
+        assert origin(wrapped) is wrapped.__cause__
+    assert origin(ValueError("x")) is None
 
 
 RUNS = 8  # of the interrupted campaign: two variants
