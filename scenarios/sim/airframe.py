@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from chase.scenarios.sim.jsbsim_plant import new_fdm, trim
-from chase.scenarios.sim.params import aircraft_dir
+from chase.scenarios.sim.params import aircraft_dir, ships
 
 __all__ = ["AirframeLimits", "airframe_limits", "planner_defaults"]
 
@@ -168,8 +168,7 @@ def planner_defaults(table: Mapping[str, Any]) -> dict[str, Any]:
     """
     aircraft, pos, bank = table.get("aircraft", "J3Cub"), table.get("pos"), table.get("bank_max", BANK_MAX)
     folder = aircraft_dir()
-    if folder is None or not isinstance(aircraft, str) or not (folder / aircraft / f"{aircraft}.xml").is_file() \
-            or "/" in aircraft or "\\" in aircraft:
+    if folder is None or not isinstance(aircraft, str) or not ships(folder, aircraft):
         return {}  # JSBSimUavParams names what is wrong
     try:
         height = float(pos[2]) if pos is not None else HEIGHT_DEFAULT

@@ -15,7 +15,7 @@ import numpy as np
 from chase.scenarios.sim.agents import Agent
 from chase.scenarios.sim.events import EventMonitor
 from chase.scenarios.sim.extension import LoopExtension
-from chase.scenarios.sim.jsbsim_plant import JSBSimAgent
+from chase.scenarios.sim.jsbsim_plant import FT, JSBSimAgent
 
 CHANNELS = {
     "bank": ("attitude/phi-rad", "rad"),
@@ -32,7 +32,6 @@ SETPOINTS = {"bank_cmd": ("bank", "rad"), "speed_ref": ("speed", "m/s"), "height
 COMMAND = ("cmd_along", "cmd_lateral", "cmd_vertical")
 """The command the guidance holds: along the track, to its left and up (m/s^2), in the heading frame it was
 given in (:meth:`chase.models.fixed_wing_autopilot.AccelerationGuidance.hold`)."""
-FT = 0.3048  # m per ft
 
 
 @dataclass(frozen=True)

@@ -88,6 +88,11 @@ def aircraft_dir() -> Path | None:
     return Path(next(iter(spec.submodule_search_locations))) / "aircraft"
 
 
+def ships(folder: Path, aircraft: str) -> bool:
+    """Whether ``folder`` (:func:`aircraft_dir`) holds the aircraft ``aircraft``: its ``NAME/NAME.xml``."""
+    return "/" not in aircraft and "\\" not in aircraft and (folder / aircraft / f"{aircraft}.xml").is_file()
+
+
 @dataclass(frozen=True)
 class JSBSimUavParams(FixedWingParams):
     """Table ``[uav]`` with ``model = "jsbsim"``: an aircraft of JSBSim flown by the autopilot.
@@ -125,7 +130,7 @@ class JSBSimUavParams(FixedWingParams):
         folder = aircraft_dir()
         if folder is None:
             raise ValueError(MISSING_JSBSIM)
-        if not (folder / self.aircraft / f"{self.aircraft}.xml").is_file():
+        if not ships(folder, self.aircraft):
             known = sorted(p.name for p in folder.iterdir() if (p / f"{p.name}.xml").is_file())
             raise ValueError(f"aircraft: {self.aircraft!r} is not one of JSBSim's ({', '.join(known)})")
 
